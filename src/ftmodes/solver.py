@@ -1,0 +1,69 @@
+"""Locate and run the project's LIGGGHTS binary.
+
+LIGGGHTS traps SIGTERM, so a hung run ignores a plain ``timeout``: every run here is wrapped in
+``timeout -s KILL``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+BUILD_SCRIPT = REPO_ROOT / "envs" / "liggghts" / "build.sh"
+
+
+class SolverError(RuntimeError):
+    """LIGGGHTS could not be found, failed, or was killed."""
+
+
+def liggghts_binary() -> Path:
+    """Path of the LIGGGHTS binary: $FTMODES_LIGGGHTS if set, else the project's cached build."""
+    env = os.environ.get("FTMODES_LIGGGHTS")
+    if env:
+        path = Path(env)
+        if not (path.is_file() and os.access(path, os.X_OK)):
+            raise SolverError(f"FTMODES_LIGGGHTS={env} is not an executable file")
+        return path
+    if BUILD_SCRIPT.is_file():
+        out = subprocess.run(["bash", str(BUILD_SCRIPT), "--print-path", "--no-build"],
+                             capture_output=True, text=True)
+        if out.returncode == 0 and out.stdout.strip():
+            return Path(out.stdout.strip())
+    raise SolverError("no LIGGGHTS binary: run `make liggghts` (or set FTMODES_LIGGGHTS)")
+
+
+def log_tail(log_path: Path, n_lines: int = 30) -> str:
+    try:
+        return "\n".join(Path(log_path).read_text(errors="replace").splitlines()[-n_lines:])
+    except OSError:
+        return "(no log)"
+
+
+def run_liggghts(input_path: Path, workdir: Path, log_path: Path, timeout_s: float,
+                 variables: dict[str, object] | None = None,
+                 binary: Path | None = None) -> subprocess.CompletedProcess:
+    """Run one LIGGGHTS input in ``workdir`` with a hard (SIGKILL) time limit.
+
+    ``variables`` become ``-var name value`` (index-style variables in the input).
+    Raises SolverError with the log tail on a non-zero exit or a timeout.
+    """
+    binary = Path(binary) if binary else liggghts_binary()
+    if shutil.which("timeout") is None:
+        raise SolverError("coreutils `timeout` not found")
+    cmd = ["timeout", "-s", "KILL", str(int(timeout_s)), str(binary),
+           "-in", str(Path(input_path).resolve()), "-log", str(Path(log_path).resolve()),
+           "-echo", "none", "-screen", "none"]
+    for name, value in (variables or {}).items():
+        cmd += ["-var", str(name), str(value)]
+    workdir.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True)
+    if proc.returncode == 137 or proc.returncode == -9:
+        raise SolverError(f"LIGGGHTS killed after {timeout_s:.0f} s (input {input_path}); "
+                          f"log {log_path}:\n{log_tail(log_path)}")
+    if proc.returncode != 0:
+        raise SolverError(f"LIGGGHTS failed with exit code {proc.returncode} (input {input_path}); "
+                          f"log {log_path}:\n{log_tail(log_path)}\n{proc.stderr[-2000:]}")
+    return proc
