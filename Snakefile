@@ -1,0 +1,22 @@
+# The force-transmission-modes DEM study (Wang 2017) as a Snakemake DAG.
+#   snakemake --cores 2                                  full study (config/config.yaml)
+#   snakemake --cores 2 --configfile config/quick.yaml   quick profile (small RVE)
+# Rules live in workflow/rules/, one concern each; logic lives in the ftmodes package (src/ftmodes).
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/solver.smk"
+include: "workflow/rules/sample.smk"
+include: "workflow/rules/shear.smk"
+include: "workflow/rules/convert.smk"
+include: "workflow/rules/analysis.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    input:
+        f"{RESULTS}/summary.csv",
+        f"{RESULTS}/report/replication.md",
+    default_target: True

@@ -1,0 +1,10 @@
+"""Snakemake script of rule `prepare_sample`: a thin call into ftmodes.protocol.stages."""
+from ftmodes.protocol.stages import prepare_sample
+
+prepare_sample(
+    params=snakemake.params.sample,  # noqa: F821 (injected by Snakemake)
+    inputs=dict(snakemake.input.items()),  # noqa: F821
+    outputs=dict(snakemake.output.items()),  # noqa: F821
+    log=snakemake.log[0],  # noqa: F821
+    extra=dict(snakemake.params.items()),  # noqa: F821
+)

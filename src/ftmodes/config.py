@@ -1,0 +1,277 @@
+"""Study configuration: validation against the JSON schema (defaults filled in) and the run matrix.
+
+The matrix has three levels, each shared by everything above it, so identical upstream work runs once:
+
+- a *sample* (contact model × PSD × density × seed) is prepared by radius expansion;
+- a *state* is a sample isotropically compressed to a target stress, optionally wetted at a suction;
+- a *run* shears one state to the target axial strain.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import yaml
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ValueError):
+    """The configuration is invalid; the message names the offending key."""
+
+
+def _with_defaults(validator_class):
+    """A validator class that fills in schema defaults before validating (jsonschema FAQ recipe)."""
+    validate_properties = validator_class.VALIDATORS["properties"]
+
+    def set_defaults(validator, properties, instance, schema):
+        if isinstance(instance, dict):
+            for name, subschema in properties.items():
+                if "default" in subschema and name not in instance:
+                    instance[name] = copy.deepcopy(subschema["default"])
+        yield from validate_properties(validator, properties, instance, schema)
+
+    return jsonschema.validators.extend(validator_class, {"properties": set_defaults})
+
+
+def _key_path(error: jsonschema.ValidationError) -> str:
+    parts: list[str] = []
+    for part in error.absolute_path:
+        parts.append(f"[{part}]" if isinstance(part, int) else (("." if parts else "") + str(part)))
+    path = "".join(parts)
+    if error.validator == "required":
+        missing = error.message.split("'")[1] if "'" in error.message else "?"
+        path = f"{path}.{missing}" if path else missing
+    if error.validator == "additionalProperties" and "'" in error.message:
+        extra = error.message.split("'")[1]
+        path = f"{path}.{extra}" if path else extra
+    return path or "<top level>"
+
+
+def load_schema() -> dict:
+    return yaml.safe_load(SCHEMA_PATH.read_text())
+
+
+def _coerce_numbers(instance: Any, schema: dict) -> Any:
+    """Turn numeric strings into numbers where the schema wants a number.
+
+    ``snakemake --config suctions_kpa=[20,50]`` hands list items over as strings; a value that is not a
+    number stays a string and fails validation with the key named.
+    """
+    kind = schema.get("type")
+    if isinstance(instance, str) and kind in ("number", "integer"):
+        try:
+            value = yaml.safe_load(instance)
+        except yaml.YAMLError:
+            return instance
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return value
+        return instance
+    if isinstance(instance, list) and isinstance(schema.get("items"), dict):
+        return [_coerce_numbers(item, schema["items"]) for item in instance]
+    if isinstance(instance, dict):
+        props = schema.get("properties", {})
+        extra = schema.get("additionalProperties")
+        out = {}
+        for key, value in instance.items():
+            sub = props.get(key, extra if isinstance(extra, dict) else {})
+            out[key] = _coerce_numbers(value, sub)
+        return out
+    return instance
+
+
+def validate_config(raw: dict[str, Any]) -> dict[str, Any]:
+    """Return a validated deep copy of ``raw`` with defaults filled in, or raise ConfigError naming the key."""
+    if not isinstance(raw, dict):
+        raise ConfigError("config: the top level must be a mapping")
+    schema = load_schema()
+    config = _coerce_numbers(copy.deepcopy(raw), schema)
+    validator_class = _with_defaults(jsonschema.validators.validator_for(schema))
+    validator = validator_class(schema)
+    errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
+    if errors:
+        lines = [f"config key '{_key_path(e)}': {e.message}" for e in errors]
+        raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines))
+    _check_semantics(config)
+    return config
+
+
+def _check_semantics(config: dict[str, Any]) -> None:
+    """Rules JSON schema cannot express."""
+    for name, psd in config["psds"].items():
+        if psd["min_ratio"] >= psd["max_ratio"]:
+            raise ConfigError(f"config key 'psds.{name}': min_ratio ({psd['min_ratio']}) must be "
+                              f"smaller than max_ratio ({psd['max_ratio']})")
+    for study in ("dry", "wet"):
+        for index, psd in enumerate(config["studies"][study]["psds"]):
+            if psd not in config["psds"]:
+                raise ConfigError(f"config key 'studies.{study}.psds[{index}]': unknown PSD '{psd}' "
+                                  f"(defined: {', '.join(sorted(config['psds']))})")
+    lo, hi = config["analysis"]["pdf_range"]
+    if lo >= hi:
+        raise ConfigError(f"config key 'analysis.pdf_range': lower bound {lo} must be below {hi}")
+    target = config["shear"]["target_axial_strain"]
+    for index, strain in enumerate(config["shear"]["snapshot_strains"]):
+        if strain > target + 1e-12:
+            raise ConfigError(f"config key 'shear.snapshot_strains[{index}]': {strain} exceeds "
+                              f"shear.target_axial_strain ({target})")
+
+
+def load_config(path: str | Path) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except FileNotFoundError as err:
+        raise ConfigError(f"config file {path} not found") from err
+    except yaml.YAMLError as err:
+        raise ConfigError(f"config file {path} is not valid YAML: {err}") from err
+    return validate_config(raw or {})
+
+
+# ---------------------------------------------------------------------------------------------- matrix
+
+
+def _number_tag(value: float) -> str:
+    """Short, filename-safe, unambiguous number: 20 -> '20', 0.5 -> '0.5', 1e-3 -> '0.001'."""
+    return f"{value:g}"
+
+
+@dataclass(frozen=True)
+class Sample:
+    """A prepared sample: depends only on what changes the packing."""
+
+    contact_model: str
+    psd: str
+    density: str
+    seed: int
+
+    @property
+    def sample_id(self) -> str:
+        return f"{self.contact_model}-{self.psd}-{self.density}-seed{self.seed}"
+
+
+@dataclass(frozen=True)
+class State:
+    """A sample compressed to a target stress (and wetted at a suction, for wet states)."""
+
+    sample: Sample
+    stress_kind: str  # "dimensionless" (eq 14/15) or "absolute"
+    stress_value: float  # σ* (dimensionless) or kPa
+    suction_kpa: float | None = None
+
+    @property
+    def stress_tag(self) -> str:
+        if self.stress_kind == "dimensionless":
+            return f"sstar{_number_tag(self.stress_value)}"
+        return f"p{_number_tag(self.stress_value)}kPa"
+
+    @property
+    def compressed_id(self) -> str:
+        return f"{self.sample.sample_id}-{self.stress_tag}"
+
+    @property
+    def state_id(self) -> str:
+        if self.suction_kpa is None:
+            return self.compressed_id
+        return f"{self.compressed_id}-s{_number_tag(self.suction_kpa)}kPa"
+
+    @property
+    def moisture(self) -> str:
+        return "dry" if self.suction_kpa is None else "wet"
+
+
+@dataclass(frozen=True)
+class Run:
+    """One triaxial shear test."""
+
+    state: State
+    study: str  # "dry" (dimensionless-stress study) or "wet" (10 kPa study incl. dry references)
+
+    @property
+    def run_id(self) -> str:
+        s = self.state
+        moisture = "dry" if s.suction_kpa is None else f"wet-s{_number_tag(s.suction_kpa)}kPa"
+        return (f"{s.sample.contact_model}-{s.sample.psd}-{s.sample.density}-{moisture}-"
+                f"{s.stress_tag}-seed{s.sample.seed}")
+
+    def describe(self) -> dict[str, Any]:
+        """Flat description of the run (stored in every output file's attributes)."""
+        s = self.state
+        return {
+            "run_id": self.run_id, "study": self.study,
+            "contact_model": s.sample.contact_model, "psd": s.sample.psd, "density": s.sample.density,
+            "seed": s.sample.seed, "moisture": s.moisture,
+            "suction_kpa": s.suction_kpa if s.suction_kpa is not None else float("nan"),
+            "stress_kind": s.stress_kind, "stress_value": s.stress_value,
+            "sample_id": s.sample.sample_id, "compressed_id": s.compressed_id, "state_id": s.state_id,
+        }
+
+
+def expand_runs(config: dict[str, Any]) -> list[Run]:
+    """Every triaxial run the configuration asks for, in a stable order."""
+    runs: list[Run] = []
+    dry = config["studies"]["dry"]
+    if dry["enabled"]:
+        for seed in config["seeds"]:
+            for model in dry["contact_models"]:
+                for psd in dry["psds"]:
+                    for density in dry["densities"]:
+                        sample = Sample(model, psd, density, seed)
+                        state = State(sample, "dimensionless", dry["dimensionless_stress"])
+                        runs.append(Run(state, "dry"))
+    wet = config["studies"]["wet"]
+    if wet["enabled"]:
+        for seed in config["seeds"]:
+            for psd in wet["psds"]:
+                for density in wet["densities"]:
+                    sample = Sample(wet["contact_model"], psd, density, seed)
+                    if wet["dry_reference"]:
+                        runs.append(Run(State(sample, "absolute", wet["confining_stress_kpa"]), "wet"))
+                    for suction in config["suctions_kpa"]:
+                        state = State(sample, "absolute", wet["confining_stress_kpa"], float(suction))
+                        runs.append(Run(state, "wet"))
+    ids = [r.run_id for r in runs]
+    duplicates = {i for i in ids if ids.count(i) > 1}
+    if duplicates:
+        raise ConfigError(f"config key 'suctions_kpa': values give duplicate runs {sorted(duplicates)}")
+    return runs
+
+
+def run_table(config: dict[str, Any]) -> dict[str, Run]:
+    return {run.run_id: run for run in expand_runs(config)}
+
+
+def state_table(config: dict[str, Any]) -> dict[str, State]:
+    return {run.state.state_id: run.state for run in expand_runs(config)}
+
+
+def compressed_table(config: dict[str, Any]) -> dict[str, State]:
+    """Dry compressed states by id (wet states start from these)."""
+    table: dict[str, State] = {}
+    for run in expand_runs(config):
+        s = run.state
+        table[s.compressed_id] = State(s.sample, s.stress_kind, s.stress_value)
+    return table
+
+
+def sample_table(config: dict[str, Any]) -> dict[str, Sample]:
+    return {run.state.sample.sample_id: run.state.sample for run in expand_runs(config)}
+
+
+def sample_parameters(config: dict[str, Any], sample: Sample) -> dict[str, Any]:
+    """Everything that determines a prepared sample (and nothing else, so unrelated edits don't rerun it)."""
+    psd = config["psds"][sample.psd]
+    return {
+        **asdict(sample),
+        "psd_min_ratio": psd["min_ratio"], "psd_max_ratio": psd["max_ratio"],
+        "prep_friction": config["preparation"]["friction"][sample.density][sample.contact_model],
+        "material": config["material"],
+        "contact": config["contact_models"][sample.contact_model],
+        "rve_edge_diameters": config["rve"]["edge_diameters"],
+        "numerics": config["numerics"],
+    }

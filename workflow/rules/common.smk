@@ -1,0 +1,72 @@
+# Helpers shared by every rule: the validated config and the run matrix.
+import json
+
+from ftmodes import config as ftconfig
+
+try:
+    # Validate (defaults filled in) before any job is planned; the message names the offending key.
+    config = ftconfig.validate_config(config)
+except ftconfig.ConfigError as err:
+    raise WorkflowError(str(err))
+
+RESULTS = config["results_dir"]
+RUNS = ftconfig.run_table(config)
+STATES = ftconfig.state_table(config)
+COMPRESSED = ftconfig.compressed_table(config)
+SAMPLES = ftconfig.sample_table(config)
+LIGGGHTS_RECIPE = sorted(str(p) for p in Path("envs/liggghts").rglob("*") if p.is_file())
+
+
+wildcard_constraints:
+    sample_id="|".join(SAMPLES) or "NONE",
+    compressed_id="|".join(COMPRESSED) or "NONE",
+    run_id="|".join(RUNS) or "NONE",
+
+
+def sample_params(wildcards):
+    return ftconfig.sample_parameters(config, SAMPLES[wildcards.sample_id])
+
+
+def compress_params(wildcards):
+    state = COMPRESSED[wildcards.compressed_id]
+    return {
+        **ftconfig.sample_parameters(config, state.sample),
+        "stress_kind": state.stress_kind,
+        "stress_value": state.stress_value,
+    }
+
+
+def wet_state_id(wildcards):
+    return f"{wildcards.compressed_id}-s{wildcards.suction_tag}kPa"
+
+
+def wet_params(wildcards):
+    state = STATES[wet_state_id(wildcards)]
+    return {
+        **compress_params(wildcards),
+        "suction_kpa": state.suction_kpa,
+        "capillary": config["capillary"],
+    }
+
+
+def state_restart(run_id):
+    """The restart file a run shears from: the compressed sample, or its wetted version."""
+    state = RUNS[run_id].state
+    if state.suction_kpa is None:
+        return f"{RESULTS}/states/{state.compressed_id}/compressed.restart"
+    return f"{RESULTS}/states/{state.state_id}/wetted.restart"
+
+
+def shear_params(wildcards):
+    run = RUNS[wildcards.run_id]
+    state = run.state
+    params = {**ftconfig.sample_parameters(config, state.sample), "run": run.describe(),
+              "stress_kind": state.stress_kind, "stress_value": state.stress_value,
+              "shear": config["shear"]}
+    if state.suction_kpa is not None:
+        params.update(suction_kpa=state.suction_kpa, capillary=config["capillary"])
+    return params
+
+
+def run_description(wildcards):
+    return {**RUNS[wildcards.run_id].describe(), "config": json.dumps(config, sort_keys=True)}

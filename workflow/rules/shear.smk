@@ -1,0 +1,20 @@
+# Conventional triaxial shear at constant lateral stress to the target axial strain, quasi-static
+# (unbalanced-force ratio bound). Killed runs resume from their last checkpoint when re-run.
+
+
+rule shear:
+    input:
+        solver=rules.build_liggghts.output,
+        restart=lambda w: state_restart(w.run_id),
+    output:
+        macro=f"{RESULTS}/runs/{{run_id}}/shear/macro.txt",
+        snapshots=f"{RESULTS}/runs/{{run_id}}/shear/snapshots.json",
+    params:
+        run=shear_params,
+        checkpoint_dir=lambda w: f"{RESULTS}/runs/{w.run_id}/checkpoints",
+    log:
+        f"{RESULTS}/logs/shear/{{run_id}}.log",
+    conda:
+        "../../envs/ftmodes.yaml"
+    script:
+        "../../scripts/shear.py"
