@@ -69,4 +69,7 @@ def shear_params(wildcards):
 
 
 def run_description(wildcards):
-    return {**RUNS[wildcards.run_id].describe(), "config": json.dumps(config, sort_keys=True)}
+    """Run metadata for the netCDF attributes: the run's own full configuration, nothing of other runs
+    (so adding a suction does not re-run the conversion of existing runs)."""
+    return {**RUNS[wildcards.run_id].describe(),
+            "config": json.dumps(shear_params(wildcards), sort_keys=True, default=str)}

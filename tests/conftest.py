@@ -1,0 +1,34 @@
+"""Shared pytest setup: tests marked `liggghts` skip (with the reason) when no project binary exists."""
+
+from __future__ import annotations
+
+import pytest
+
+from ftmodes.solver import SolverError, liggghts_binary
+
+
+def _binary_or_reason():
+    try:
+        return liggghts_binary(), None
+    except SolverError as err:
+        return None, str(err)
+
+
+_BINARY, _REASON = _binary_or_reason()
+
+
+def pytest_collection_modifyitems(config, items):
+    if _BINARY is not None:
+        return
+    skip = pytest.mark.skip(reason=f"needs LIGGGHTS: {_REASON}")
+    for item in items:
+        if "liggghts" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture(scope="session")
+def liggghts_path():
+    """Absolute path of the project's LIGGGHTS binary."""
+    if _BINARY is None:
+        pytest.skip(f"needs LIGGGHTS: {_REASON}")
+    return _BINARY

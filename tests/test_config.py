@@ -1,0 +1,111 @@
+"""Config validation: each kind of bad input stops with a message naming the key."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ftmodes import config as ftconfig
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture()
+def raw_config():
+    return yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+
+
+def test_default_config_is_the_papers_matrix(raw_config):
+    cfg = ftconfig.validate_config(raw_config)
+    runs = ftconfig.expand_runs(cfg)
+    assert len(runs) == 12
+    dry = [r for r in runs if r.study == "dry"]
+    wet = [r for r in runs if r.study == "wet"]
+    assert len(dry) == 8 and len(wet) == 4
+    assert {r.state.sample.contact_model for r in dry} == {"hooke", "hertz"}
+    assert {r.state.sample.psd for r in wet} == {"narrow"}
+    assert sorted(r.state.suction_kpa for r in wet if r.state.suction_kpa) == [20.0, 20.0]
+    assert "hertz-narrow-dense-wet-s20kPa-p10kPa-seed1" in {r.run_id for r in runs}
+    # Table 1 and section 2.5 values, filled in by the schema where the file is silent
+    assert cfg["contact_models"]["hertz"] == {"youngs_modulus_pa": 7.0e10, "poisson_ratio": 0.25,
+                                              "restitution": 0.2}
+    assert cfg["preparation"]["friction"]["loose"] == {"hooke": 0.3, "hertz": 0.9}
+
+
+def test_schema_defaults_equal_the_config_file(raw_config):
+    """The schema's defaults alone reproduce the paper's config (so a minimal config is the paper)."""
+    from_file = ftconfig.validate_config(raw_config)
+    minimal = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}})
+    for key in ("material", "contact_models", "psds", "preparation", "rve", "shear", "studies",
+                "capillary", "analysis", "suctions_kpa", "seeds"):
+        assert minimal[key] == from_file[key], key
+
+
+def test_shared_samples_are_prepared_once(raw_config):
+    cfg = ftconfig.validate_config(raw_config)
+    # 8 dry-study samples; the wet study reuses the two Hertz narrow samples
+    assert len(ftconfig.sample_table(cfg)) == 8
+    # 8 dry-study states + 2 dry 10 kPa states + 2 wet states
+    assert len(ftconfig.state_table(cfg)) == 12
+
+
+def test_suctions_add_only_wet_runs(raw_config):
+    cfg = ftconfig.validate_config(raw_config)
+    more = copy.deepcopy(raw_config)
+    more["suctions_kpa"] = [20, 50]
+    cfg2 = ftconfig.validate_config(more)
+    before = set(ftconfig.run_table(cfg))
+    after = set(ftconfig.run_table(cfg2))
+    assert before < after
+    assert after - before == {"hertz-narrow-dense-wet-s50kPa-p10kPa-seed1",
+                              "hertz-narrow-loose-wet-s50kPa-p10kPa-seed1"}
+
+
+def test_seeds_give_replicates(raw_config):
+    raw_config["seeds"] = [1, 2]
+    assert len(ftconfig.expand_runs(ftconfig.validate_config(raw_config))) == 24
+
+
+@pytest.mark.parametrize("edit, key", [
+    (lambda c: c["studies"]["dry"].__setitem__("contact_models", ["hooke", "jkr"]), "studies.dry.contact_models[1]"),
+    (lambda c: c.__setitem__("suctions_kpa", [-5]), "suctions_kpa[0]"),
+    (lambda c: c.__setitem__("suctions_kpa", ["wet"]), "suctions_kpa[0]"),
+    (lambda c: c.__setitem__("suctions_kpa", [0]), "suctions_kpa[0]"),
+    (lambda c: c["psds"].__setitem__("narrow", {"min_ratio": 1.1, "max_ratio": 0.9}), "psds.narrow"),
+    (lambda c: c["psds"].__setitem__("narrow", {"min_ratio": 1.0, "max_ratio": 1.0}), "psds.narrow"),
+    (lambda c: c["studies"]["wet"].__setitem__("densities", ["medium"]), "studies.wet.densities[0]"),
+    (lambda c: c.__delitem__("studies"), "studies"),
+    (lambda c: c["studies"].__delitem__("wet"), "studies.wet"),
+    (lambda c: c["psds"]["wide"].__delitem__("max_ratio"), "psds.wide.max_ratio"),
+    (lambda c: c["material"].__setitem__("friction", "half"), "material.friction"),
+    (lambda c: c.__setitem__("suction_kpa", [20]), "suction_kpa"),
+    (lambda c: c["studies"]["dry"].__setitem__("psds", ["medium"]), "studies.dry.psds[0]"),
+    (lambda c: c["shear"].__setitem__("snapshot_strains", [0.0, 0.4]), "shear.snapshot_strains[1]"),
+])
+def test_bad_input_names_the_key(raw_config, edit, key):
+    edit(raw_config)
+    with pytest.raises(ftconfig.ConfigError) as err:
+        ftconfig.validate_config(raw_config)
+    assert f"'{key}'" in str(err.value)
+
+
+def test_numeric_strings_from_the_command_line_are_numbers(raw_config):
+    raw_config["suctions_kpa"] = ["20", "50.5"]
+    cfg = ftconfig.validate_config(raw_config)
+    assert cfg["suctions_kpa"] == [20, 50.5]
+
+
+def test_missing_config_file_names_the_file(tmp_path):
+    with pytest.raises(ftconfig.ConfigError, match="nope.yaml"):
+        ftconfig.load_config(tmp_path / "nope.yaml")
+
+
+def test_quick_profile_is_the_same_matrix():
+    quick = ftconfig.load_config(REPO / "config" / "quick.yaml")
+    full = ftconfig.load_config(REPO / "config" / "config.yaml")
+    assert set(ftconfig.run_table(quick)) == set(ftconfig.run_table(full))
+    assert quick["rve"]["edge_diameters"] < full["rve"]["edge_diameters"]
+    assert quick["results_dir"] != full["results_dir"]

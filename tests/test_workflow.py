@@ -1,0 +1,102 @@
+"""The Snakemake DAG: planning, config edits, and validation before any job (via the CLI, as users run it)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SNAKEMAKE = [sys.executable, "-m", "snakemake"]
+
+
+def plan(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*SNAKEMAKE, "-n", "--quiet", "rules", *args], cwd=REPO,
+                          capture_output=True, text=True, timeout=300)
+
+
+def job_counts(output: str) -> dict[str, int]:
+    return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", output, re.M)}
+
+
+@pytest.mark.timeout(300)
+def test_default_config_plans_twelve_shear_jobs():
+    out = plan()
+    assert out.returncode == 0, out.stderr
+    counts = job_counts(out.stdout + out.stderr)
+    assert counts["shear"] == 12
+    assert counts["prepare_sample"] == 8  # the wet study reuses the Hertz narrow samples
+    assert counts["wet_sample"] == 2
+    assert counts["build_liggghts"] == 1
+
+
+@pytest.mark.timeout(300)
+def test_a_second_suction_adds_two_wet_chains():
+    out = plan("--config", "suctions_kpa=[20,50]")
+    assert out.returncode == 0, out.stderr
+    counts = job_counts(out.stdout + out.stderr)
+    assert counts["shear"] == 14
+    assert counts["wet_sample"] == 4
+    assert counts["prepare_sample"] == 8  # nothing upstream is duplicated
+
+
+@pytest.mark.timeout(300)
+def test_negative_suction_fails_before_planning():
+    out = plan("--config", "suctions_kpa=[-5]")
+    assert out.returncode != 0
+    assert "suctions_kpa" in out.stderr + out.stdout
+    assert "Job stats" not in out.stdout + out.stderr
+
+
+@pytest.mark.timeout(300)
+def test_quick_profile_plans_the_same_matrix():
+    out = plan("--configfile", "config/quick.yaml")
+    assert out.returncode == 0, out.stderr
+    assert job_counts(out.stdout + out.stderr)["shear"] == 12
+
+
+@pytest.mark.timeout(300)
+def test_lint_is_clean():
+    out = subprocess.run([*SNAKEMAKE, "--lint"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+@pytest.mark.timeout(600)
+def test_new_suction_reruns_only_the_new_wet_chains(tmp_path):
+    """With every output of the default study present and recorded, adding a suction plans exactly the
+    new wet chains plus the cross-run summary and report (which must include it)."""
+    files = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True)
+    for name in files.stdout.split():
+        src = REPO / name
+        if src.is_file():
+            dst = tmp_path / name
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            dst.write_bytes(src.read_bytes())
+    summary = subprocess.run([*SNAKEMAKE, "--summary"], cwd=tmp_path, capture_output=True, text=True,
+                             timeout=300)
+    assert summary.returncode == 0, summary.stderr
+    for line in summary.stdout.splitlines()[1:]:
+        path = tmp_path / line.split("\t")[0]
+        if path.name == "paper":  # directory output
+            path.mkdir(parents=True, exist_ok=True)
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.touch()
+    touch = subprocess.run([*SNAKEMAKE, "--touch", "--cores", "1"], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=300)
+    assert touch.returncode == 0, touch.stderr
+    unchanged = subprocess.run([*SNAKEMAKE, "-n"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert "Nothing to be done" in unchanged.stdout + unchanged.stderr
+    more = subprocess.run([*SNAKEMAKE, "-n", "--quiet", "rules", "--config", "suctions_kpa=[20,50]"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert more.returncode == 0, more.stderr
+    counts = job_counts(more.stdout + more.stderr)
+    counts.pop("total")
+    # The meniscus comparison plots every suction; whether it is re-planned depends on the params
+    # metadata that --touch does (not) record, so it may or may not be listed here.
+    counts.pop("capillary_comparison", None)
+    assert counts == {"wet_sample": 2, "shear": 2, "convert_run": 2, "analyse_run": 2, "aggregate": 1,
+                      "report": 1, "all": 1}
