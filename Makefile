@@ -1,0 +1,49 @@
+# Front door. `make reproduce` runs the whole study on a fresh Debian 12 machine (Python env from the
+# pins, LIGGGHTS built from Debian's source package with our patches and capillary model, the DAG).
+# `make test` runs the test suite (what CI runs).
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+CORES  ?= 2
+STAMP  := $(VENV)/.installed
+
+.PHONY: env liggghts liggghts-path reproduce quick test lint report bench clean-quick
+
+$(STAMP): envs/requirements.txt pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --disable-pip-version-check -r envs/requirements.txt
+	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps -e .
+	touch $@
+
+env: $(STAMP)
+
+liggghts:
+	bash envs/liggghts/build.sh
+
+# Prints the absolute path of the binary and nothing else (use with `make -s`).
+liggghts-path:
+	@bash envs/liggghts/build.sh --print-path
+
+reproduce: env liggghts
+	$(BIN)/snakemake --cores $(CORES)
+	$(BIN)/snakemake --cores $(CORES) --report results/report.html
+
+quick: env liggghts
+	$(BIN)/snakemake --cores $(CORES) --configfile config/quick.yaml
+	$(BIN)/snakemake --cores $(CORES) --configfile config/quick.yaml --report results/quick/report.html
+
+report: env
+	$(BIN)/snakemake --cores $(CORES) --report results/report.html
+
+lint: env
+	$(BIN)/snakemake --lint
+
+test: env liggghts
+	$(BIN)/python -m pytest -ra
+
+bench: env liggghts
+	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+clean-quick:
+	rm -rf results/quick
