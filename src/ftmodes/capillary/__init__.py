@@ -1,5 +1,10 @@
-"""Capillary bridge models: toroidal approximation (paper eqs 12-13) and exact Young-Laplace reference."""
+"""Capillary bridge models between two spheres at constant suction.
 
-from . import toroidal
+- ``toroidal``: the paper's toroidal approximation (Wang 2017 eqs 12-13), the reference for the LIGGGHTS port.
+- ``young_laplace``: exact axisymmetric Young-Laplace meniscus (shooting), an independent check.
+- ``comparison``: toroidal-vs-exact tables (imports pandas; import it explicitly).
+"""
 
-__all__ = ["toroidal"]
+from . import toroidal, young_laplace
+
+__all__ = ["toroidal", "young_laplace"]

@@ -77,9 +77,11 @@ def validate_parameters(r1, r2, suction_pa, surface_tension, contact_angle_rad) 
 def _geometry(phi_s, r_small, r_large, k, theta):
     """Closed-form bridge geometry for filling angle(s) phi_s on the smaller sphere.
 
-    Returns (r_ext, r_int, phi_l, gap) as numpy arrays; k = S/T in 1/m.
+    Returns (r_ext, r_int, phi_l, gap) as numpy arrays; k = S/T in 1/m. Keeps the precision of phi_s
+    (float64, or np.longdouble for the extended-precision accuracy check in bench/).
     """
-    phi_s = np.asarray(phi_s, dtype=float)
+    phi_s = np.asarray(phi_s)
+    phi_s = phi_s.astype(np.result_type(phi_s.dtype, np.float64))
     a = r_small * np.sin(phi_s)
     c = 1.0 - np.sin(phi_s + theta)
     b = 1.0 + a * k + c
@@ -91,8 +93,8 @@ def _geometry(phi_s, r_small, r_large, k, theta):
     if r_small == r_large:
         phi_l = phi_s.copy()
     else:
-        amp_a = r_large + r_ext * math.cos(theta)
-        amp_b = r_ext * math.sin(theta)
+        amp_a = r_large + r_ext * np.cos(theta)
+        amp_b = r_ext * np.sin(theta)
         phi_l = np.arcsin(np.minimum(height / np.hypot(amp_a, amp_b), 1.0)) - np.arctan2(amp_b, amp_a)
     gap = (
         r_ext * (np.cos(phi_s + theta) + np.cos(phi_l + theta))
@@ -210,7 +212,8 @@ def _solve_arrays(r1, r2, gaps, suction_pa, surface_tension, contact_angle_rad, 
 
 def solve_bridge(r1, r2, gap, suction_pa, surface_tension=DEFAULT_SURFACE_TENSION, contact_angle_rad=0.0,
                  branch="stable") -> Bridge | None:
-    """Toroidal bridge at surface gap ``gap`` [m]; None beyond the rupture distance.
+    """Toroidal bridge at surface gap ``gap`` [m]; None beyond the rupture distance (and for
+    contact_angle_rad = pi/2, where no bridge with a positive neck exists).
 
     ``branch="unstable"`` returns the small-neck root instead (defined for 0 < gap <= rupture distance);
     the two branches merge at the rupture distance.
