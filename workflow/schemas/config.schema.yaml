@@ -173,9 +173,82 @@ properties:
       surface_tension_n_per_m: {type: number, exclusiveMinimum: 0, default: 0.073}
       contact_angle_deg: {type: number, minimum: 0, maximum: 90, default: 0.0}
   numerics:
-    description: Solver numerics of the LIGGGHTS protocol (time step, servo, rates, checkpoints).
+    description: Solver numerics of the LIGGGHTS protocol (time step, servo, rates, checkpoints); docs/protocol.md.
     type: object
+    additionalProperties: false
     default: {}
+    properties:
+      size_classes: {type: integer, minimum: 1, default: 5, description: "particle diameter classes (atom types); Hooke damping is set per class pair"}
+      dt_fraction_rayleigh: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.2, description: "Hertz: dt = this x Rayleigh time of the smallest sphere"}
+      dt_fraction_hooke: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: "Hooke: dt = this x sqrt(m_min/k_n)"}
+      hooke_dt_safety: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "Hooke dt must stay below this x the damped (normal and tangential) stability limit"}
+      hooke_tangential_damping: {type: boolean, default: true, description: "paper: gamma_t = damping ratio 0.7 as for the normal direction"}
+      skin_diameters: {type: number, exclusiveMinimum: 0, default: 0.1, description: "neighbour skin in d̄"}
+      domain_factor: {type: number, minimum: 1.5, default: 1.7, description: "simulation domain edge / initial RVE edge"}
+      wall_extent_factor: {type: number, minimum: 1.2, default: 1.5, description: "wall square edge / initial RVE edge (walls overlap at the edges)"}
+      timeout_s: {type: number, exclusiveMinimum: 0, default: 36000, description: "hard (SIGKILL) limit of one LIGGGHTS process"}
+      prep:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          solid_fraction_guess:
+            type: object
+            additionalProperties: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.75}
+            default: {dense: 0.63, loose: 0.58}
+            description: "jamming solid fraction used to choose N for the target edge (refined by a second pass)"
+          psd_solid_fraction_bonus: {type: number, default: 0.03, description: "added to the guess per unit of (max_ratio - min_ratio) (wider PSDs pack denser)"}
+          initial_solid_fraction: {type: number, exclusiveMinimum: 0, maximum: 0.3, default: 0.2}
+          expansion_steps: {type: integer, minimum: 100, default: 20000, description: "steps to grow radii from the initial size to the guessed jamming size"}
+          check_every: {type: integer, minimum: 1, default: 100, description: "steps between radius increments and jamming checks"}
+          jam_stress_hooke: {type: number, exclusiveMinimum: 0, default: 1.0e-6, description: "Hooke: wall stress x R̄/k_n that marks jamming"}
+          jam_stress_hertz: {type: number, exclusiveMinimum: 0, default: 1.0e-8, description: "Hertz: wall stress / E* that marks jamming"}
+          jam_coordination: {type: number, minimum: 0, default: 3.0, description: "jamming also needs this mean contacts per particle (a gas of colliding spheres has ~0)"}
+          jam_checks: {type: integer, minimum: 1, default: 2, description: "consecutive checks above jam_stress"}
+          relax_steps: {type: integer, minimum: 0, default: 2000}
+          edge_tolerance: {type: number, exclusiveMinimum: 0, default: 0.03, description: "accepted |edge/target - 1| after rescaling; else a second pass with the measured fraction"}
+          max_passes: {type: integer, minimum: 1, default: 2}
+          max_steps: {type: integer, minimum: 1000, default: 2000000}
+      compress:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          check_every: {type: integer, minimum: 1, default: 500}
+          stress_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: "all |sigma_i/target - 1| below this"}
+          ufr_limit: {type: number, exclusiveMinimum: 0, default: 0.01, description: "equilibrium: unbalanced-force ratio below this"}
+          stable_checks: {type: integer, minimum: 1, default: 3}
+          inertial_number: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "servo wall speed cap as an inertial number at the target stress"}
+          servo_kp: {type: number, exclusiveMinimum: 0, default: 1.0}
+          sigma_star_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Hertz: |sigma*/target - 1| of eq 15"}
+          sigma_star_iterations: {type: integer, minimum: 1, default: 6}
+          max_steps: {type: integer, minimum: 1000, default: 3000000}
+      wet:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          min_steps: {type: integer, minimum: 0, default: 20000}
+          max_steps: {type: integer, minimum: 1000, default: 3000000}
+      shear:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          check_every: {type: integer, minimum: 1, default: 200, description: "steps between UFR checks / macro rows"}
+          adaptive: {type: boolean, default: true, description: "adapt the axial rate to the UFR; false: fixed rate = fixed_rate_fraction x inertial cap"}
+          inertial_number_max: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "cap of the axial strain rate, I = rate d̄ sqrt(rho/p)"}
+          initial_rate_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1}
+          fixed_rate_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0}
+          rate_up: {type: number, minimum: 1, default: 1.1, description: "rate factor per check while UFR < rate_up_below x limit"}
+          rate_up_below: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+          rate_down: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "rate factor when UFR exceeds the limit (loading pauses)"}
+          resume_below: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.8, description: "paused loading resumes when UFR < this x limit"}
+          max_paused_checks: {type: integer, minimum: 1, default: 200, description: "UFR that never recovers within this many checks fails the run"}
+          servo_speed_factor: {type: number, exclusiveMinimum: 0, default: 20.0, description: "lateral servo vel_max = this x axial wall speed at the rate cap"}
+          servo_kp: {type: number, exclusiveMinimum: 0, default: 1.0}
+          checkpoint_every: {type: integer, minimum: 1, default: 20000, description: "steps between write_restart checkpoints"}
+          max_volumetric_strain: {type: number, exclusiveMinimum: 0, default: 0.4, description: "|volumetric strain| beyond this = sample exploding"}
   analysis:
     type: object
     additionalProperties: false

@@ -1,0 +1,194 @@
+"""Derived numerics: size classes, contact-parameter matrices, time step, reduced stresses, rates.
+
+Every tunable number lives in ``params['numerics']`` (schema ``numerics`` in
+workflow/schemas/config.schema.yaml); this module only derives quantities from them and from the
+physical parameters, and documents the mappings (docs/protocol.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class NumericsError(ValueError):
+    """A numerics setting is unsafe or inconsistent; the message names the key."""
+
+
+def effective_youngs_modulus(youngs_pa: float, poisson: float) -> float:
+    """Eq 5 for two identical materials: 1/E* = 2 (1 − ν²)/E."""
+    return youngs_pa / (2.0 * (1.0 - poisson ** 2))
+
+
+def shear_modulus(youngs_pa: float, poisson: float) -> float:
+    return youngs_pa / (2.0 * (1.0 + poisson))
+
+
+def rayleigh_time(radius_m: float, density: float, youngs_pa: float, poisson: float) -> float:
+    """Rayleigh-wave time of a sphere, π R sqrt(ρ/G) / (0.1631 ν + 0.8766)."""
+    g = shear_modulus(youngs_pa, poisson)
+    return math.pi * radius_m * math.sqrt(density / g) / (0.1631 * poisson + 0.8766)
+
+
+def sphere_mass(diameter: float | np.ndarray, density: float):
+    return density * math.pi / 6.0 * np.asarray(diameter) ** 3
+
+
+def damped_critical_dt(mass_eff: float, stiffness: float, zeta: float) -> float:
+    """Stability limit of velocity-Verlet for a damped oscillator, 2 (sqrt(1+ζ²) − ζ)/ω."""
+    omega = math.sqrt(stiffness / mass_eff)
+    return 2.0 * (math.sqrt(1.0 + zeta ** 2) - zeta) / omega
+
+
+@dataclass
+class SizeClasses:
+    """Particles binned by diameter into atom types 1..n (walls are type n+1).
+
+    The classes exist so that Hooke damping coefficients can be set per type pair (constant damping
+    ratio for every contact); the Hertz model needs no classes but uses the same layout.
+    """
+
+    edges: np.ndarray  # n+1 diameter edges (m)
+    representative: np.ndarray  # mass-representative diameter of each class (m)
+
+    @property
+    def n(self) -> int:
+        return len(self.representative)
+
+    def types_of(self, diameters: np.ndarray) -> np.ndarray:
+        idx = np.searchsorted(self.edges, diameters, side="right") - 1
+        return np.clip(idx, 0, self.n - 1) + 1
+
+
+def size_classes(params: dict) -> SizeClasses:
+    d_mean = params["material"]["mean_diameter_m"]
+    n = int(params["numerics"]["size_classes"])
+    lo, hi = params["psd_min_ratio"] * d_mean, params["psd_max_ratio"] * d_mean
+    edges = np.linspace(lo, hi, n + 1)
+    # for a uniform-by-weight PSD the mean particle mass in [a, b] is that of d = sqrt(2 a² b² / (a² + b²))
+    a, b = edges[:-1], edges[1:]
+    rep = np.sqrt(2.0 * a ** 2 * b ** 2 / (a ** 2 + b ** 2))
+    return SizeClasses(edges=edges, representative=rep)
+
+
+def _matrix(n_types: int, fn) -> list[str]:
+    return [f"{fn(i, j):.9e}" for i in range(1, n_types + 1) for j in range(1, n_types + 1)]
+
+
+def contact_template_values(params: dict, friction: float, classes: SizeClasses) -> dict:
+    """Values for workflow/templates/_contact.in: property/global matrices for particles + a wall type."""
+    model = params["contact_model"]
+    contact = params["contact"]
+    n_part = classes.n
+    n_types = n_part + 1
+    wall_type = n_types
+    rho = params["material"]["particle_density_kg_m3"]
+    values = {"model": model, "n_types": n_types, "n_particle_types": n_part, "wall_type": wall_type,
+              "cohesion": None}
+    # smooth walls: zero friction with the wall type
+    values["friction"] = _matrix(n_types, lambda i, j: 0.0 if wall_type in (i, j) else friction)
+    if model == "hertz":
+        values["youngs"] = [f"{contact['youngs_modulus_pa']:.9e}"] * n_types
+        values["poisson"] = [f"{contact['poisson_ratio']:.6f}"] * n_types
+        values["restitution"] = _matrix(n_types, lambda i, j: contact["restitution"])
+    else:
+        kn, kt, zeta = contact["kn_n_per_m"], contact["kt_n_per_m"], contact["damping_ratio"]
+        masses = sphere_mass(classes.representative, rho)
+
+        def meff(i, j):
+            if wall_type in (i, j):  # wall of infinite mass
+                return masses[(j if i == wall_type else i) - 1]
+            mi, mj = masses[i - 1], masses[j - 1]
+            return mi * mj / (mi + mj)
+
+        # damping ratio ζ of paper Table 1 -> absolute coefficient γ = 2 ζ sqrt(m_eff k) per class pair
+        values["kn"] = _matrix(n_types, lambda i, j: kn)
+        values["kt"] = _matrix(n_types, lambda i, j: kt)
+        values["gamman"] = _matrix(n_types, lambda i, j: 2.0 * zeta * math.sqrt(meff(i, j) * kn))
+        values["gammat"] = _matrix(n_types, lambda i, j: 2.0 * zeta * math.sqrt(meff(i, j) * kt))
+        values["tangential_damping"] = bool(params["numerics"]["hooke_tangential_damping"])
+    return values
+
+
+def time_step(params: dict) -> float:
+    """Safe time step: fraction of the Rayleigh time (Hertz) or of sqrt(m_min/k) (Hooke).
+
+    For Hooke the chosen step is also checked against the velocity-Verlet limit of the damped
+    oscillators it must integrate, including the tangential one whose effective mass is (2/7) m_eff
+    (sliding with rolling of two spheres) — the reason a naive sqrt(m/k) step blew up with tangential
+    damping on.
+    """
+    num = params["numerics"]
+    d_mean = params["material"]["mean_diameter_m"]
+    rho = params["material"]["particle_density_kg_m3"]
+    d_min = params["psd_min_ratio"] * d_mean
+    contact = params["contact"]
+    if params["contact_model"] == "hertz":
+        return num["dt_fraction_rayleigh"] * rayleigh_time(0.5 * d_min, rho, contact["youngs_modulus_pa"],
+                                                           contact["poisson_ratio"])
+    m_min = float(sphere_mass(d_min, rho))
+    kn, kt, zeta = contact["kn_n_per_m"], contact["kt_n_per_m"], contact["damping_ratio"]
+    dt = num["dt_fraction_hooke"] * math.sqrt(m_min / kn)
+    m_pair = 0.5 * m_min  # two smallest spheres
+    limits = {"normal": damped_critical_dt(m_pair, kn, zeta)}
+    if num["hooke_tangential_damping"]:
+        m_t = 2.0 / 7.0 * m_pair
+        zeta_t = 2.0 * zeta * math.sqrt(m_pair * kt) / (2.0 * math.sqrt(m_t * kt))
+        limits["tangential"] = damped_critical_dt(m_t, kt, zeta_t)
+    else:
+        limits["tangential"] = damped_critical_dt(2.0 / 7.0 * m_pair, kt, 0.0)
+    worst = min(limits.values())
+    if dt > num["hooke_dt_safety"] * worst:
+        raise NumericsError(
+            f"numerics.dt_fraction_hooke={num['dt_fraction_hooke']} gives dt={dt:.3e} s, above "
+            f"numerics.hooke_dt_safety ({num['hooke_dt_safety']}) x the damped stability limit "
+            f"{worst:.3e} s ({min(limits, key=limits.get)} oscillator of the smallest spheres)")
+    return dt
+
+
+def mean_radius(params: dict) -> float:
+    """R̄ of eqs 14/15: half the nominal mean diameter d̄ (the PSDs are given in multiples of d̄)."""
+    return 0.5 * params["material"]["mean_diameter_m"]
+
+
+def hooke_stress(sigma_star: float, params: dict) -> float:
+    """Eq 14 inverted: σ = σ* k_n / R̄."""
+    return sigma_star * params["contact"]["kn_n_per_m"] / mean_radius(params)
+
+
+def hertz_sigma_star(sigma_pa: float, mean_overlap_m: float, params: dict) -> float:
+    """Eq 15: σ* = σ R̄ / ((4/3) E* sqrt(R̄ δ̄n / 2))."""
+    contact = params["contact"]
+    e_star = effective_youngs_modulus(contact["youngs_modulus_pa"], contact["poisson_ratio"])
+    r = mean_radius(params)
+    return sigma_pa * r / (4.0 / 3.0 * e_star * math.sqrt(0.5 * r * mean_overlap_m))
+
+
+def hertz_stress_guess(sigma_star: float, params: dict) -> float:
+    """First guess for eq 15: δ̄n/R̄ ≈ 8 σ* (the Hooke relation δ ≈ F/k with F ≈ 2 σ d̄²)."""
+    r = mean_radius(params)
+    return hertz_sigma_star_inverse(sigma_star, 8.0 * sigma_star * r, params)
+
+
+def hertz_sigma_star_inverse(sigma_star: float, mean_overlap_m: float, params: dict) -> float:
+    contact = params["contact"]
+    e_star = effective_youngs_modulus(contact["youngs_modulus_pa"], contact["poisson_ratio"])
+    r = mean_radius(params)
+    return sigma_star * 4.0 / 3.0 * e_star * math.sqrt(0.5 * r * mean_overlap_m) / r
+
+
+def characteristic_stress(params: dict) -> float:
+    """Stress scale of the contact law: k_n/R̄ (Hooke, eq 14) or E* (Hertz)."""
+    contact = params["contact"]
+    if params["contact_model"] == "hooke":
+        return contact["kn_n_per_m"] / mean_radius(params)
+    return effective_youngs_modulus(contact["youngs_modulus_pa"], contact["poisson_ratio"])
+
+
+def inertial_rate(inertial_number: float, pressure_pa: float, params: dict) -> float:
+    """Strain rate of inertial number I = ε̇ d̄ sqrt(ρ/p)."""
+    d = params["material"]["mean_diameter_m"]
+    rho = params["material"]["particle_density_kg_m3"]
+    return inertial_number / (d * math.sqrt(rho / pressure_pa))

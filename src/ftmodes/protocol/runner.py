@@ -1,0 +1,146 @@
+"""Render LIGGGHTS inputs from workflow/templates and run them with blow-up detection.
+
+The in-script loops (templates) write a ``failure.txt`` with a diagnostic and ``quit`` when they detect a
+blow-up (NaN, a wall leaving the domain, an exploding sample, a UFR that never recovers); LIGGGHTS
+itself stops on lost atoms (``thermo_modify lost error``). Any of these raises :class:`BlowUpError`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import jinja2
+import numpy as np
+import pandas as pd
+
+from ftmodes import solver
+
+TEMPLATE_DIR = Path(__file__).resolve().parents[3] / "workflow" / "templates"
+
+
+class BlowUpError(RuntimeError):
+    """The simulation became unphysical; the message says how."""
+
+
+def binary_from_inputs(inputs: dict) -> Path:
+    """The LIGGGHTS binary: $FTMODES_LIGGGHTS, else the path in the rule's `solver` input file."""
+    if os.environ.get("FTMODES_LIGGGHTS"):
+        return solver.liggghts_binary()
+    path_file = inputs.get("solver") if inputs else None
+    if isinstance(path_file, (list, tuple)):
+        path_file = path_file[0] if path_file else None
+    if path_file and Path(path_file).is_file():
+        text = Path(path_file).read_text().strip()
+        if text:
+            return Path(text.splitlines()[-1].strip())
+    return solver.liggghts_binary()
+
+
+def render(template: str, values: dict) -> str:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+                             keep_trailing_newline=True)
+    return env.get_template(template).render(**values)
+
+
+def run_input(template: str, values: dict, workdir: Path, name: str, binary: Path,
+              timeout_s: float) -> float:
+    """Render ``template`` into ``workdir/name.in`` and run it; return the wall time (s)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    failure = workdir / "failure.txt"
+    failure.unlink(missing_ok=True)
+    input_path = workdir / f"{name}.in"
+    input_path.write_text(render(template, {**values, "workdir": str(workdir.resolve())}))
+    start = time.monotonic()
+    try:
+        _run(input_path, workdir, workdir / f"{name}.log", workdir / f"{name}.screen", timeout_s, binary)
+    except solver.SolverError as err:
+        text = str(err)
+        if "Lost atoms" in text or "lost atoms" in text.lower():
+            raise BlowUpError(f"LIGGGHTS lost atoms (particles left the walls): {text}") from err
+        if failure.is_file():
+            raise BlowUpError(failure.read_text().strip() + "\n" + text) from err
+        raise
+    if failure.is_file():
+        raise BlowUpError(f"{name}: {failure.read_text().strip()} (log {workdir / (name + '.log')})")
+    return time.monotonic() - start
+
+
+def _run(input_path: Path, workdir: Path, log_path: Path, screen_path: Path, timeout_s: float,
+         binary: Path) -> None:
+    """Like ftmodes.solver.run_liggghts but with the screen going to a file: LIGGGHTS 3.8.0 writes
+    mesh-reading messages with an unguarded fprintf(screen), so `-screen none` segfaults on STL walls."""
+    cmd = ["timeout", "-s", "KILL", str(int(timeout_s)), str(binary), "-in", str(input_path.resolve()),
+           "-log", str(log_path.resolve()), "-echo", "none", "-screen", str(screen_path.resolve())]
+    proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True)
+    if proc.returncode in (137, -9):
+        raise solver.SolverError(f"LIGGGHTS killed after {timeout_s:.0f} s (input {input_path}); "
+                                 f"log {log_path}:\n{solver.log_tail(log_path)}")
+    if proc.returncode != 0:
+        raise solver.SolverError(f"LIGGGHTS failed with exit code {proc.returncode} (input {input_path}); "
+                                 f"log {log_path}:\n{solver.log_tail(log_path)}\n"
+                                 f"{solver.log_tail(screen_path, 10)}\n{proc.stderr[-2000:]}")
+
+
+def read_keyvalues(path: Path) -> dict[str, float]:
+    """`key=value` tokens written by LIGGGHTS `print`."""
+    out: dict[str, float] = {}
+    for token in Path(path).read_text().split():
+        if "=" in token:
+            key, value = token.split("=", 1)
+            try:
+                out[key] = float(value)
+            except ValueError:
+                out[key] = value
+    return out
+
+
+def read_dump_atoms(path: Path) -> pd.DataFrame:
+    """A LIGGGHTS `dump custom` / `write_dump custom` file (one snapshot)."""
+    lines = Path(path).read_text().splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("ITEM: ATOMS"):
+            cols = line.split()[2:]
+            data = np.loadtxt(lines[i + 1:], ndmin=2) if i + 1 < len(lines) else np.empty((0, len(cols)))
+            return pd.DataFrame(data, columns=cols)
+    raise ValueError(f"{path}: no ITEM: ATOMS section")
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_copy(src: Path, dst: Path) -> None:
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp")
+    os.close(fd)
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+def atomic_write_json(path: Path, data: dict) -> None:
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n")
+
+
+def _json_default(obj):
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj)}")
