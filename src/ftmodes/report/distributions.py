@@ -1,0 +1,105 @@
+"""Closed forms of the paper's force distributions and small statistics on binned PDFs and P(θ).
+
+Eq 17 is printed as P(f) = K^K f^(K−1) exp(−K f). That is the gamma density of shape K and rate K
+(mean 1, as a normalised force must have) *without* its 1/Γ(K): ∫₀^∞ P df = Γ(K), which is 1 only
+for K = 1 and K = 2 (eq 16, the q-model of Liu et al., carries the 1/(C−1)!). The figures draw both
+curves; the mean ∫ f P df / ∫ P df is 1 for either.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.special import gammaln
+
+
+def eq17_printed(f, k: float):
+    """Eq 17 exactly as printed: K^K f^(K−1) exp(−K f)."""
+    f = np.asarray(f, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.exp(k * math.log(k) + (k - 1.0) * np.log(f) - k * f)
+
+
+def eq17_normalised(f, k: float):
+    """Eq 17 normalised to a probability density: K^K f^(K−1) exp(−K f) / Γ(K) (gamma, shape K, mean 1)."""
+    f = np.asarray(f, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.exp(k * math.log(k) - gammaln(k) + (k - 1.0) * np.log(f) - k * f)
+
+
+def eq18_k(d_min: float, d_max: float, d_mean: float) -> float:
+    """Eq 18: K = 3/2 (2/3)^((d_max − d_min)/d̄)."""
+    return 1.5 * (2.0 / 3.0) ** ((d_max - d_min) / d_mean)
+
+
+def bin_widths(bin_lower, bin_upper) -> np.ndarray:
+    return np.asarray(bin_upper, dtype=float) - np.asarray(bin_lower, dtype=float)
+
+
+def binned_cdf(pdf, bin_lower, bin_upper) -> np.ndarray:
+    """CDF at the bin upper edges from a binned density (not renormalised: mass above the range stays out)."""
+    return np.cumsum(np.nan_to_num(np.asarray(pdf, dtype=float)) * bin_widths(bin_lower, bin_upper), axis=-1)
+
+
+def ks_distance_binned(pdf_a, pdf_b, bin_lower, bin_upper) -> float:
+    """Kolmogorov–Smirnov distance max |CDF_a − CDF_b| between two binned densities on the same bins."""
+    cdf_a = binned_cdf(pdf_a, bin_lower, bin_upper)
+    cdf_b = binned_cdf(pdf_b, bin_lower, bin_upper)
+    return float(np.max(np.abs(cdf_a - cdf_b)))
+
+
+def fraction_below(pdf, bin_lower, bin_upper, threshold: float) -> float:
+    """Probability of a normalised value below ``threshold`` (bins wholly below it; use a bin edge)."""
+    upper = np.asarray(bin_upper, dtype=float)
+    mask = upper <= threshold + 1e-9 * max(1.0, abs(threshold))
+    mass = np.nan_to_num(np.asarray(pdf, dtype=float)) * bin_widths(bin_lower, bin_upper)
+    return float(np.sum(mass[..., mask], axis=-1))
+
+
+def fraction_above(pdf, bin_lower, bin_upper, threshold: float) -> float:
+    """Probability of a normalised value above ``threshold`` within the binned range."""
+    lower = np.asarray(bin_lower, dtype=float)
+    mask = lower >= threshold - 1e-9 * max(1.0, abs(threshold))
+    mass = np.nan_to_num(np.asarray(pdf, dtype=float)) * bin_widths(bin_lower, bin_upper)
+    return float(np.sum(mass[..., mask], axis=-1))
+
+
+# ------------------------------------------------------------------------------------------- P(θ)
+
+#: half-width of the axial and horizontal sectors compared by :func:`axial_to_horizontal_ratio` (30°)
+SECTOR_HALF_WIDTH_RAD = math.pi / 6
+
+
+def isotropic_level(p_theta, theta_center) -> float:
+    """The constant P an isotropic set of directions has under the same normalisation as ``p_theta``.
+
+    For a density on the unit sphere this is 1/(4π); eq 20 as printed (π sinθ instead of 2π sinθ)
+    gives 1/(2π). Computed as Σ P sinθ Δθ / Σ sinθ Δθ so that either normalisation is recognised.
+    """
+    p = np.asarray(p_theta, dtype=float)
+    weights = np.sin(np.asarray(theta_center, dtype=float))
+    ok = np.isfinite(p)
+    if not ok.any():
+        return math.nan
+    return float(np.sum(p[ok] * weights[ok]) / np.sum(weights[ok]))
+
+
+def axial_to_horizontal_ratio(p_theta, theta_center, half_width: float = SECTOR_HALF_WIDTH_RAD) -> float:
+    """Solid-angle-weighted mean P within ``half_width`` of the z axis (θ≈0, π) over that near θ=π/2.
+
+    > 1: directions concentrated along the loading axis; < 1: in the horizontal plane. The sin θ weight
+    is the solid angle of each band, so the ratio is that of direction counts per solid angle.
+    """
+    p = np.asarray(p_theta, dtype=float)
+    theta = np.asarray(theta_center, dtype=float)
+    weights = np.sin(theta)
+    axial = (np.minimum(theta, math.pi - theta) <= half_width) & np.isfinite(p)
+    horizontal = (np.abs(theta - math.pi / 2) <= half_width) & np.isfinite(p)
+    if not axial.any() or not horizontal.any():
+        return math.nan
+    mean_axial = np.sum(p[axial] * weights[axial]) / np.sum(weights[axial])
+    mean_horizontal = np.sum(p[horizontal] * weights[horizontal]) / np.sum(weights[horizontal])
+    if mean_horizontal <= 0:
+        return math.inf if mean_axial > 0 else math.nan
+    return float(mean_axial / mean_horizontal)

@@ -1,0 +1,685 @@
+"""The replication table: every quantitative and qualitative claim of Wang (2017) against this run matrix.
+
+Each row: claim, paper value, ours, tolerance, result (``pass`` / ``fail`` / ``n/a: ...``), basis (which
+runs, which strain, caveats). Tolerances are fixed here, before any result exists, from what the paper's
+wording and figures support — never adjusted to make a row pass:
+
+- ``PREP_VOID_RATIO_ABS`` ±0.03: the paper quotes void ratios to two decimals ("about 0.63");
+  0.03 is the spacing the paper itself calls "similar" (Hooke/Hertz loose samples, both "around 0.73").
+- ``CRITICAL_Q_P_ABS`` 0.05 in q/p: curves the paper calls converged (Fig 4, Fig 9) lie within about
+  ±0.05 of each other; the wet increase it reports (0.5) is ten times that.
+- ``CRITICAL_E_ABS`` 0.02 in e: a unique critical void ratio (Fig 4c, 9c) to the plot's resolution;
+  the dense/loose preparation gap is 0.09–0.10, five times larger.
+- ``SR_ABS`` ±0.03 around Sr = 0.10 ("around 10 %" at 20 kPa; note the paper also quotes Sr = 1.7 %
+  for the wet specimen of Fig 13).
+- ``WETTING_DE_ABS`` 0.01: "the void ratio is not obviously altered" by switching the bridges on.
+- ``WET_Q_P_INCREASE`` 0.5 ± 0.15 ("increased the critical state stress ratio by 0.5").
+- ``K_REL`` 25 % between the fitted K and eq 18 ("good agreement" in Fig 8).
+- ``KS_COLLAPSE`` 0.10: largest Kolmogorov–Smirnov distance between critical-state PDFs that the paper
+  calls "the same curve"; the initial-state Hooke/Hertz difference it calls "different" is checked
+  to exceed it.
+- ``ISOTROPY_RATIO`` 0.8–1.25: axial/horizontal P(θ) ratio at ε_a = 0 that counts as "almost isotropic".
+- Qualitative claims (more, higher, larger) are sign tests: the difference must have the paper's sign.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import distributions as dist
+from .data import Condition, ReportData, RunData, summary_value
+from .figures import pick_direction_strains
+from .style import MODEL_NAMES, suction_of
+
+log = logging.getLogger("ftmodes.report")
+
+# ------------------------------------------------------------------------------------ tolerances
+PREP_VOID_RATIO_ABS = 0.03
+CRITICAL_Q_P_ABS = 0.05
+CRITICAL_E_ABS = 0.02
+SR_PAPER = 0.10
+SR_ABS = 0.03
+SR_PAPER_SUCTION_KPA = 20.0
+WETTING_DE_ABS = 0.01
+WET_Q_P_INCREASE = 0.5
+WET_Q_P_INCREASE_ABS = 0.15
+K_REL = 0.25
+KS_COLLAPSE = 0.10
+WEAK_FORCE = 0.5  # "weak" = below half the mean (paper 4.2)
+ISOTROPY_RATIO = (0.8, 1.25)
+
+#: paper section 2.5: void ratio after radius expansion (both contact models)
+PAPER_PREP_VOID_RATIO = {("narrow", "dense"): 0.63, ("narrow", "loose"): 0.73,
+                         ("wide", "dense"): 0.54, ("wide", "loose"): 0.63}
+
+NOT_IN_MATRIX = "n/a: not in this matrix"
+COLUMNS = ["section", "claim", "paper", "ours", "tolerance", "result", "basis"]
+
+
+@dataclass
+class Row:
+    section: str
+    claim: str
+    paper: str
+    ours: str = ""
+    tolerance: str = ""
+    result: str = NOT_IN_MATRIX
+    basis: str = ""
+
+    def as_dict(self) -> dict[str, str]:
+        return {c: getattr(self, c) for c in COLUMNS}
+
+
+def _fmt(value: float, digits: int = 3) -> str:
+    if value is None or not math.isfinite(value):
+        return "–"
+    return f"{value:.{digits}g}" if abs(value) >= 1e-3 or value == 0 else f"{value:.2e}"
+
+
+def _pct(value: float) -> str:
+    return "–" if not math.isfinite(value) else f"{100 * value:.1f} %"
+
+
+def _missing(row: Row, what: str) -> Row:
+    row.result = f"n/a: {what} missing"
+    return row
+
+
+def check_within(row: Row, ours: float, paper: float, tol: float) -> Row:
+    """pass when |ours − paper| ≤ tol."""
+    row.ours, row.tolerance = _fmt(ours), f"±{tol:g}"
+    if not math.isfinite(ours):
+        return _missing(row, "value")
+    row.result = "pass" if abs(ours - paper) <= tol else "fail"
+    return row
+
+
+def check_agree(row: Row, a: float, b: float, tol: float, names: tuple[str, str]) -> Row:
+    """pass when |a − b| ≤ tol (two conditions agree)."""
+    row.ours = f"{names[0]} {_fmt(a)}, {names[1]} {_fmt(b)} (Δ = {_fmt(a - b, 2)})"
+    row.tolerance = f"|Δ| ≤ {tol:g}"
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return _missing(row, "value")
+    row.result = "pass" if abs(a - b) <= tol else "fail"
+    return row
+
+
+def check_greater(row: Row, a: float, b: float, names: tuple[str, str], fmt: Callable = _fmt) -> Row:
+    """pass when a > b (the paper's sign)."""
+    delta = a - b
+    row.ours = f"{names[0]} {fmt(a)}, {names[1]} {fmt(b)} (Δ = {fmt(delta) if fmt is _pct else _fmt(delta, 2)})"
+    row.tolerance = "Δ > 0"
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return _missing(row, "value")
+    row.result = "pass" if delta > 0 else "fail"
+    return row
+
+
+# ------------------------------------------------------------------------------------ selections
+
+
+def _runs(data: ReportData, **filters) -> list[RunData]:
+    return data.select(**filters)
+
+
+def _value(data: ReportData, runs: Sequence[RunData], column: str) -> float:
+    return summary_value(data, runs, column) if runs else math.nan
+
+
+def _stationarity_note(data: ReportData, runs: Iterable[RunData]) -> str:
+    """Names the runs whose critical state was flagged as not stationary (their values are provisional)."""
+    flagged = []
+    for run in runs:
+        flag = summary_value(data, [run], "critical_stationary")
+        if math.isfinite(flag) and flag < 0.5:
+            flagged.append(run.run_id)
+    return f"; NOT stationary at the end: {', '.join(flagged)}" if flagged else ""
+
+
+def _seeds(runs: Sequence[RunData]) -> str:
+    seeds = sorted({r.desc.get("seed") for r in runs}, key=str)
+    return f"{len(seeds)} seed{'s' if len(seeds) != 1 else ''}"
+
+
+def _condition_pdf(cond: Condition | None, state: str, quantity: str):
+    return None if cond is None else cond.mean_pdf(state, quantity)
+
+
+def _weak_fraction(cond: Condition | None, state: str, quantity: str, threshold: float = WEAK_FORCE) -> float:
+    pdf = _condition_pdf(cond, state, quantity)
+    if pdf is None:
+        return math.nan
+    lower, upper, _, mean, _, _ = pdf
+    return dist.fraction_below(mean, lower, upper, threshold)
+
+
+def _ks(data: ReportData, run_a: RunData, run_b: RunData, state: str, quantity: str) -> float:
+    """KS distance of two runs: aggregate/pdfs.nc's ``ks_distance`` (critical state) if present, else binned."""
+    if state == "critical" and data.pdfs is not None and "ks_distance" in data.pdfs:
+        ks = data.pdfs["ks_distance"]
+        try:
+            value = float(ks.sel(quantity=quantity, run_a=run_a.run_id, run_b=run_b.run_id).values)
+            if math.isfinite(value):
+                return value
+        except (KeyError, ValueError):
+            pass
+    if run_a.analysis is None or run_b.analysis is None:
+        return math.nan
+    a, b = run_a.analysis, run_b.analysis
+    return dist.ks_distance_binned(a["pdf"].sel(state=state, quantity=quantity).values,
+                                   b["pdf"].sel(state=state, quantity=quantity).values,
+                                   a["bin_lower"].values, a["bin_upper"].values)
+
+
+def _max_ks(data: ReportData, runs: Sequence[RunData], state: str, quantity: str,
+            differ: Sequence[str] = ("contact_model", "density")) -> tuple[float, str]:
+    """Largest KS distance over pairs of runs that differ in one of ``differ``."""
+    best, pair = math.nan, ""
+    for a, b in itertools.combinations(runs, 2):
+        if not any(a.desc.get(k) != b.desc.get(k) for k in differ):
+            continue
+        value = _ks(data, a, b, state, quantity)
+        if math.isfinite(value) and not (value <= best):
+            best, pair = value, f"{a.run_id} vs {b.run_id}"
+    return best, pair
+
+
+def _window_mean(cond: Condition | None, variable: str, window: float) -> float:
+    """Seed-mean of a macro variable over the last ``window`` of axial strain."""
+    if cond is None:
+        return math.nan
+    curve = cond.mean_curve(variable)
+    if curve is None:
+        return math.nan
+    strain, mean, _, _ = curve
+    mask = strain >= strain[-1] - window
+    return float(np.mean(mean[mask]))
+
+
+def _direction_ratio(cond: Condition | None, strain: float, sign: str) -> tuple[float, float, float]:
+    """(axial/horizontal ratio, stored strain used, particle count) of ``sign`` directions nearest ``strain``."""
+    if cond is None or cond.directions() is None:
+        return math.nan, math.nan, math.nan
+    direction_strain, theta, p, n, signs = cond.directions()
+    if sign not in signs:
+        return math.nan, math.nan, math.nan
+    i = int(np.argmin(np.abs(direction_strain - strain)))
+    j = signs.index(sign)
+    count = float(n[i, j])
+    if math.isfinite(count) and count <= 0:
+        return math.nan, float(direction_strain[i]), count
+    return dist.axial_to_horizontal_ratio(p[i, j], theta), float(direction_strain[i]), count
+
+
+# ---------------------------------------------------------------------------------- claim groups
+
+
+def preparation_rows(data: ReportData) -> list[Row]:
+    rows = []
+    for (psd, density), paper in PAPER_PREP_VOID_RATIO.items():
+        for model in ["hooke", "hertz"]:
+            row = Row("2.5 preparation", f"void ratio after radius expansion, {psd} {density}, "
+                      f"{MODEL_NAMES[model]}", f"{paper:.2f}")
+            runs = _runs(data, psd=psd, density=density, contact_model=model)
+            if not runs:
+                rows.append(row)
+                continue
+            values = []
+            for sample_id in sorted({r.desc.get("sample_id") for r in runs}, key=str):
+                prepared = data.stage_json("prepared", sample_id)
+                if prepared is not None and prepared.get("void_ratio") is not None:
+                    values.append(float(prepared["void_ratio"]))
+            row.basis = f"samples/<sample_id>/prepared.json, {len(values)} sample(s)"
+            if not values:
+                rows.append(_missing(row, "prepared.json"))
+                continue
+            rows.append(check_within(row, float(np.mean(values)), paper, PREP_VOID_RATIO_ABS))
+    return rows
+
+
+def dry_critical_rows(data: ReportData) -> list[Row]:
+    rows = []
+    psds = list(dict.fromkeys(["narrow", "wide"] + [r.desc["psd"] for r in _runs(data, study="dry")]))
+    section = "3.1 dry critical state"
+    for psd in psds:
+        for model in ["hooke", "hertz"]:
+            dense = _runs(data, study="dry", psd=psd, contact_model=model, density="dense")
+            loose = _runs(data, study="dry", psd=psd, contact_model=model, density="loose")
+            name = f"{psd}, {MODEL_NAMES[model]}"
+            basis = f"summary.csv, {_seeds(dense + loose)}" + _stationarity_note(data, dense + loose)
+            for column, label, tol in (("q_p_critical", "q/p", CRITICAL_Q_P_ABS),
+                                       ("e_critical", "e", CRITICAL_E_ABS)):
+                row = Row(section, f"unique critical {label}: dense = loose ({name})", "Δ ≈ 0", basis=basis)
+                if dense and loose:
+                    check_agree(row, _value(data, dense, column), _value(data, loose, column), tol,
+                                ("dense", "loose"))
+                rows.append(row)
+            row = Row(section, f"dense peak q/p above loose ({name})", "dense > loose", basis=basis)
+            if dense and loose:
+                check_greater(row, _value(data, dense, "q_p_peak"), _value(data, loose, "q_p_peak"),
+                              ("dense", "loose"))
+            rows.append(row)
+        for density in ["dense", "loose"]:
+            hooke = _runs(data, study="dry", psd=psd, contact_model="hooke", density=density)
+            hertz = _runs(data, study="dry", psd=psd, contact_model="hertz", density=density)
+            basis = f"summary.csv, {_seeds(hooke + hertz)}" + _stationarity_note(data, hooke + hertz)
+            row = Row(section, f"critical q/p independent of contact model ({psd}, {density})", "Δ ≈ 0",
+                      basis=basis)
+            if hooke and hertz:
+                check_agree(row, _value(data, hooke, "q_p_critical"), _value(data, hertz, "q_p_critical"),
+                            CRITICAL_Q_P_ABS, ("Hooke", "Hertz"))
+            rows.append(row)
+            if psd == "wide":
+                row = Row(section, f"wide PSD: Hooke critical e above Hertz ({density})", "Hooke > Hertz",
+                          basis=basis)
+                if hooke and hertz:
+                    check_greater(row, _value(data, hooke, "e_critical"), _value(data, hertz, "e_critical"),
+                                  ("Hooke", "Hertz"))
+            else:
+                row = Row(section, f"critical e independent of contact model ({psd}, {density})", "Δ ≈ 0",
+                          basis=basis)
+                if hooke and hertz:
+                    check_agree(row, _value(data, hooke, "e_critical"), _value(data, hertz, "e_critical"),
+                                CRITICAL_E_ABS, ("Hooke", "Hertz"))
+            rows.append(row)
+    return rows
+
+
+def dry_pdf_rows(data: ReportData) -> list[Row]:
+    rows = []
+    section = "3.2–3.3 dry PDFs"
+    psds = list(dict.fromkeys(["narrow", "wide"] + [r.desc["psd"] for r in _runs(data, study="dry")]))
+    for psd in psds:
+        runs = _runs(data, study="dry", psd=psd)
+        for quantity in ("normal_force", "tangential_force"):
+            row = Row(section, f"unique critical-state {quantity.replace('_', ' ')} PDF across contact "
+                      f"models and densities ({psd})", "same curve")
+            if len({(r.desc["contact_model"], r.desc["density"]) for r in runs}) >= 2:
+                ks, pair = _max_ks(data, runs, "critical", quantity)
+                row.ours, row.tolerance = f"max KS = {_fmt(ks)}", f"KS ≤ {KS_COLLAPSE:g}"
+                row.basis = f"largest pair: {pair}" if pair else ""
+                row.result = ("pass" if ks <= KS_COLLAPSE else "fail") if math.isfinite(ks) else \
+                    "n/a: PDFs missing"
+            rows.append(row)
+        # the collapse is not trivial: initially Hooke and Hertz normal forces differ (Fig 6)
+        hooke = data.condition(study="dry", psd=psd, contact_model="hooke", density="dense")
+        hertz = data.condition(study="dry", psd=psd, contact_model="hertz", density="dense")
+        row = Row(section, f"initial normal-force PDFs differ between Hooke and Hertz more than any "
+                  f"critical-state pair ({psd}, dense)", "initial differ, critical same")
+        if hooke and hertz:
+            ks_initial = _ks(data, hooke.runs[0], hertz.runs[0], "initial", "normal_force")
+            ks_critical, _ = _max_ks(data, runs, "critical", "normal_force")
+            check_greater(row, ks_initial, ks_critical, ("KS initial", "max KS critical"))
+            row.basis = "seed of the first run of each condition"
+        rows.append(row)
+        row = Row(section, f"Hertz gives fewer small critical-state overlaps than Hooke, "
+                  rf"P(δ/δ̄ < {WEAK_FORCE:g}) ({psd})", "Hertz < Hooke")
+        hooke_runs = [c for c in data.conditions(study="dry", psd=psd, contact_model="hooke")]
+        hertz_runs = [c for c in data.conditions(study="dry", psd=psd, contact_model="hertz")]
+        if hooke_runs and hertz_runs:
+            p_hooke = float(np.mean([_weak_fraction(c, "critical", "overlap") for c in hooke_runs]))
+            p_hertz = float(np.mean([_weak_fraction(c, "critical", "overlap") for c in hertz_runs]))
+            check_greater(row, p_hooke, p_hertz, ("Hooke", "Hertz"), fmt=_pct)
+            row.basis = "mean over densities"
+        rows.append(row)
+        row = Row(section, f"Hertz has more weak normal forces than Hooke at the initial state, "
+                  f"P(F/F̄ < {WEAK_FORCE:g}) ({psd}, dense)", "Hertz > Hooke (flatter)")
+        if hooke and hertz:
+            check_greater(row, _weak_fraction(hertz, "initial", "normal_force"),
+                          _weak_fraction(hooke, "initial", "normal_force"), ("Hertz", "Hooke"), fmt=_pct)
+        rows.append(row)
+    narrow = data.conditions(study="dry", psd="narrow")
+    wide = data.conditions(study="dry", psd="wide")
+    row = Row(section, f"wide PSD has more weak critical-state normal forces than narrow, "
+              f"P(F/F̄ < {WEAK_FORCE:g})", "wide > narrow")
+    if narrow and wide:
+        check_greater(row, float(np.mean([_weak_fraction(c, "critical", "normal_force") for c in wide])),
+                      float(np.mean([_weak_fraction(c, "critical", "normal_force") for c in narrow])),
+                      ("wide", "narrow"), fmt=_pct)
+        row.basis = "mean over contact models and densities"
+    rows.append(row)
+    return rows
+
+
+def k_rows(data: ReportData) -> list[Row]:
+    """Eq 18 against the fitted K of eq 17 (normalised = gamma, and as printed) per PSD and force."""
+    rows = []
+    section = "3.3 eq 17/18"
+    psds = list(dict.fromkeys(["narrow", "wide"] + [r.desc["psd"] for r in _runs(data, study="dry")]))
+    for psd in psds:
+        conds = data.conditions(study="dry", psd=psd)
+        k18 = [c.mean_scalar("K_eq18") for c in conds]
+        k18 = float(np.nanmean(k18)) if np.isfinite(k18).any() else math.nan
+        if not math.isfinite(k18) and psd in data.config.get("psds", {}):
+            spec = data.config["psds"][psd]
+            k18 = dist.eq18_k(spec["min_ratio"], spec["max_ratio"], 1.0)
+        for quantity in ("normal_force", "tangential_force"):
+            for name, label in (("K_gamma", "normalised eq 17 (gamma)"), ("K_eq17", "eq 17 as printed")):
+                row = Row(section, f"K of eq 18 matches the fitted K, {label}, critical "
+                          f"{quantity.replace('_', ' ')} ({psd})", f"K(eq 18) = {_fmt(k18)}" if
+                          math.isfinite(k18) else "eq 18")
+                if conds:
+                    fits = [c.mean_state_quantity(name, "critical", quantity) for c in conds]
+                    fit = float(np.nanmean(fits)) if np.isfinite(fits).any() else math.nan
+                    row.ours = f"fitted K = {_fmt(fit)} (eq 18: {_fmt(k18)})"
+                    row.tolerance = f"|ΔK|/K ≤ {K_REL:.0%}"
+                    row.basis = f"mean over {len(conds)} dry conditions"
+                    if math.isfinite(fit) and math.isfinite(k18):
+                        row.result = "pass" if abs(fit - k18) / k18 <= K_REL else "fail"
+                    else:
+                        row.result = "n/a: K missing"
+                rows.append(row)
+    return rows
+
+
+def wet_rows(data: ReportData) -> list[Row]:
+    rows = []
+    section = "4 wet"
+    window = float(data.config.get("analysis", {}).get("critical_window_strain", 0.05))
+    suctions = sorted(set(data.suctions()) | {SR_PAPER_SUCTION_KPA})
+    psds = list(dict.fromkeys(["narrow"] + [r.desc["psd"] for r in _runs(data, study="wet")]))
+    for psd in psds:
+        for density in ["dense", "loose"]:
+            dry = _runs(data, study="wet", psd=psd, density=density, moisture="dry")
+            dry_cond = data.condition(study="wet", psd=psd, density=density, moisture="dry")
+            for suction in suctions:
+                wet = [r for r in _runs(data, study="wet", psd=psd, density=density, moisture="wet")
+                       if suction_of(r.desc) == suction]
+                wet_cond = data.condition(study="wet", psd=psd, density=density, moisture="wet",
+                                          suction_kpa=suction)
+                tag = f"{psd}, {density}, s = {suction:g} kPa"
+                at_paper = suction == SR_PAPER_SUCTION_KPA
+                note = _stationarity_note(data, dry + wet)
+
+                # degree of saturation after wetting
+                row = Row(section, f"degree of saturation Sr after wetting ({tag})",
+                          "≈ 10 %" if at_paper else "–")
+                if wet:
+                    sr = _stage_mean(data, wet, "wetted", "degree_of_saturation")
+                    row.basis = "states/<state_id>/wetted.json"
+                    if not math.isfinite(sr):
+                        sr = _value(data, wet, "degree_of_saturation")
+                        row.basis = "summary.csv (initial state of the shear)"
+                    if at_paper:
+                        check_within(row, sr, SR_PAPER, SR_ABS)
+                        row.ours = _pct(sr)
+                        row.tolerance = f"±{100 * SR_ABS:g} %"
+                        row.basis += "; the paper also quotes Sr = 1.7 % for the wet sample of Fig 13"
+                    else:
+                        row.ours, row.result = _pct(sr), "n/a: the paper reports 20 kPa only"
+                rows.append(row)
+
+                # wetting leaves e unchanged
+                row = Row(section, f"switching the bridges on leaves e unchanged ({tag})", "Δe ≈ 0")
+                if wet:
+                    de = _wetting_void_ratio_change(data, wet)
+                    row.ours, row.tolerance = f"Δe = {_fmt(de, 2)}", f"|Δe| ≤ {WETTING_DE_ABS:g}"
+                    row.basis = "wetted.json vs compressed.json"
+                    row.result = ("pass" if abs(de) <= WETTING_DE_ABS else "fail") if math.isfinite(de) \
+                        else "n/a: wetted.json missing"
+                rows.append(row)
+
+                # critical q/p rises by 0.5
+                if wet and dry:
+                    dq = _value(data, wet, "q_p_critical") - _value(data, dry, "q_p_critical")
+                else:
+                    dq = math.nan
+                if at_paper:
+                    row = Row(section, f"critical q/p rises by about 0.5 when wet ({tag})", "+0.5",
+                              basis="summary.csv" + note)
+                    if wet and dry:
+                        check_within(row, dq, WET_Q_P_INCREASE, WET_Q_P_INCREASE_ABS)
+                        row.ours = f"Δ(q/p) = {_fmt(dq)}"
+                        row.tolerance = f"0.5 ± {WET_Q_P_INCREASE_ABS:g}"
+                    rows.append(row)
+                row = Row(section, f"critical q/p higher when wet ({tag})", "wet > dry", basis="summary.csv" + note)
+                if wet and dry:
+                    check_greater(row, _value(data, wet, "q_p_critical"), _value(data, dry, "q_p_critical"),
+                                  ("wet", "dry"))
+                rows.append(row)
+
+                row = Row(section, f"critical e higher when wet ({tag})", "wet > dry", basis="summary.csv" + note)
+                if wet and dry:
+                    check_greater(row, _value(data, wet, "e_critical"), _value(data, dry, "e_critical"),
+                                  ("wet", "dry"))
+                rows.append(row)
+
+                row = Row(section, f"wet dilates more: ε_v over the last {100 * window:g} % of ε_a lower "
+                          f"(compression +) ({tag})", "wet < dry")
+                if wet and dry:
+                    ev_wet = _window_mean(wet_cond, "volumetric_strain", window)
+                    ev_dry = _window_mean(dry_cond, "volumetric_strain", window)
+                    check_greater(row, -ev_wet, -ev_dry, ("−ε_v wet", "−ε_v dry"))
+                    row.basis = "macro.nc"
+                rows.append(row)
+
+                for state in ("initial", "critical"):
+                    for quantity in ("normal_force", "tangential_force"):
+                        if quantity == "tangential_force" and state == "initial":
+                            continue
+                        row = Row(section, f"more weak {quantity.replace('_', ' ')}s (F/F̄ < {WEAK_FORCE:g}) "
+                                  f"wet than dry, {state} state ({tag})", "wet > dry")
+                        if wet_cond and dry_cond:
+                            check_greater(row, _weak_fraction(wet_cond, state, quantity),
+                                          _weak_fraction(dry_cond, state, quantity), ("wet", "dry"), fmt=_pct)
+                            row.basis = "analysis.nc pdf"
+                        rows.append(row)
+
+        # unique critical state of each moisture condition (dense = loose)
+        for suction in [None] + suctions:
+            moisture = "dry" if suction is None else "wet"
+            runs_d = [r for r in _runs(data, study="wet", psd=psd, density="dense", moisture=moisture)
+                      if suction_of(r.desc) == suction]
+            runs_l = [r for r in _runs(data, study="wet", psd=psd, density="loose", moisture=moisture)
+                      if suction_of(r.desc) == suction]
+            tag = f"{psd}, " + ("dry reference" if suction is None else f"s = {suction:g} kPa")
+            note = _stationarity_note(data, runs_d + runs_l)
+            for column, label, tol in (("q_p_critical", "q/p", CRITICAL_Q_P_ABS),
+                                       ("e_critical", "e", CRITICAL_E_ABS)):
+                row = Row(section, f"unique critical {label} at 10 kPa: dense = loose ({tag})", "Δ ≈ 0",
+                          basis="summary.csv" + note)
+                if runs_d and runs_l:
+                    check_agree(row, _value(data, runs_d, column), _value(data, runs_l, column), tol,
+                                ("dense", "loose"))
+                rows.append(row)
+            if suction is not None:
+                for quantity in ("normal_force", "tangential_force"):
+                    row = Row(section, f"unique critical-state {quantity.replace('_', ' ')} PDF when wet: "
+                              f"dense = loose ({tag})", "same curve")
+                    if runs_d and runs_l:
+                        ks, pair = _max_ks(data, runs_d + runs_l, "critical", quantity, differ=("density",))
+                        row.ours, row.tolerance = f"max KS = {_fmt(ks)}", f"KS ≤ {KS_COLLAPSE:g}"
+                        row.basis = pair
+                        row.result = ("pass" if ks <= KS_COLLAPSE else "fail") if math.isfinite(ks) else \
+                            "n/a: PDFs missing"
+                    rows.append(row)
+    return rows
+
+
+def _stage_mean(data: ReportData, runs: Sequence[RunData], kind: str, key: str) -> float:
+    values = []
+    for state_id in sorted({r.desc.get("state_id") for r in runs}, key=str):
+        doc = data.stage_json(kind, state_id)
+        if doc is not None and doc.get(key) is not None:
+            values.append(float(doc[key]))
+    return float(np.mean(values)) if values else math.nan
+
+
+def _wetting_void_ratio_change(data: ReportData, runs: Sequence[RunData]) -> float:
+    """e(wetted) − e(compressed), from the stage JSON (an explicit change key is used when given)."""
+    changes = []
+    for run in runs:
+        wetted = data.stage_json("wetted", run.desc.get("state_id"))
+        if wetted is None:
+            continue
+        for key in ("void_ratio_change", "delta_void_ratio", "void_ratio_change_on_wetting"):
+            if wetted.get(key) is not None:
+                changes.append(float(wetted[key]))
+                break
+        else:
+            compressed = data.stage_json("compressed", run.desc.get("compressed_id"))
+            if compressed is not None and wetted.get("void_ratio") is not None \
+                    and compressed.get("void_ratio") is not None:
+                changes.append(float(wetted["void_ratio"]) - float(compressed["void_ratio"]))
+    return float(np.mean(changes)) if changes else math.nan
+
+
+def direction_rows(data: ReportData) -> list[Row]:
+    rows = []
+    section = "4.3 principal directions"
+    peak = float(data.config.get("analysis", {}).get("peak_strain", 0.02))
+    suctions = sorted(set(data.suctions()) | {SR_PAPER_SUCTION_KPA})
+    psd = "narrow"
+    dry = data.condition(study="wet", psd=psd, density="dense", moisture="dry")
+    wets = {s: data.condition(study="wet", psd=psd, density="dense", moisture="wet", suction_kpa=s)
+            for s in suctions}
+    available = []
+    for cond in [dry, *wets.values()]:
+        if cond is not None and cond.directions() is not None:
+            available = list(cond.directions()[0])
+            break
+    strains = pick_direction_strains(available, peak) if available else [0.0, peak, 0.30]
+    initial, peak_used, final = strains[0], strains[min(1, len(strains) - 1)], strains[-1]
+
+    for label, cond in [("dry", dry)] + [(f"wet, s = {s:g} kPa", c) for s, c in wets.items()]:
+        tag = f"dense {psd}, {label}"
+        ratio, used, _ = _direction_ratio(cond, initial, "compressive")
+        row = Row(section, f"compressive directions almost isotropic at ε_a = 0 ({tag})", "≈ 1/(4π)")
+        if cond is not None and cond.directions() is not None:
+            row.ours = f"axial/horizontal P = {_fmt(ratio)} at ε_a = {100 * used:g} %"
+            row.tolerance = f"{ISOTROPY_RATIO[0]:g}–{ISOTROPY_RATIO[1]:g}"
+            row.result = ("pass" if ISOTROPY_RATIO[0] <= ratio <= ISOTROPY_RATIO[1] else "fail") \
+                if math.isfinite(ratio) else "n/a: P(θ) missing"
+            row.basis = "30° sectors, solid-angle weighted"
+        rows.append(row)
+        for strain in (peak_used, final):
+            row = Row(section, f"compressive directions mainly axial at ε_a = {100 * strain:g} % ({tag})",
+                      "P(θ≈0,π) > P(θ≈π/2)")
+            if cond is not None and cond.directions() is not None:
+                ratio, used, _ = _direction_ratio(cond, strain, "compressive")
+                _ratio_row(row, ratio, above=True)
+            rows.append(row)
+        if cond is None or cond.directions() is None:
+            for claim in (["anisotropy larger at the peak than at the critical state",
+                           "no particle in tension"] if label == "dry" else
+                          ["some particles in tension", "tensile directions mainly horizontal (peak)",
+                           "tensile directions mainly horizontal (end)",
+                           "compressive anisotropy at the peak higher than dry"]):
+                rows.append(Row(section, f"{claim} ({tag})", "yes"))
+            continue
+        direction_strain, theta, p, n, signs = cond.directions()
+        if label == "dry":
+            row = Row(section, f"compressive anisotropy larger at the peak than at ε_a = {100 * final:g} % "
+                      f"({tag})", "peak > critical")
+            check_greater(row, _direction_ratio(cond, peak_used, "compressive")[0],
+                          _direction_ratio(cond, final, "compressive")[0], ("peak", "end"))
+            rows.append(row)
+            row = Row(section, f"no particle in tension ({tag})", "all compressive")
+            tensile = float(np.nansum(n[:, signs.index("tensile")])) if "tensile" in signs else 0.0
+            row.ours, row.tolerance = f"{int(tensile)} tensile particle-states", "0"
+            row.result = "pass" if tensile == 0 else "fail"
+            rows.append(row)
+        else:
+            row = Row(section, f"some particles in tension ({tag})", "some tensile")
+            tensile = n[:, signs.index("tensile")] if "tensile" in signs else np.zeros(1)
+            row.ours = "tensile particles per snapshot: " + ", ".join(str(int(v)) for v in tensile
+                                                                      if math.isfinite(v))
+            row.tolerance = "> 0"
+            row.result = "pass" if np.nanmax(tensile) > 0 else "fail"
+            rows.append(row)
+            for strain in (peak_used, final):
+                row = Row(section, f"tensile directions mainly horizontal at ε_a = {100 * strain:g} % ({tag})",
+                          "P(θ≈π/2) > P(θ≈0,π)")
+                ratio, used, count = _direction_ratio(cond, strain, "tensile")
+                if math.isfinite(count) and count <= 0:
+                    row.ours, row.result = "no tensile particle", "fail"
+                else:
+                    _ratio_row(row, ratio, above=False)
+                rows.append(row)
+            row = Row(section, f"compressive anisotropy at the peak higher than dry ({tag})", "wet > dry")
+            if dry is not None and dry.directions() is not None:
+                check_greater(row, _direction_ratio(cond, peak_used, "compressive")[0],
+                              _direction_ratio(dry, peak_used, "compressive")[0], ("wet", "dry"))
+            rows.append(row)
+    return rows
+
+
+def _ratio_row(row: Row, ratio: float, above: bool) -> Row:
+    row.ours = f"axial/horizontal P = {_fmt(ratio)}"
+    row.tolerance = "ratio > 1" if above else "ratio < 1"
+    row.basis = "30° sectors, solid-angle weighted"
+    if not math.isfinite(ratio):
+        return _missing(row, "P(θ)")
+    row.result = "pass" if (ratio > 1 if above else ratio < 1) else "fail"
+    return row
+
+
+def capillary_rows(data: ReportData) -> list[Row]:
+    """Not a paper claim: how far the paper's toroidal bridge is from the exact meniscus (information)."""
+    rows = []
+    table = data.capillary
+    if table is None or "force_rel_diff" not in table:
+        return rows
+    for suction in [float(s) for s in data.config.get("suctions_kpa", [])]:
+        sub = table[np.isclose(table["suction_pa"], suction * 1e3)]
+        if sub.empty:
+            continue
+        force = np.nanmax(np.abs(sub["force_rel_diff"].to_numpy(dtype=float)))
+        volume = np.nanmax(np.abs(sub["volume_rel_diff"].to_numpy(dtype=float))) \
+            if "volume_rel_diff" in sub else math.nan
+        rows.append(Row("2.4 capillary model", f"toroidal vs exact meniscus, s = {suction:g} kPa",
+                        "toroidal (paper's model)", f"max |ΔF/F| = {_pct(force)}, max |ΔV/V| = {_pct(volume)}",
+                        "–", "info", "report/capillary_toroidal_vs_exact.csv, gaps up to rupture"))
+    return rows
+
+
+# -------------------------------------------------------------------------------------- assembly
+
+
+CLAIM_GROUPS = (preparation_rows, dry_critical_rows, dry_pdf_rows, k_rows, wet_rows, direction_rows,
+                capillary_rows)
+
+
+def replication_table(data: ReportData) -> pd.DataFrame:
+    """All rows; a claim group that cannot be evaluated (malformed input) leaves one ``error`` row."""
+    rows: list[Row] = []
+    for group in CLAIM_GROUPS:
+        try:
+            rows.extend(group(data))
+        except Exception as err:  # noqa: BLE001 - recorded in the table, and build_report fails on it
+            log.exception("replication group %s failed", group.__name__)
+            rows.append(Row("error", f"claims of {group.__name__}", "–", "–", "–",
+                            f"error: {type(err).__name__}: {err}", "see the report log"))
+    return pd.DataFrame([r.as_dict() for r in rows], columns=COLUMNS)
+
+
+def _markdown_cell(value: Any) -> str:
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def to_markdown(table: pd.DataFrame, title: str = "Replication of Wang (2017)") -> str:
+    counts = table["result"].str.split(":").str[0].value_counts()
+    lines = [f"# {title}", "",
+             "Each claim of the paper against this run matrix. Tolerances are fixed in "
+             "`ftmodes.report.replication` (module docstring) before any result was seen. "
+             "`n/a: not in this matrix` = the configuration has none of the runs the claim needs.", "",
+             "Summary: " + ", ".join(f"{k}: {v}" for k, v in counts.items()), "",
+             "| " + " | ".join(COLUMNS) + " |", "|" + "|".join("---" for _ in COLUMNS) + "|"]
+    for _, row in table.iterrows():
+        lines.append("| " + " | ".join(_markdown_cell(row[c]) for c in COLUMNS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_replication(table: pd.DataFrame, markdown_path: str | Path, csv_path: str | Path) -> None:
+    Path(markdown_path).parent.mkdir(parents=True, exist_ok=True)
+    Path(csv_path).parent.mkdir(parents=True, exist_ok=True)
+    Path(markdown_path).write_text(to_markdown(table))
+    table.to_csv(csv_path, index=False)

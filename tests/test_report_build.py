@@ -1,0 +1,101 @@
+"""build_report on invented matrices (test_report_fixtures.py): every figure is drawn, a second suction
+appears in every wet figure and in the table, and a matrix without a study leaves its figures out."""
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import xarray as xr
+
+from ftmodes.report import figures as figs
+from ftmodes.report import style
+from ftmodes.report.build import build_report
+from test_report_fixtures import base_config, build_matrix
+
+WET_FIGURES = (9, 10, 11, 13)
+
+
+@pytest.fixture
+def png_only(monkeypatch):
+    """PDF writing doubles the time; the full-matrix test checks both formats, the others PNG only."""
+    monkeypatch.setattr(style, "SAVE_FORMATS", ("png",))
+
+
+@pytest.fixture
+def legend_spy(monkeypatch):
+    """Records every figure's legend and title texts just before it is saved (the real save still runs)."""
+    texts: dict[str, list[str]] = {}
+    real_save = figs.save_figure
+
+    def spy(fig, directory, name):
+        found = [t.get_text() for legend in fig.legends for t in legend.get_texts()]
+        for ax in fig.axes:
+            if ax.get_legend() is not None:
+                found += [t.get_text() for t in ax.get_legend().get_texts()]
+            found.append(ax.get_title())
+        texts[name] = found
+        return real_save(fig, directory, name)
+
+    monkeypatch.setattr(figs, "save_figure", spy)
+    return texts
+
+
+@pytest.mark.timeout(120)
+def test_full_matrix_with_two_suctions(tmp_path, legend_spy):
+    m = build_matrix(tmp_path, base_config(tmp_path / "results", suctions=(20, 50)))
+    result = build_report(**m)
+    out = Path(m["outputs"]["figures"])
+    for number, name in figs.FIGURE_NAMES.items():
+        for ext in ("png", "pdf"):
+            path = out / f"{name}.{ext}"
+            assert path.is_file() and path.stat().st_size > 5000, path
+    for number in WET_FIGURES:
+        joined = " ".join(legend_spy[figs.FIGURE_NAMES[number]])
+        assert "s = 20 kPa" in joined and "s = 50 kPa" in joined, number
+        assert "dry" in joined
+    # dry legends name contact model and density; eq 17 legend carries fitted K and K of eq 18
+    assert "Hooke, dense" in " ".join(legend_spy[figs.FIGURE_NAMES[4]])
+    fig8 = " ".join(legend_spy[figs.FIGURE_NAMES[8]])
+    assert "K$_{eq18}$ = 1.383" in fig8 and "K$_{eq18}$ = 1.000" in fig8 and "fitted K" in fig8
+    table = pd.read_csv(m["outputs"]["replication_csv"], keep_default_na=False)
+    assert table["claim"].str.contains("s = 50 kPa").any()
+    assert (table["result"] == "pass").sum() == (result["replication"]["result"] == "pass").sum() > 50
+    assert Path(m["outputs"]["replication"]).read_text().startswith("# Replication of Wang (2017)")
+
+
+@pytest.mark.timeout(60)
+def test_dry_only_matrix_draws_no_wet_figures(tmp_path, png_only):
+    cfg = base_config(tmp_path / "results", wet=False,
+                      studies={"dry": {"psds": ["narrow"]}, "wet": {"enabled": False}})
+    m = build_matrix(tmp_path, cfg)
+    build_report(**m)
+    names = {p.stem for p in Path(m["outputs"]["figures"]).glob("*.png")}
+    assert names == {figs.FIGURE_NAMES[n] for n in (4, 5, 6, 7, 8, 13)}  # Fig 13 falls back to dry dense
+    table = pd.read_csv(m["outputs"]["replication_csv"], keep_default_na=False)
+    assert (table[table["section"] == "4 wet"]["result"] == "n/a: not in this matrix").all()
+
+
+@pytest.mark.timeout(60)
+def test_seeds_are_averaged_and_labelled(tmp_path, legend_spy, png_only):
+    cfg = base_config(tmp_path / "results", dry=False, seeds=(1, 2))
+
+    def modify(desc, values):
+        values["q_p_critical"] += 0.02 * (desc["seed"] - 1.5)  # seeds differ a little
+    m = build_matrix(tmp_path, cfg, modify)
+    result = build_report(**m)
+    assert "(2 seeds)" in " ".join(legend_spy[figs.FIGURE_NAMES[9]])
+    table = result["replication"]
+    r = table[table["claim"] == "unique critical q/p at 10 kPa: dense = loose (narrow, dry reference)"].iloc[0]
+    assert r["result"] == "pass" and "dense 0.9," in r["ours"]  # mean of 0.89 and 0.91
+
+
+def test_a_broken_input_fails_the_rule_after_writing_the_rest(tmp_path, png_only):
+    cfg = base_config(tmp_path / "results", dry=False)
+    m = build_matrix(tmp_path, cfg)
+    broken = m["inputs"]["analyses"][0]
+    ds = xr.load_dataset(broken).drop_vars("bin_center")  # breaks the PDF figures only
+    ds.to_netcdf(broken)
+    with pytest.raises(RuntimeError, match="fig10"):
+        build_report(**m)
+    assert Path(m["outputs"]["replication"]).is_file()
+    assert (Path(m["outputs"]["figures"]) / f"{figs.FIGURE_NAMES[9]}.png").is_file()
