@@ -1,0 +1,373 @@
+"""LIGGGHTS shear output of one run -> ``macro.nc``, ``contacts.nc``, ``particles.nc`` (see docs/analysis.md).
+
+Column layouts (LIGGGHTS' fixed order of ``compute pair/gran/local pos id force force_normal
+force_tangential delta contactPoint``; the names come from ``snapshots.json``):
+
+- particle-particle (``contact_columns``): ``x_i y_i z_i x_j y_j z_j id_i id_j periodic fx fy fz fnx fny fnz
+  ftx fty ftz delta cpx cpy cpz``. ``force`` is the force on particle i, ``delta`` = r_i + r_j - |x_j - x_i|
+  (negative: gap of a capillary-only bridge), ``contactPoint`` = (x_i r_j + x_j r_i)/(r_i + r_j).
+- particle-wall (``wall_columns``, ``compute wall/gran/local pos id force force_normal force_tangential
+  delta``): ``x_c y_c z_c x_p y_p z_p mesh_id element_id id_p fx fy fz fnx fny fnz ftx fty ftz delta``
+  (contact point on the wall, particle centre, mesh and element ids, particle id, force on the particle,
+  overlap = r - |x_p - x_c|). A ``wall_columns`` list spelled with the particle-particle names (x_i ...
+  periodic ...) is understood positionally, as LIGGGHTS writes the same slots.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from ftmodes.io.dumps import DumpFormatError, read_dump, read_macro
+from ftmodes.io.netcdf import run_attributes, write_atomic
+
+PAIR_COLUMNS = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "periodic", "fx", "fy", "fz",
+                "fnx", "fny", "fnz", "ftx", "fty", "ftz", "delta", "cpx", "cpy", "cpz"]
+WALL_COLUMNS = ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "mesh_id", "element_id", "id_p", "fx", "fy", "fz",
+                "fnx", "fny", "fnz", "ftx", "fty", "ftz", "delta"]
+# the wall compute fills the pair compute's slots: same position, different meaning
+WALL_FROM_PAIR_NAMES = dict(zip(PAIR_COLUMNS[:19], WALL_COLUMNS))
+
+KIND_CONTACT, KIND_BRIDGE, KIND_WALL = 0, 1, 2
+KIND_MEANINGS = "particle_particle_contact capillary_only_bridge particle_wall_contact"
+
+MACRO_REQUIRED = ["axial_strain", "volumetric_strain", "sigma1", "sigma2", "sigma3", "p", "q", "stress_ratio",
+                  "void_ratio", "ufr", "coordination_number"]
+MACRO_WET = ["degree_of_saturation", "n_bridges"]
+MACRO_META = {
+    "step": ("1", "LIGGGHTS time step number"),
+    "time": ("s", "simulated time"),
+    "axial_strain": ("1", "axial (z) strain, compression positive"),
+    "volumetric_strain": ("1", "volumetric strain, compression positive"),
+    "sigma1": ("Pa", "axial (z) wall stress, compression positive"),
+    "sigma2": ("Pa", "lateral (y) wall stress, compression positive"),
+    "sigma3": ("Pa", "lateral (x) wall stress, compression positive"),
+    "p": ("Pa", "mean stress (sigma1 + sigma2 + sigma3)/3"),
+    "q": ("Pa", "deviatoric stress sigma1 - sigma3"),
+    "stress_ratio": ("1", "q/p"),
+    "void_ratio": ("1", "void ratio e = V_voids / V_solids"),
+    "ufr": ("1", "unbalanced force ratio (mean unbalanced force / mean contact force)"),
+    "coordination_number": ("1", "mean number of interactions per particle"),
+    "loading": ("1", "1 while the axial walls move, 0 while paused for the UFR limit"),
+    "degree_of_saturation": ("1", "degree of saturation S_r (water volume / void volume)"),
+    "n_bridges": ("1", "number of capillary bridges"),
+}
+COMPONENT = ["x", "y", "z"]
+
+
+def _attrs(units: str, description: str, **extra) -> dict[str, Any]:
+    return {"units": units, "description": description, **extra}
+
+
+# -------------------------------------------------------------------------------------------- macro
+
+
+def macro_dataset(path: str | os.PathLike, run: dict[str, Any] | None = None) -> xr.Dataset:
+    """The macro series as a Dataset with dimension ``step`` (``axial_strain`` also a coordinate)."""
+    table = read_macro(path)
+    wet = (run or {}).get("moisture") == "wet"
+    required = ["step", *MACRO_REQUIRED, *(MACRO_WET if wet else [])]
+    missing = [name for name in required if name not in table.columns]
+    if missing:
+        raise DumpFormatError(f"{path}, line 1: missing column(s) {', '.join(missing)} "
+                              f"(header: {' '.join(table.columns)})")
+    steps = table["step"].to_numpy()
+    if np.any(np.diff(steps) <= 0):
+        bad = int(np.flatnonzero(np.diff(steps) <= 0)[0]) + 1
+        raise DumpFormatError(f"{path}, line {bad + 2}: step {steps[bad]:g} does not increase")
+    data_vars = {}
+    for name in table.columns:
+        if name == "step":
+            continue
+        units, description = MACRO_META.get(name, ("1", f"LIGGGHTS output column '{name}'"))
+        data_vars[name] = ("step", table[name].to_numpy(), _attrs(units, description))
+    ds = xr.Dataset(data_vars, coords={"step": ("step", steps.astype(np.int64), _attrs(*MACRO_META["step"]))})
+    ds = ds.set_coords("axial_strain")
+    ds.attrs.update(run_attributes(run))
+    ds.attrs["source"] = str(path)
+    return ds
+
+
+# ----------------------------------------------------------------------------------------- snapshots
+
+
+def read_snapshot_index(path: str | os.PathLike) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        index = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DumpFormatError(f"{path}: file not found") from None
+    except json.JSONDecodeError as err:
+        raise DumpFormatError(f"{path}, line {err.lineno}: not valid JSON ({err.msg})") from None
+    snapshots = index.get("snapshots")
+    if not isinstance(snapshots, list) or not snapshots:
+        raise DumpFormatError(f"{path}: no 'snapshots' list")
+    for k, snap in enumerate(snapshots):
+        for key in ("target_strain", "axial_strain", "step", "contacts", "particles"):
+            if key not in snap:
+                raise DumpFormatError(f"{path}: snapshots[{k}] lacks '{key}'")
+    index["snapshots"] = sorted(snapshots, key=lambda s: s["step"])
+    return index
+
+
+def _named(frame, required: list[str], what: str) -> None:
+    missing = [c for c in required if c not in frame.columns]
+    if missing:
+        raise DumpFormatError(f"{frame.path}, line 9: {what} dump lacks column(s) {', '.join(missing)} "
+                              f"(columns: {' '.join(frame.columns)})")
+
+
+def _minimum_image(branch: np.ndarray, periodic: np.ndarray, frame) -> np.ndarray:
+    """LIGGGHTS writes remapped (wrapped) positions: undo the wrap for pairs across a periodic boundary."""
+    flagged = periodic > 0.5
+    if not flagged.any():
+        return branch
+    lengths = frame.box_hi - frame.box_lo
+    for dim, bound in enumerate(frame.boundary[:3]):
+        if bound.startswith("p"):
+            column = branch[flagged, dim]
+            branch[flagged, dim] = column - lengths[dim] * np.round(column / lengths[dim])
+    return branch
+
+
+def _split_force(force: np.ndarray, branch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Normal/tangential parts of the force along the branch (as LIGGGHTS computes force_normal)."""
+    unit = branch / np.linalg.norm(branch, axis=1, keepdims=True)
+    normal = np.einsum("ij,ij->i", force, unit)[:, None] * unit
+    return normal, force - normal
+
+
+def pair_contacts(path: str | os.PathLike, columns: list[str] | None) -> tuple[dict[str, np.ndarray], Any]:
+    """Particle-particle interactions of one `dump local` file as flat arrays."""
+    frame = read_dump(path, columns or None)
+    names = frame.columns
+    required = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "delta"]
+    _named(frame, required, "particle-particle")
+    cols = set(names)
+    block = frame.vectors
+    n = frame.n_rows
+
+    branch = block(["x_j", "y_j", "z_j"]) - block(["x_i", "y_i", "z_i"])
+    periodic = frame.column("periodic") if "periodic" in cols else np.zeros(n)
+    branch = _minimum_image(branch, periodic, frame)
+    if {"fnx", "ftx"} <= cols:
+        force_normal, force_tangential = block(["fnx", "fny", "fnz"]), block(["ftx", "fty", "ftz"])
+    elif "fx" in cols:
+        force_normal, force_tangential = _split_force(block(["fx", "fy", "fz"]), branch)
+    else:
+        raise DumpFormatError(f"{path}, line 9: particle-particle dump needs force or force_normal + "
+                              f"force_tangential columns (columns: {' '.join(names)})")
+    if "cpx" in cols:
+        contact_point = block(["cpx", "cpy", "cpz"])
+    else:
+        contact_point = np.full_like(branch, np.nan)
+    overlap = frame.column("delta")
+    arrays = {
+        "id_i": frame.column("id_i"), "id_j": frame.column("id_j"),
+        "kind": np.where(overlap > 0, KIND_CONTACT, KIND_BRIDGE),
+        "branch": branch, "contact_point": contact_point,
+        "force_normal": force_normal, "force_tangential": force_tangential,
+        "overlap": overlap, "periodic": periodic,
+    }
+    return arrays, frame
+
+
+def wall_contacts(path: str | os.PathLike, columns: list[str] | None) -> tuple[dict[str, np.ndarray], Any]:
+    """Particle-wall contacts of one `compute wall/gran/local` dump as flat arrays."""
+    frame = read_dump(path, None)
+    names = list(columns) if columns else list(frame.columns)
+    if len(names) != len(frame.columns):
+        raise DumpFormatError(f"{path}, line 9: the header has {len(frame.columns)} columns but "
+                              f"wall_columns names {len(names)}")
+    if "id_p" not in names and "x_i" in names:  # spelled with the pair compute's names: map the slots
+        names = [WALL_FROM_PAIR_NAMES.get(n, n) for n in names]
+    frame.rename(names)
+    required = ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "id_p", "delta"]
+    _named(frame, required, "particle-wall")
+    cols = set(names)
+    block = frame.vectors
+
+    contact_point = block(["x_c", "y_c", "z_c"])
+    branch = contact_point - block(["x_p", "y_p", "z_p"])  # particle centre -> wall contact point
+    if {"fnx", "ftx"} <= cols:
+        force_normal, force_tangential = block(["fnx", "fny", "fnz"]), block(["ftx", "fty", "ftz"])
+    elif "fx" in cols:
+        force_normal, force_tangential = _split_force(block(["fx", "fy", "fz"]), branch)
+    else:
+        raise DumpFormatError(f"{path}, line 9: particle-wall dump needs force columns "
+                              f"(columns: {' '.join(names)})")
+    n = frame.n_rows
+    arrays = {
+        "id_i": frame.column("id_p"),
+        "id_j": -(frame.column("mesh_id") + 1) if "mesh_id" in cols else np.full(n, -1.0),
+        "kind": np.full(n, KIND_WALL),
+        "branch": branch, "contact_point": contact_point,
+        "force_normal": force_normal, "force_tangential": force_tangential,
+        "overlap": frame.column("delta"), "periodic": np.zeros(n),
+    }
+    return arrays, frame
+
+
+CONTACT_META = {
+    "snapshot_index": ("1", "index along `snapshot` of the snapshot this interaction belongs to"),
+    "kind": ("1", "0 particle-particle contact (overlap > 0), 1 capillary-only bridge (overlap <= 0), "
+                  "2 particle-wall contact"),
+    "id_i": ("1", "LIGGGHTS id of particle i (for a wall contact: the particle)"),
+    "id_j": ("1", "LIGGGHTS id of particle j; for a wall contact -(mesh id + 1), or -1 if unknown"),
+    "branch": ("m", "branch vector x_j - x_i (minimum image across periodic boundaries); for a wall contact "
+                    "the wall contact point minus the particle centre"),
+    "contact_point": ("m", "LIGGGHTS contactPoint (x_i r_j + x_j r_i)/(r_i + r_j); for a wall contact the "
+                           "contact point on the wall"),
+    "force_normal": ("N", "normal part (along the branch) of the total interaction force on particle i, "
+                          "capillary force included"),
+    "force_tangential": ("N", "tangential part of the total interaction force on particle i "
+                              "(total force = force_normal + force_tangential)"),
+    "overlap": ("m", "overlap delta = r_i + r_j - |x_j - x_i| (wall: r - |x_c - x_p|); negative = gap of a "
+                     "capillary-only bridge"),
+    "periodic": ("1", "1 if LIGGGHTS flagged the pair as across a periodic boundary"),
+}
+
+
+def contacts_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any] | None = None) -> xr.Dataset:
+    """All interactions of all snapshots on one flat ``contact`` dimension (see docs/analysis.md)."""
+    pieces, offsets, counts, n_pp, n_wall = [], [], [], [], []
+    box_lo, box_hi, steps_in_file = [], [], []
+    total = 0
+    for k, snap in enumerate(index["snapshots"]):
+        pair, frame = pair_contacts(shear_dir / snap["contacts"], index.get("contact_columns"))
+        parts = [pair]
+        if snap.get("walls"):
+            wall, _ = wall_contacts(shear_dir / snap["walls"], index.get("wall_columns"))
+            parts.append(wall)
+        n = sum(len(p["overlap"]) for p in parts)
+        for part in parts:
+            part["snapshot_index"] = np.full(len(part["overlap"]), k)
+        pieces.extend(parts)
+        offsets.append(total)
+        counts.append(n)
+        n_pp.append(len(pair["overlap"]))
+        n_wall.append(n - len(pair["overlap"]))
+        total += n
+        box_lo.append(frame.box_lo)
+        box_hi.append(frame.box_hi)
+        steps_in_file.append(frame.timestep)
+    dtypes = {"snapshot_index": np.int32, "kind": np.int8, "id_i": np.int32, "id_j": np.int32,
+              "periodic": np.int8}
+    data_vars = {}
+    for name in ["snapshot_index", "kind", "id_i", "id_j", "branch", "contact_point", "force_normal",
+                 "force_tangential", "overlap", "periodic"]:
+        width = pieces[0][name].shape[1:] if pieces else ()
+        values = np.empty((total, *width), dtype=dtypes.get(name, np.float64))
+        start = 0
+        for piece in pieces:  # a few pieces per snapshot, not rows
+            values[start:start + len(piece[name])] = piece[name]
+            start += len(piece[name])
+        dims = ("contact", "component") if values.ndim == 2 else ("contact",)
+        units, description = CONTACT_META[name]
+        extra = {}
+        if name == "kind":
+            extra = {"flag_values": np.array([0, 1, 2], dtype=np.int8), "flag_meanings": KIND_MEANINGS}
+        data_vars[name] = (dims, values, _attrs(units, description, **extra))
+    snap_coords = _snapshot_coords(index)
+    data_vars.update({
+        "contact_offset": ("snapshot", np.array(offsets, dtype=np.int64),
+                           _attrs("1", "first index along `contact` of each snapshot")),
+        "contact_count": ("snapshot", np.array(counts, dtype=np.int64),
+                          _attrs("1", "number of interactions (particle-particle + wall) of each snapshot")),
+        "n_particle_particle": ("snapshot", np.array(n_pp, dtype=np.int64),
+                                _attrs("1", "particle-particle interactions incl. capillary-only bridges")),
+        "n_particle_wall": ("snapshot", np.array(n_wall, dtype=np.int64), _attrs("1", "wall contacts")),
+        "box_lo": (("snapshot", "component"), np.array(box_lo), _attrs("m", "lower box bounds (dump header)")),
+        "box_hi": (("snapshot", "component"), np.array(box_hi), _attrs("m", "upper box bounds (dump header)")),
+        "dump_step": ("snapshot", np.array(steps_in_file, dtype=np.int64),
+                      _attrs("1", "TIMESTEP in the contact dump header")),
+    })
+    ds = xr.Dataset(data_vars, coords={**snap_coords, "component": ("component", COMPONENT)})
+    ds.attrs.update(run_attributes(run))
+    ds.attrs["layout"] = ("ragged: interactions of all snapshots concatenated along `contact`; those of "
+                          "snapshot k are contact_offset[k] : contact_offset[k] + contact_count[k] "
+                          "(particle-particle first, then wall contacts), also marked by snapshot_index")
+    return ds
+
+
+def _snapshot_coords(index: dict[str, Any]) -> dict[str, Any]:
+    snaps = index["snapshots"]
+    return {
+        "snapshot": ("snapshot", np.arange(len(snaps)), _attrs("1", "snapshot number, in order of step")),
+        "target_strain": ("snapshot", np.array([s["target_strain"] for s in snaps], dtype=float),
+                          _attrs("1", "axial strain at which the snapshot was requested")),
+        "axial_strain": ("snapshot", np.array([s["axial_strain"] for s in snaps], dtype=float),
+                         _attrs("1", "axial strain when the snapshot was written, compression positive")),
+        "step": ("snapshot", np.array([s["step"] for s in snaps], dtype=np.int64),
+                 _attrs("1", "LIGGGHTS time step of the snapshot")),
+    }
+
+
+def particles_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any] | None = None) -> xr.Dataset:
+    """Particle snapshots padded on (snapshot, particle); ``particle_id`` is the union of ids (NaN if absent)."""
+    frames = [read_dump(shear_dir / snap["particles"]) for snap in index["snapshots"]]
+    for frame in frames:
+        _named(frame, ["id", "radius", "x", "y", "z"], "particle")
+    ids = np.unique(np.concatenate([f.column("id") for f in frames])).astype(np.int64)
+    extra = sorted({c for f in frames for c in f.columns} - {"id", "radius", "x", "y", "z"})
+    n_snap, n_part = len(frames), len(ids)
+    radius = np.full((n_snap, n_part), np.nan)
+    position = np.full((n_snap, n_part, 3), np.nan)
+    extras = {name: np.full((n_snap, n_part), np.nan) for name in extra}
+    for k, frame in enumerate(frames):
+        table = frame.table
+        where = np.searchsorted(ids, table["id"].to_numpy().astype(np.int64))
+        if len(np.unique(where)) != len(where):
+            raise DumpFormatError(f"{frame.path}: duplicate particle ids")
+        radius[k, where] = table["radius"].to_numpy()
+        position[k, where] = table[["x", "y", "z"]].to_numpy()
+        for name in extra:
+            if name in table.columns:
+                extras[name][k, where] = table[name].to_numpy()
+    data_vars = {
+        "radius": (("snapshot", "particle"), radius, _attrs("m", "particle radius")),
+        "position": (("snapshot", "particle", "component"), position, _attrs("m", "particle centre")),
+        "box_lo": (("snapshot", "component"), np.array([f.box_lo for f in frames]),
+                   _attrs("m", "lower box bounds (dump header)")),
+        "box_hi": (("snapshot", "component"), np.array([f.box_hi for f in frames]),
+                   _attrs("m", "upper box bounds (dump header)")),
+        "n_particles": ("snapshot", np.array([f.n_rows for f in frames], dtype=np.int64),
+                        _attrs("1", "particles in the snapshot")),
+    }
+    units = {"fx": "N", "fy": "N", "fz": "N", "vx": "m/s", "vy": "m/s", "vz": "m/s", "mass": "kg"}
+    for name in extra:
+        data_vars[name] = (("snapshot", "particle"), extras[name],
+                           _attrs(units.get(name, "1"), f"LIGGGHTS per-atom column '{name}'"))
+    coords = {**_snapshot_coords(index), "component": ("component", COMPONENT),
+              "particle_id": ("particle", ids, _attrs("1", "LIGGGHTS particle id"))}
+    ds = xr.Dataset(data_vars, coords=coords)
+    ds.attrs.update(run_attributes(run))
+    ds.attrs["boundary"] = " ".join(frames[0].boundary)
+    return ds
+
+
+def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_particles) -> None:
+    """Convert one run's LIGGGHTS shear output into its three netCDF files.
+
+    Everything is parsed and checked before anything is written, and each file is written to a temporary
+    file and moved into place, so a failed conversion never replaces an existing good netCDF.
+    """
+    run = dict(run or {})
+    index = read_snapshot_index(shear_snapshots)
+    shear_dir = Path(shear_snapshots).parent
+    macro = macro_dataset(shear_macro, run)
+    contacts = contacts_dataset(index, shear_dir, run)
+    particles = particles_dataset(index, shear_dir, run)
+    for ds in (contacts, particles):
+        ds.attrs["moisture_in_snapshots"] = str(index.get("moisture", ""))
+        if "box_at_snapshot" in index:
+            ds.attrs["box_at_snapshot"] = json.dumps(index["box_at_snapshot"], default=str)
+    write_atomic(macro, out_macro)
+    write_atomic(contacts, out_contacts)
+    write_atomic(particles, out_particles)

@@ -1,0 +1,64 @@
+"""Writing netCDF files safely: compressed, with the run description in the attributes, atomically."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+# zlib level 1 + shuffle: most of level 4's size gain on DEM data at a fraction of its time.
+COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
+
+
+def run_attributes(run: dict[str, Any] | None) -> dict[str, Any]:
+    """netCDF-safe attributes from a run description (``Run.describe()`` + ``config`` JSON string).
+
+    Numbers and strings are kept as they are; None becomes NaN; anything else (lists, dicts) is stored as
+    its JSON text so the attribute set stays flat.
+    """
+    attrs: dict[str, Any] = {}
+    for key, value in (run or {}).items():
+        if value is None:
+            value = math.nan
+        if isinstance(value, bool):
+            value = int(value)
+        elif isinstance(value, (int, float, str, np.integer, np.floating)):
+            pass
+        else:
+            value = json.dumps(value, sort_keys=True, default=str)
+        attrs[str(key)] = value
+    return attrs
+
+
+def encoding_for(dataset: xr.Dataset) -> dict[str, dict]:
+    """zlib on every numeric variable with data (scalars and strings are left alone)."""
+    encoding = {}
+    for name, variable in dataset.variables.items():
+        if variable.ndim and variable.dtype.kind in "fiub":
+            encoding[name] = dict(COMPRESSION)
+            if variable.dtype.kind == "f":
+                encoding[name]["_FillValue"] = None if name in dataset.coords else np.nan
+    return encoding
+
+
+def write_atomic(dataset: xr.Dataset, path: str | os.PathLike) -> None:
+    """Write ``dataset`` to a temporary file in the target's directory, then ``os.replace`` it.
+
+    A failure at any point leaves an existing file at ``path`` untouched and removes the temporary file.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(handle)
+    try:
+        dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding_for(dataset))
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
