@@ -241,11 +241,11 @@ def _classes_from_params(params: dict) -> numerics.SizeClasses:
 
 
 def _servo_walls(box: dict, work: Path, tag: str, params: dict, vel_max: float, kp: float,
-                 targets: dict, kinds: dict | None = None, velocity: dict | None = None):
+                 targets: dict, kinds: dict | None = None, velocity: dict | None = None, ki: float = 0.0):
     extent = params["numerics"]["wall_extent_factor"] * float(_box_dims(box).max())
     stl = geometry.write_walls(work / f"walls_{tag}", box, extent)
     kinds = kinds or {w: "servo" for w in geometry.WALLS}
-    return _wall_specs(box, stl, kinds, f"w{tag}", servo={"target": targets, "vel_max": vel_max, "kp": kp},
+    return _wall_specs(box, stl, kinds, f"w{tag}", servo={"target": targets, "vel_max": vel_max, "kp": kp, "ki": ki},
                        velocity=velocity)
 
 
@@ -345,3 +345,185 @@ def compress_sample(params, inputs, outputs, log=None, extra=None):
     runner.atomic_write_json(Path(outputs["summary"]), summary)
     logger.info("compressed: σ=%.4e Pa σ*=%.4e e=%.4f", reached, sstar, state["voidratio"])
     return summary
+
+
+# --------------------------------------------------------------------------------------------- shear
+
+MACRO_COLUMNS = ["step", "time", "axial_strain", "volumetric_strain", "sigma1", "sigma2", "sigma3", "p", "q",
+                 "stress_ratio", "void_ratio", "ufr", "coordination_number", "loading"]
+WET_COLUMNS = ["degree_of_saturation", "n_bridges"]
+CONTACT_COLUMNS = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "periodic", "fx", "fy", "fz",
+                   "fnx", "fny", "fnz", "ftx", "fty", "ftz", "delta", "cpx", "cpy", "cpz"]
+WALL_COLUMNS = ["cpx", "cpy", "cpz", "x_i", "y_i", "z_i", "mesh_id", "tri_id", "id_i", "fx", "fy", "fz",
+                "fnx", "fny", "fnz", "ftx", "fty", "ftz"]
+
+
+def _state_summary(restart: str | Path) -> dict:
+    path = Path(restart).with_suffix(".json")
+    return json.loads(path.read_text())
+
+
+def latest_checkpoint(ckdir: Path) -> dict | None:
+    """The newest complete checkpoint (its state file is written after its restart file)."""
+    best = None
+    for state_path in Path(ckdir).glob("ckpt.*.state"):
+        restart = state_path.with_suffix(".restart")
+        if not restart.is_file():
+            continue
+        state = runner.read_keyvalues(state_path)
+        if "yhi" not in state:  # truncated state file
+            continue
+        if best is None or state["sstep"] > best["sstep"]:
+            best = {**state, "restart": restart}
+    return best
+
+
+def _truncate_rows(path: Path, keep) -> None:
+    if not path.is_file():
+        return
+    lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
+    kept = [ln for ln in lines if ln.startswith("#") or keep(ln)]
+    runner.atomic_write_text(path, "\n".join(kept) + ("\n" if kept else ""))
+
+
+def _wet_measure(params: dict) -> str:
+    """LIGGGHTS lines defining v_saturation and v_nbridges (wet runs; see envs/liggghts/README.md)."""
+    from ftmodes.protocol import wet as wetmod
+    return wetmod.measure_lines(params)
+
+
+def shear(params, inputs, outputs, log=None, extra=None):
+    """Triaxial shear at constant σ3 to ``shear.target_axial_strain`` with UFR control and checkpoints.
+
+    Resumes from the newest checkpoint in ``extra['checkpoint_dir']`` when one exists.
+    """
+    logger = _logger(log)
+    extra = extra or {}
+    num = params["numerics"]
+    sh = num["shear"]
+    cfg_shear = params["shear"]
+    binary = runner.binary_from_inputs(inputs)
+    shear_dir = Path(outputs["macro"]).parent
+    shear_dir.mkdir(parents=True, exist_ok=True)
+    work = shear_dir / "work"
+    work.mkdir(exist_ok=True)
+    snapdir = shear_dir / "snapshots"
+    snapdir.mkdir(exist_ok=True)
+    ckdir = Path(extra.get("checkpoint_dir") or shear_dir / "checkpoints")
+    ckdir.mkdir(parents=True, exist_ok=True)
+    macro_part, snaplog = ckdir / "macro.partial", ckdir / "snapshots.log"
+    state0 = _state_summary(inputs["restart"])
+    wet = params.get("suction_kpa") is not None
+    columns = MACRO_COLUMNS + (WET_COLUMNS if wet else [])
+    sigma3 = float(state0.get("target_stress_pa", state0.get("stress_reached_pa")))
+    box0 = state0["box"]
+    dims0 = _box_dims(box0)
+    lz0, vbox0 = float(dims0[2]), float(np.prod(dims0))
+    rate_cap0 = numerics.inertial_rate(sh["inertial_number_max"], sigma3, params)
+    snaps = sorted(float(s) for s in cfg_shear["snapshot_strains"])
+    target_strain = float(cfg_shear["target_axial_strain"])
+    ufr_limit = float(cfg_shear["ufr_limit"])
+    t_start = time.monotonic()
+
+    ck = latest_checkpoint(ckdir)
+    if ck is None:
+        for stale in (macro_part, snaplog):
+            stale.unlink(missing_ok=True)
+        runner.atomic_write_text(macro_part, "# " + " ".join(columns) + "\n")
+        fraction = sh["initial_rate_fraction"] if sh["adaptive"] else sh["fixed_rate_fraction"]
+        loop = {"rate": fraction * rate_cap0, "loading": 1, "npaused": 0, "snap_index": 0,
+                "next_snap": snaps[0] if snaps else 1e9, "next_ckpt": sh["checkpoint_every"],
+                "pos_zlo": box0["zlo"], "pos_zhi": box0["zhi"], "step_start": None}
+        box, restart = dict(box0), inputs["restart"]
+        logger.info("shear: fresh start from %s, sigma3=%.4e Pa", restart, sigma3)
+    else:
+        sstep = ck["sstep"]
+        _truncate_rows(macro_part, lambda ln: float(ln.split()[0]) <= sstep + 0.5)
+        _truncate_rows(snaplog, lambda ln: runner_kv(ln)["step"] < sstep - 0.5)
+        loop = {k: ck[k] for k in ("rate", "loading", "npaused", "snap_index", "next_snap", "pos_zlo", "pos_zhi")}
+        loop.update(next_ckpt=sstep + sh["checkpoint_every"], step_start=int(ck["step_start"]))
+        box = {"xlo": ck["xlo"], "xhi": ck["xhi"], "ylo": ck["ylo"], "yhi": ck["yhi"],
+               "zlo": ck["pos_zlo"], "zhi": ck["pos_zhi"]}
+        restart = ck["restart"]
+        logger.info("shear: resuming from checkpoint %s (shear step %d)", restart, sstep)
+    session = len(list(work.glob("shear_*.in")))
+    classes = _classes_from_params(params)
+    values = _common_values(params, _stage_friction(params), classes)
+    dt = float(values["dt"])
+    kinds = {w: ("moving" if w.startswith("z") else "servo") for w in geometry.WALLS}
+    vel_max = sh["servo_speed_factor"] * rate_cap0 * 0.5 * lz0
+    walls, pos, ids = _servo_walls(box, work, f"{session}", params, vel_max, sh["servo_kp"],
+                                   {"x": "tx", "y": "ty"}, kinds=kinds,
+                                   velocity={"zlo": "vzlo", "zhi": "vzhi"},
+                                   ki=(1.0 / (sh["servo_ki_steps"] * dt) if sh["servo_ki_steps"] else 0.0))
+    max_len, min_len = _length_limits(box0, params)
+    fmt = lambda v: f"{v:.15g}"  # noqa: E731
+    values.update(
+        read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids, wet=wet,
+        wet_measure=_wet_measure(params) if wet else "",
+        step_start=loop["step_start"], dt=fmt(dt), sigma3=fmt(sigma3), lz0=fmt(lz0), vbox0=fmt(vbox0),
+        inertial_max=fmt(sh["inertial_number_max"]), rho=fmt(params["material"]["particle_density_kg_m3"]),
+        d_mean=fmt(params["material"]["mean_diameter_m"]), rate=fmt(loop["rate"]),
+        loading=int(loop["loading"]), npaused=int(loop["npaused"]), snap_index=int(loop["snap_index"]),
+        next_snap=fmt(loop["next_snap"]), next_ckpt=int(loop["next_ckpt"]), pos_zlo=fmt(loop["pos_zlo"]),
+        pos_zhi=fmt(loop["pos_zhi"]), check_every=sh["check_every"], target_strain=fmt(target_strain),
+        macro=str(macro_part.resolve()), max_len=fmt(max_len), min_len=fmt(min_len),
+        max_evol=fmt(sh["max_volumetric_strain"]), ufr_limit=fmt(ufr_limit),
+        resume_ufr=fmt(sh["resume_below"] * ufr_limit), up_ufr=fmt(sh["rate_up_below"] * ufr_limit),
+        rate_up=fmt(sh["rate_up"]), rate_down=fmt(sh["rate_down"]), adaptive=bool(sh["adaptive"]),
+        max_paused=sh["max_paused_checks"], snapdir=str(snapdir.resolve()), snaplog=str(snaplog.resolve()),
+        snapshot_strains=[fmt(s) for s in snaps], ckdir=str(ckdir.resolve()),
+        checkpoint_every=sh["checkpoint_every"])
+    (work / "finished.txt").unlink(missing_ok=True)
+    wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary, num["timeout_s"])
+    if not (work / "finished.txt").is_file():
+        raise runner.BlowUpError(f"shear ended without reaching the target strain (log {work})")
+    macro = _check_macro(macro_part, columns, target_strain, ufr_limit)
+    snapshots = []
+    for line in snaplog.read_text().splitlines() if snaplog.is_file() else []:
+        kv = runner_kv(line)
+        step = int(kv["step"])
+        snapshots.append({"target_strain": snaps[int(kv["index"])], "axial_strain": kv["axial_strain"],
+                          "step": step, "contacts": f"snapshots/contacts.{step}.dump",
+                          "walls": f"snapshots/walls.{step}.dump", "particles": f"snapshots/particles.{step}.dump",
+                          "box": {w: kv[w] for w in geometry.WALLS}})
+    meta = {"snapshots": snapshots, "contact_columns": CONTACT_COLUMNS, "wall_columns": WALL_COLUMNS,
+            "particle_columns": ["id", "type", "radius", "x", "y", "z", "fx", "fy", "fz"],
+            "moisture": "wet" if wet else "dry", "box_at_snapshot": [s["box"] for s in snapshots],
+            "run": params.get("run", {}), "sigma3_target_pa": sigma3, "timestep_s": dt,
+            "steps": int(macro["step"].iloc[-1]), "wall_time_s_last_session": wall_time,
+            "sessions": session + 1, "lateral_stress_max_deviation": _lateral_deviation(macro, sigma3),
+            "ufr_limit": ufr_limit}
+    runner.atomic_copy(macro_part, Path(outputs["macro"]))
+    runner.atomic_write_json(Path(outputs["snapshots"]), meta)
+    logger.info("shear done: %d steps, %.1f s (this session), max |s3/target-1|=%.4f", meta["steps"],
+                time.monotonic() - t_start, meta["lateral_stress_max_deviation"])
+    return meta
+
+
+def runner_kv(line: str) -> dict:
+    out = {}
+    for token in line.split():
+        if "=" in token:
+            k, v = token.split("=", 1)
+            out[k] = float(v)
+    return out
+
+
+def _lateral_deviation(macro, sigma3: float) -> float:
+    lateral = macro[["sigma2", "sigma3"]].to_numpy()
+    return float(np.max(np.abs(lateral / sigma3 - 1.0)))
+
+
+def _check_macro(path: Path, columns: list[str], target_strain: float, ufr_limit: float):
+    import pandas as pd
+    macro = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=columns)
+    if macro.empty:
+        raise runner.BlowUpError(f"{path}: no macro rows")
+    if not np.all(np.isfinite(macro.to_numpy(dtype=float))):
+        raise runner.BlowUpError(f"{path}: non-finite values in the macro series")
+    if np.any(np.diff(macro["step"].to_numpy()) <= 0):
+        raise runner.BlowUpError(f"{path}: steps not strictly increasing (duplicate rows after a resume?)")
+    if macro["axial_strain"].iloc[-1] < target_strain - 1e-9:
+        raise runner.BlowUpError(f"{path}: axial strain {macro['axial_strain'].iloc[-1]} < target {target_strain}")
+    return macro
