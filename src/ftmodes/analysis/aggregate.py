@@ -1,0 +1,130 @@
+"""All runs together: ``summary.csv``, ``summary_by_condition.csv`` and ``aggregate/pdfs.nc``."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+from scipy import stats
+
+from ftmodes.analysis.collapse import ks_matrix
+from ftmodes.analysis.distributions import QUANTITIES
+from ftmodes.io.netcdf import write_atomic
+
+RUN_COLUMNS = ["run_id", "study", "contact_model", "psd", "density", "moisture", "suction_kpa", "stress_kind",
+               "stress_value", "seed"]
+# what makes a condition: everything in the run description but the seed (and the ids derived from it)
+CONDITION_COLUMNS = ["study", "contact_model", "psd", "density", "moisture", "suction_kpa", "stress_kind",
+                     "stress_value"]
+SCALARS = ["e_initial", "e_critical", "q_p_peak", "strain_at_q_p_peak", "q_p_critical", "degree_of_saturation",
+           "coordination_number", "coordination_number_contacts", "K_eq18", "d_min", "d_max", "d_mean",
+           "critical_stationary", "q_p_slope", "q_p_relative_drift", "e_slope", "e_relative_drift"]
+K_COLUMNS = {"": "normal_force", "_ft": "tangential_force", "_overlap": "overlap"}
+
+
+def t_interval(values: np.ndarray, confidence: float = 0.95) -> tuple[float, float, float, int]:
+    """(mean, lower, upper, n) of a Student-t confidence interval of the mean; NaN bounds for n < 2."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    n = values.size
+    if n == 0:
+        return math.nan, math.nan, math.nan, 0
+    mean = float(values.mean())
+    if n < 2:
+        return mean, math.nan, math.nan, n
+    half = stats.t.ppf(0.5 + confidence / 2, n - 1) * values.std(ddof=1) / math.sqrt(n)
+    return mean, mean - half, mean + half, n
+
+
+def _run_id_of(path: str, ds: xr.Dataset) -> str:
+    return str(ds.attrs.get("run_id") or Path(path).parent.name)
+
+
+def summary_row(ds: xr.Dataset, run: dict[str, Any]) -> dict[str, Any]:
+    row = {key: run.get(key, ds.attrs.get(key)) for key in RUN_COLUMNS}
+    for key in SCALARS:
+        row[key] = float(ds[key].values) if key in ds else math.nan
+    for suffix, quantity in K_COLUMNS.items():
+        for fit in ("K_eq17", "K_gamma"):
+            row[f"{fit}{suffix}"] = float(ds[fit].sel(state="critical", quantity=quantity).values)
+        row[f"K_eq17{suffix}_initial"] = float(ds["K_eq17"].sel(state="initial", quantity=quantity).values)
+        row[f"K_gamma{suffix}_initial"] = float(ds["K_gamma"].sel(state="initial", quantity=quantity).values)
+    row["critical_stationary"] = int(row["critical_stationary"]) if np.isfinite(row["critical_stationary"]) else 0
+    return row
+
+
+def condition_table(summary: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+    """Means and t confidence intervals over seeds of every numeric column, one row per condition."""
+    metrics = [c for c in summary.columns
+               if c not in RUN_COLUMNS and pd.api.types.is_numeric_dtype(summary[c])]
+    rows = []
+    keys = [c for c in CONDITION_COLUMNS if c in summary.columns]
+    for condition, group in summary.groupby(keys, dropna=False, sort=False):
+        row = dict(zip(keys, condition if isinstance(condition, tuple) else (condition,)))
+        row["n_seeds"] = int(group["seed"].nunique()) if "seed" in group else len(group)
+        row["seeds"] = " ".join(str(s) for s in sorted(group["seed"])) if "seed" in group else ""
+        for metric in metrics:
+            mean, low, high, _ = t_interval(group[metric].to_numpy(dtype=float), confidence)
+            row[f"{metric}_mean"] = mean
+            row[f"{metric}_ci_low"] = low
+            row[f"{metric}_ci_high"] = high
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def aggregate(analyses, macros, runs, analysis_config, out_summary, out_conditions, out_pdfs) -> None:
+    """Gather every run's analysis.nc into the two CSV tables and aggregate/pdfs.nc.
+
+    ``runs``: the run descriptions (``Run.describe()``), matched to the analyses by run_id. ``macros``
+    are only checked to exist one per analysis (curves stay in each run's macro.nc).
+    """
+    described = {r["run_id"]: r for r in runs}
+    if len(list(macros)) not in (0, len(list(analyses))):
+        raise ValueError(f"aggregate: {len(list(macros))} macro files for {len(list(analyses))} analyses")
+    datasets = []
+    for path in analyses:
+        with xr.open_dataset(path) as ds:
+            datasets.append((_run_id_of(str(path), ds), ds.load()))
+    rows = []
+    for run_id, ds in datasets:
+        run = described.get(run_id, {"run_id": run_id})
+        rows.append(summary_row(ds, run))
+    summary = pd.DataFrame(rows)
+    conditions = condition_table(summary)
+    for path, table in ((out_summary, summary), (out_conditions, conditions)):
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        temporary = Path(path).with_name(f".{Path(path).name}.tmp")
+        table.to_csv(temporary, index=False)
+        temporary.replace(path)
+
+    run_ids = [run_id for run_id, _ in datasets]
+    first = datasets[0][1]
+    pdf = np.stack([ds["pdf"].values for _, ds in datasets])
+    coords = {"run_id": ("run_id", run_ids), "state": first["state"].values, "quantity": first["quantity"].values,
+              "bin": first["bin"].values, "bin_lower": ("bin", first["bin_lower"].values),
+              "bin_upper": ("bin", first["bin_upper"].values), "bin_center": ("bin", first["bin_center"].values)}
+    for key in RUN_COLUMNS[1:]:
+        values = summary[key].to_numpy()
+        coords[key] = ("run_id", values.astype(float) if key in ("suction_kpa", "stress_value") else
+                       (values.astype(np.int64) if key == "seed" else values.astype(str)))
+    out = xr.Dataset(coords=coords)
+    out["pdf"] = (("run_id", "state", "quantity", "bin"), pdf,
+                  {"units": "1", "description": "each run's pdf (see docs/analysis.md: analysis.nc)"})
+    out["mean_value"] = (("run_id", "state", "quantity"), np.stack([ds["mean_value"].values for _, ds in datasets]),
+                         {"units": "m (overlap), N (forces)", "description": "normalising means"})
+    for fit in ("K_eq17", "K_gamma"):
+        out[fit] = (("run_id", "state", "quantity"), np.stack([ds[fit].values for _, ds in datasets]),
+                    dict(first[fit].attrs))
+    out["K_eq18"] = ("run_id", np.array([float(ds["K_eq18"].values) for _, ds in datasets]),
+                     dict(first["K_eq18"].attrs))
+    ks = np.stack([ks_matrix([ds[f"critical_samples_{q}"].values for _, ds in datasets]) for q in QUANTITIES])
+    out = out.assign_coords(run_a=("run_a", run_ids), run_b=("run_b", run_ids))
+    out["ks_distance"] = (("quantity", "run_a", "run_b"), ks,
+                          {"units": "1", "description": "two-sample Kolmogorov-Smirnov distance sup|F_a - F_b| "
+                                                        "between the critical-state normalised samples"})
+    out.attrs["analysis_config"] = str(first.attrs.get("analysis_config", ""))
+    write_atomic(out, out_pdfs)
