@@ -245,13 +245,13 @@ def read_dump(path: str | os.PathLike, columns: list[str] | None = None) -> Dump
     if values is None:
         raise _diagnose(path, block, first_line, n_columns, header["n_rows"])
     n_rows = header["n_rows"]
+    _check_finite(path, block, values, first_line, n_columns, n_rows)  # short rows first: they name the line
     if values.shape[0] != n_rows:
         if values.shape[0] < n_rows:
             raise _fail(path, first_line + values.shape[0],
                         f"truncated: the header (line 4) promises {n_rows} rows, the file ends after "
                         f"{values.shape[0]}")
         raise _diagnose(path, block, first_line, n_columns, n_rows)
-    _check_finite(path, block, values, first_line, n_columns, n_rows)
     values.columns = list(columns or header["header_columns"])
     return DumpFrame(path=path, table=values, **header)
 

@@ -1,0 +1,137 @@
+"""convert_run: a hand-made LIGGGHTS shear directory round-trips into netCDF; failures keep old files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from ftmodes.io.convert import PAIR_COLUMNS, WALL_COLUMNS, convert_run
+from ftmodes.io.dumps import DumpFormatError
+from ftmodes.io.synthetic import make_shear_output
+
+RUN = {"run_id": "hertz-narrow-dense-wet-s20kPa-p10kPa-seed1", "moisture": "wet", "suction_kpa": 20.0,
+       "seed": 1, "config": json.dumps({"shear": {"target_axial_strain": 0.1}})}
+
+
+def tokens(path):
+    """Every data row of a dump as Python floats (independent of pandas)."""
+    lines = path.read_text().splitlines()
+    return np.array([[float(t) for t in line.split()] for line in lines[9:]])
+
+
+@pytest.fixture()
+def converted(tmp_path):
+    index = make_shear_output(tmp_path / "shear", wet=True, n_side=5)
+    outs = {k: tmp_path / f"{k}.nc" for k in ("macro", "contacts", "particles")}
+    convert_run(tmp_path / "shear/macro.txt", tmp_path / "shear/snapshots.json", RUN, outs["macro"],
+                outs["contacts"], outs["particles"])
+    return tmp_path, index, {k: xr.open_dataset(v) for k, v in outs.items()}
+
+
+def test_contacts_round_trip(converted):
+    root, index, ds = converted
+    contacts = ds["contacts"]
+    assert list(contacts["target_strain"].values) == [s["target_strain"] for s in index["snapshots"]]
+    for k, snap in enumerate(index["snapshots"]):
+        pair = tokens(root / "shear" / snap["contacts"])
+        wall = tokens(root / "shear" / snap["walls"])
+        col = {n: i for i, n in enumerate(PAIR_COLUMNS)}
+        wcol = {n: i for i, n in enumerate(WALL_COLUMNS)}
+        part = contacts.isel(contact=contacts["snapshot_index"].values == k)
+        n_pair = len(pair)
+        assert int(contacts["contact_count"][k]) == n_pair + len(wall)
+        pp, pw = part.isel(contact=slice(0, n_pair)), part.isel(contact=slice(n_pair, None))
+        np.testing.assert_array_equal(pp["id_i"], pair[:, col["id_i"]])
+        np.testing.assert_array_equal(pp["id_j"], pair[:, col["id_j"]])
+        np.testing.assert_array_equal(pp["overlap"], pair[:, col["delta"]])
+        np.testing.assert_array_equal(pp["branch"], pair[:, 3:6] - pair[:, 0:3])
+        np.testing.assert_array_equal(pp["contact_point"], pair[:, 19:22])
+        np.testing.assert_array_equal(pp["force_normal"], pair[:, 12:15])
+        np.testing.assert_array_equal(pp["force_tangential"], pair[:, 15:18])
+        np.testing.assert_array_equal(pp["kind"], np.where(pair[:, col["delta"]] > 0, 0, 1))
+        assert (pp["kind"] == 1).any()  # wet: capillary-only bridges exist and are flagged
+        np.testing.assert_array_equal(pw["kind"], 2)
+        np.testing.assert_array_equal(pw["id_i"], wall[:, wcol["id_p"]])
+        np.testing.assert_array_equal(pw["branch"], wall[:, 0:3] - wall[:, 3:6])
+        np.testing.assert_array_equal(pw["overlap"], wall[:, wcol["delta"]])
+    for name in ("branch", "force_normal", "overlap"):
+        assert contacts[name].attrs["units"] and contacts[name].attrs["description"]
+        assert contacts[name].encoding.get("zlib") is True
+
+
+def test_particles_and_macro_round_trip(converted):
+    root, index, ds = converted
+    particles, macro = ds["particles"], ds["macro"]
+    for k, snap in enumerate(index["snapshots"]):
+        rows = tokens(root / "shear" / snap["particles"])
+        order = np.argsort(rows[:, 0])
+        np.testing.assert_array_equal(particles["particle_id"], rows[order, 0])
+        np.testing.assert_array_equal(particles["radius"][k], rows[order, 1])
+        np.testing.assert_array_equal(particles["position"][k], rows[order, 2:5])
+    lines = (root / "shear/macro.txt").read_text().splitlines()
+    names = lines[0][1:].split()
+    table = np.array([[float(t) for t in line.split()] for line in lines[1:]])
+    for j, name in enumerate(names):
+        np.testing.assert_array_equal(macro[name].values, table[:, j])
+    assert macro["sigma1"].dims == ("step",) and "axial_strain" in macro.coords
+    assert macro["sigma1"].attrs["units"] == "Pa"
+    for d in ds.values():
+        assert d.attrs["run_id"] == RUN["run_id"] and json.loads(d.attrs["config"]) == json.loads(RUN["config"])
+
+
+def test_failed_conversion_keeps_existing_netcdf(converted):
+    root, index, ds = converted
+    for d in ds.values():
+        d.close()
+    before = {k: (root / f"{k}.nc").read_bytes() for k in ("macro", "contacts", "particles")}
+    broken = root / "shear" / index["snapshots"][-1]["contacts"]
+    lines = broken.read_text().splitlines()
+    broken.write_text("\n".join(lines[:-3]) + "\n" + lines[-3][:15] + "\n")  # cut mid-row: a crashed run
+    with pytest.raises(DumpFormatError) as err:
+        convert_run(root / "shear/macro.txt", root / "shear/snapshots.json", RUN, root / "macro.nc",
+                    root / "contacts.nc", root / "particles.nc")
+    assert f"{broken}, line {len(lines) - 2}:" in str(err.value)
+    for k, content in before.items():
+        assert (root / f"{k}.nc").read_bytes() == content
+    assert not list(root.glob(".*.tmp"))
+
+
+def test_write_failure_leaves_no_partial_file(tmp_path, monkeypatch):
+    from ftmodes.io import netcdf
+    target = tmp_path / "x.nc"
+    target.write_bytes(b"old good file")
+
+    def explode(self, path, **kwargs):
+        open(path, "wb").write(b"partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", explode)
+    with pytest.raises(OSError, match="disk full"):
+        netcdf.write_atomic(xr.Dataset({"a": ("x", [1.0])}), target)
+    assert target.read_bytes() == b"old good file" and list(tmp_path.iterdir()) == [target]
+
+
+def test_wet_macro_requires_saturation_columns(tmp_path):
+    make_shear_output(tmp_path / "shear", wet=False, n_side=4, strains=(0.0, 0.1))
+    with pytest.raises(DumpFormatError, match=r"macro.txt, line 1: missing column\(s\) degree_of_saturation"):
+        convert_run(tmp_path / "shear/macro.txt", tmp_path / "shear/snapshots.json", RUN, tmp_path / "m.nc",
+                    tmp_path / "c.nc", tmp_path / "p.nc")
+    assert not list(tmp_path.glob("*.nc"))
+
+
+def test_periodic_pairs_use_minimum_image(tmp_path):
+    from ftmodes.io.convert import pair_contacts
+    from ftmodes.io.synthetic import write_dump
+    row = np.zeros(len(PAIR_COLUMNS))
+    row[0:3] = [0.95, 0.5, 0.5]  # i near the upper x face, j wrapped to the lower one
+    row[3:6] = [0.05, 0.5, 0.5]
+    row[8] = 1  # LIGGGHTS' periodic flag
+    row[18] = 0.01
+    row[12] = -1.0
+    path = tmp_path / "c.dump"
+    write_dump(path, 1, row[None, :], PAIR_COLUMNS, boundary="pp ff ff")
+    arrays, _ = pair_contacts(path, None)
+    np.testing.assert_allclose(arrays["branch"], [[0.1, 0, 0]], atol=1e-12)

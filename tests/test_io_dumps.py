@@ -1,0 +1,93 @@
+"""LIGGGHTS dump/macro parsing: exact round trip, and errors that name the file and the line."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ftmodes.io.dumps import DumpFormatError, read_dump, read_macro
+from ftmodes.io.synthetic import dump_text
+
+COLUMNS = ["c_pc[1]", "c_pc[2]", "c_pc[3]"]
+ROWS = np.array([[1.5e-5, -2.25e-4, 3.0], [4.0, 5.0e-7, -6.125]])
+
+
+def write(tmp_path, text, name="contacts.1.dump"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_liggghts_layout_parses_exactly(tmp_path):
+    text = dump_text(1234, ROWS, COLUMNS, box=((0, 1e-3), (-1, 2), (0, 3)), boundary="ff pp ff")
+    assert text.splitlines()[9].endswith(" ")  # LIGGGHTS' "%g " leaves a trailing space
+    frame = read_dump(write(tmp_path, text))
+    assert frame.timestep == 1234 and frame.n_rows == 2 and frame.kind == "ENTRIES"
+    assert frame.columns == COLUMNS and frame.boundary == ["ff", "pp", "ff"]
+    np.testing.assert_array_equal(frame.box_lo, [0, -1, 0])
+    np.testing.assert_array_equal(frame.box_hi, [1e-3, 2, 3])
+    # independent reference: Python's float() of every token of the text
+    expected = np.array([[float(t) for t in line.split()] for line in text.splitlines()[9:]])
+    np.testing.assert_array_equal(frame.vectors(COLUMNS), expected)
+
+
+def test_tolerant_whitespace_and_renaming(tmp_path):
+    lines = dump_text(1, ROWS, COLUMNS).split("\n")
+    lines[9] = "  " + lines[9].strip().replace(" ", " \t  ")  # hand-made: tabs, runs of spaces
+    lines[10] = lines[10].strip()
+    frame = read_dump(write(tmp_path, "\n".join(lines)), ["a", "b", "c"])
+    np.testing.assert_array_equal(frame.vectors(["a", "b", "c"]), ROWS)
+
+
+def test_atoms_dump_and_empty_frame(tmp_path):
+    atoms = read_dump(write(tmp_path, dump_text(5, [[1, 1e-5, 0, 0, 0]], ["id", "radius", "x", "y", "z"],
+                                                kind="ATOMS", int_columns=("id",))))
+    assert atoms.kind == "ATOMS" and atoms.column("radius")[0] == 1e-5
+    empty = read_dump(write(tmp_path, dump_text(5, np.empty((0, 3)), COLUMNS), "e.dump"))
+    assert empty.n_rows == 0 and empty.vectors(COLUMNS).shape == (0, 3)
+
+
+@pytest.mark.parametrize("mutate, line, words", [
+    (lambda lines: lines[:-1], 11, "truncated: the header (line 4) promises 2 rows"),  # a row missing
+    (lambda lines: lines[:-1] + [lines[-1][:8]], 11, "truncated row"),  # last row cut mid-way
+    (lambda lines: lines[:10] + ["1 2 x "] + lines[11:], 11, "not a number"),
+    (lambda lines: lines[:10] + ["1 2 3 4 "] + lines[11:], 11, "expected 3 values, found 4"),
+    (lambda lines: lines + lines[:9] + lines[9:], 12, "more data than the header's 2 rows"),
+    (lambda lines: lines[:3] + ["two"] + lines[4:], 4, "must be one integer"),
+    (lambda lines: lines[:5] + ["0"] + lines[6:], 6, "box bounds need 2 numbers"),
+    (lambda lines: lines[:2] + ["ITEM: NUMBER OF THINGS"] + lines[3:], 3, "NUMBER OF ENTRIES"),
+    (lambda lines: lines[:6], 7, "truncated header"),
+    (lambda lines: lines[:10] + ["nan 1 2 "] + lines[11:], 11, "not a number"),
+])
+def test_malformed_dumps_name_file_and_line(tmp_path, mutate, line, words):
+    lines = dump_text(7, ROWS, COLUMNS).rstrip("\n").split("\n")
+    path = write(tmp_path, "\n".join(mutate(lines)) + "\n")
+    with pytest.raises(DumpFormatError) as err:
+        read_dump(path)
+    message = str(err.value)
+    assert message.startswith(f"{path}, line {line}:"), message
+    assert words in message
+
+
+def test_missing_file_is_named(tmp_path):
+    with pytest.raises(DumpFormatError, match="missing.dump: file not found"):
+        read_dump(tmp_path / "missing.dump")
+
+
+def test_wrong_number_of_column_names(tmp_path):
+    with pytest.raises(DumpFormatError, match=r"line 9: the header has 3 columns but 2 names"):
+        read_dump(write(tmp_path, dump_text(1, ROWS, COLUMNS)), ["a", "b"])
+
+
+def test_macro_round_trip_and_errors(tmp_path):
+    path = tmp_path / "macro.txt"
+    path.write_text("# step axial_strain q\n0 0 1.5\n10 0.001 2.25\n")
+    table = read_macro(path)
+    assert list(table.columns) == ["step", "axial_strain", "q"]
+    np.testing.assert_array_equal(table.to_numpy(), [[0, 0, 1.5], [10, 0.001, 2.25]])
+    path.write_text("# step axial_strain q\n0 0 1.5\n10 0.001\n")
+    with pytest.raises(DumpFormatError, match=r"macro.txt, line 3: truncated row"):
+        read_macro(path)
+    path.write_text("step axial_strain q\n0 0 1.5\n")
+    with pytest.raises(DumpFormatError, match=r"macro.txt, line 1: expected a header"):
+        read_macro(path)
