@@ -61,6 +61,10 @@ def test_binned_ks_distance_and_weak_fraction_against_closed_forms():
     assert dist.ks_distance_binned(a, b, edges[:-1], edges[1:]) == pytest.approx(exact, abs=2e-3)
     assert dist.ks_distance_binned(a, a, edges[:-1], edges[1:]) == 0.0
     assert dist.fraction_below(a, edges[:-1], edges[1:], 0.5) == pytest.approx(1 - math.exp(-0.5), rel=1e-9)
+    # mass below the range (tensile normal forces) counts as weak and starts the CDF
+    assert dist.fraction_below(0.9 * a, edges[:-1], edges[1:], 0.5, below_range=0.1) == pytest.approx(
+        0.1 + 0.9 * (1 - math.exp(-0.5)), rel=1e-9)
+    assert dist.ks_distance_binned(0.9 * a, a, edges[:-1], edges[1:], 0.1, 0.0) == pytest.approx(0.1, abs=1e-3)
     assert dist.fraction_above(a, edges[:-1], edges[1:], 2.0) == pytest.approx(
         math.exp(-2) - math.exp(-3), rel=1e-9)
 

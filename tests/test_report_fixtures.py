@@ -111,6 +111,11 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
         s_init = sd * (1.3 if q == "tangential_force" else 1.0)
         pdf[0, j] = bin_density(lambda x, s=s_init: stats.truncnorm.cdf(x, -1.0 / s, np.inf, loc=1.0, scale=s))
         pdf[1, j] = bin_density(lambda x, kk=crit[q]: stats.gamma.cdf(x, a=kk, scale=1.0 / kk))
+    # wet: some normal forces are tensile (negative), below the histogram range, as analysis.nc records them
+    below = np.zeros((2, 3))
+    if desc["moisture"] == "wet":
+        below[:, 1] = values.get("tensile_fraction", (0.03, 0.02))
+        pdf[:, 1] *= (1 - below[:, 1])[:, None]
     d_min, d_max = cfg["psds"][desc["psd"]]["min_ratio"], cfg["psds"][desc["psd"]]["max_ratio"]
     d_mean = 2e-5
     k18 = eq18_k(d_min, d_max, 1.0)
@@ -138,6 +143,7 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
         {
             "pdf": (("state", "quantity", "bin"), pdf),
             "mean_value": (("state", "quantity"), mean_values),
+            "fraction_below_range": (("state", "quantity"), below),
             "K_eq17": (("state", "quantity"), k_fit * 1.05),
             "K_gamma": (("state", "quantity"), k_fit),
             "K_eq18": ((), k18),

@@ -88,6 +88,11 @@ class Condition:
         return (ref["bin_lower"].values, ref["bin_upper"].values, ref["bin_center"].values,
                 np.nanmean(stack, axis=0), np.nanmin(stack, axis=0), np.nanmax(stack, axis=0))
 
+    def below_range(self, state: str, quantity: str) -> float:
+        """Seed-mean probability below the PDF range (negative normal forces); 0 when not recorded."""
+        value = self.mean_state_quantity("fraction_below_range", state, quantity)
+        return value if math.isfinite(value) else 0.0
+
     def mean_scalar(self, name: str) -> float:
         values = [float(a[name].values) for a in self.analyses() if name in a]
         values = [v for v in values if math.isfinite(v)]

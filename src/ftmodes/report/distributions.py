@@ -42,19 +42,28 @@ def binned_cdf(pdf, bin_lower, bin_upper) -> np.ndarray:
     return np.cumsum(np.nan_to_num(np.asarray(pdf, dtype=float)) * bin_widths(bin_lower, bin_upper), axis=-1)
 
 
-def ks_distance_binned(pdf_a, pdf_b, bin_lower, bin_upper) -> float:
-    """Kolmogorov–Smirnov distance max |CDF_a − CDF_b| between two binned densities on the same bins."""
-    cdf_a = binned_cdf(pdf_a, bin_lower, bin_upper)
-    cdf_b = binned_cdf(pdf_b, bin_lower, bin_upper)
-    return float(np.max(np.abs(cdf_a - cdf_b)))
+def ks_distance_binned(pdf_a, pdf_b, bin_lower, bin_upper, below_a: float = 0.0, below_b: float = 0.0) -> float:
+    """Kolmogorov–Smirnov distance max |CDF_a − CDF_b| between two binned densities on the same bins.
+
+    ``below_*``: probability below the first bin (tensile normal forces, when the density is normalised by
+    the whole sample); it starts each CDF. Resolution: one bin (the exact KS of the samples may be larger).
+    """
+    below_a, below_b = (0.0 if not np.isfinite(b) else float(b) for b in (below_a, below_b))
+    cdf_a = below_a + binned_cdf(pdf_a, bin_lower, bin_upper)
+    cdf_b = below_b + binned_cdf(pdf_b, bin_lower, bin_upper)
+    return float(max(abs(below_a - below_b), np.max(np.abs(cdf_a - cdf_b))))
 
 
-def fraction_below(pdf, bin_lower, bin_upper, threshold: float) -> float:
-    """Probability of a normalised value below ``threshold`` (bins wholly below it; use a bin edge)."""
+def fraction_below(pdf, bin_lower, bin_upper, threshold: float, below_range: float = 0.0) -> float:
+    """Probability of a normalised value below ``threshold`` (bins wholly below it; use a bin edge).
+
+    ``below_range``: the probability below the first bin (negative normal forces), added in.
+    """
     upper = np.asarray(bin_upper, dtype=float)
     mask = upper <= threshold + 1e-9 * max(1.0, abs(threshold))
     mass = np.nan_to_num(np.asarray(pdf, dtype=float)) * bin_widths(bin_lower, bin_upper)
-    return float(np.sum(mass[..., mask], axis=-1))
+    extra = float(below_range) if np.isfinite(below_range) else 0.0
+    return float(np.sum(mass[..., mask], axis=-1)) + extra
 
 
 def fraction_above(pdf, bin_lower, bin_upper, threshold: float) -> float:

@@ -126,6 +126,17 @@ def _plot_pdf(ax, cond: Condition, state: str, quantity: str, style: dict[str, A
     return line
 
 
+def _note_below_range(ax, conds: Sequence[Condition], state: str, quantity: str, styles, labels):
+    """Tensile (negative) normal forces lie off the 0–3 axis: list their share in the panel."""
+    row = 0
+    for cond, style, label in zip(conds, styles, labels):
+        below = cond.below_range(state, quantity)
+        if below >= 0.0005:
+            ax.text(0.98, 0.97 - 0.065 * row, f"{label.split(' (')[0]}: {100 * below:.1f} % below 0",
+                    transform=ax.transAxes, ha="right", va="top", fontsize=6.2, color=style["color"])
+            row += 1
+
+
 def _figure_legend(fig, axes, ncol: int = 4):
     handles, labels = [], []
     for ax in np.ravel(axes):
@@ -198,10 +209,12 @@ def figure_dry_pdf(data: ReportData, out_dir: Path, quantity: str) -> list[Path]
             conds = _sort_conditions(data.conditions(study="dry", psd=psd))
             for row, state in enumerate(STATES):
                 ax = axes[row, col]
-                for cond in conds:
-                    label = condition_label(cond.desc, omit=("psd", "moisture")) + _seeds_note(cond)
-                    _plot_pdf(ax, cond, state, quantity, _dry_style(cond), label,
+                styles = [_dry_style(cond) for cond in conds]
+                labels = [condition_label(c.desc, omit=("psd", "moisture")) + _seeds_note(c) for c in conds]
+                for cond, style, label in zip(conds, styles, labels):
+                    _plot_pdf(ax, cond, state, quantity, style, label,
                               marker="o" if cond.desc["contact_model"] == "hooke" else "s")
+                _note_below_range(ax, conds, state, quantity, styles, labels)
                 _pdf_axes(ax, quantity, f"{psd} PSD, dry: {STATE_NAMES[state]}")
         _figure_legend(fig, axes)
         fig.tight_layout()
@@ -263,7 +276,7 @@ def figure_critical_eq17(data: ReportData, out_dir: Path) -> list[Path]:
             title = f"({chr(97 + col)}) {psd} PSD, dry, critical state"
             _pdf_axes(ax, "normal_force", title)
             ax.set_xlabel(r"normalised contact force $F/\bar{F}$ (–)")
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.17), ncol=1, fontsize=6.5)
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.21), ncol=1, fontsize=6.5)
         fig.tight_layout()
         return save_figure(fig, out_dir, FIGURE_NAMES[8])
 
@@ -314,10 +327,12 @@ def _wet_pdf_figure(data: ReportData, out_dir: Path, quantities: Sequence[str], 
             conds = _sort_conditions(data.conditions(study="wet", psd=psd))
             for col, state in enumerate(STATES):
                 ax = axes[row, col]
-                for cond in conds:
-                    label = condition_label(cond.desc, omit=("psd", "contact_model")) + _seeds_note(cond)
-                    _plot_pdf(ax, cond, state, quantity, _wet_style(cond, colours), label,
+                styles = [_wet_style(cond, colours) for cond in conds]
+                labels = [condition_label(c.desc, omit=("psd", "contact_model")) + _seeds_note(c) for c in conds]
+                for cond, style, label in zip(conds, styles, labels):
+                    _plot_pdf(ax, cond, state, quantity, style, label,
                               marker="o" if suction_of(cond.desc) is None else "D")
+                _note_below_range(ax, conds, state, quantity, styles, labels)
                 model = MODEL_NAMES.get(conds[0].desc["contact_model"], conds[0].desc["contact_model"])
                 _pdf_axes(ax, quantity, f"{model}, {psd}, {_stress_text(conds[0])}: {STATE_NAMES[state]}")
         _figure_legend(fig, axes, ncol=3)

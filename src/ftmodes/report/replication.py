@@ -158,7 +158,8 @@ def _weak_fraction(cond: Condition | None, state: str, quantity: str, threshold:
     if pdf is None:
         return math.nan
     lower, upper, _, mean, _, _ = pdf
-    return dist.fraction_below(mean, lower, upper, threshold)
+    # tensile (negative) normal forces lie below the histogram range but are weak forces too
+    return dist.fraction_below(mean, lower, upper, threshold, cond.below_range(state, quantity))
 
 
 def _ks(data: ReportData, run_a: RunData, run_b: RunData, state: str, quantity: str) -> float:
@@ -174,9 +175,14 @@ def _ks(data: ReportData, run_a: RunData, run_b: RunData, state: str, quantity: 
     if run_a.analysis is None or run_b.analysis is None:
         return math.nan
     a, b = run_a.analysis, run_b.analysis
+
+    def below(ds):
+        if "fraction_below_range" not in ds:
+            return 0.0
+        return float(ds["fraction_below_range"].sel(state=state, quantity=quantity).values)
     return dist.ks_distance_binned(a["pdf"].sel(state=state, quantity=quantity).values,
                                    b["pdf"].sel(state=state, quantity=quantity).values,
-                                   a["bin_lower"].values, a["bin_upper"].values)
+                                   a["bin_lower"].values, a["bin_upper"].values, below(a), below(b))
 
 
 def _max_ks(data: ReportData, runs: Sequence[RunData], state: str, quantity: str,
