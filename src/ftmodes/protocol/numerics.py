@@ -98,6 +98,8 @@ def contact_template_values(params: dict, friction: float, classes: SizeClasses)
         masses = sphere_mass(classes.representative, rho)
 
         def meff(i, j):
+            if i == wall_type and j == wall_type:  # wall-wall: never in contact
+                return masses[-1]
             if wall_type in (i, j):  # wall of infinite mass
                 return masses[(j if i == wall_type else i) - 1]
             mi, mj = masses[i - 1], masses[j - 1]

@@ -56,6 +56,9 @@ def _domain(box: dict, factor: float) -> dict:
 def _common_values(params: dict, friction: float, classes: numerics.SizeClasses) -> dict:
     dt = numerics.time_step(params)
     values = numerics.contact_template_values(params, friction, classes)
+    if params.get("suction_kpa") is not None:
+        from ftmodes.protocol import wet as wetmod
+        values.update(wetmod.cohesion_values(params, values["n_types"]))
     values.update(dt=f"{dt:.9e}", skin=f"{params['numerics']['skin_diameters'] * params['material']['mean_diameter_m']:.9e}",
                   read_restart=None, data_file=None)
     return values
@@ -256,7 +259,8 @@ def _length_limits(box: dict, params: dict) -> tuple[float, float]:
     return max_len, 0.3 * edge
 
 
-def _compress_to(params, restart_in, box, target, work, binary, tag, logger) -> dict:
+def _compress_to(params, restart_in, box, target, work, binary, tag, logger, wet=False,
+                 min_steps=0) -> dict:
     num = params["numerics"]
     comp = num["compress"]
     classes = _classes_from_params(params)
@@ -272,7 +276,8 @@ def _compress_to(params, restart_in, box, target, work, binary, tag, logger) -> 
                   target_stress=f"{target:.9e}", check_every=comp["check_every"],
                   tolerance=comp["stress_tolerance"], ufr_limit=comp["ufr_limit"],
                   stable_checks=comp["stable_checks"], max_steps=comp["max_steps"],
-                  restart_out=str(restart_out.resolve()), max_len=f"{max_len:.9e}", min_len=f"{min_len:.9e}")
+                  restart_out=str(restart_out.resolve()), max_len=f"{max_len:.9e}", min_len=f"{min_len:.9e}",
+                  wet=wet, wet_measure=_wet_measure(params) if wet else "", min_steps=int(min_steps))
     (work / "progress.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("compress.in", values, work, f"compress_{tag}", binary, num["timeout_s"])
     state = runner.read_keyvalues(work / "compressed.txt")
@@ -527,3 +532,42 @@ def _check_macro(path: Path, columns: list[str], target_strain: float, ufr_limit
     if macro["axial_strain"].iloc[-1] < target_strain - 1e-9:
         raise runner.BlowUpError(f"{path}: axial strain {macro['axial_strain'].iloc[-1]} < target {target_strain}")
     return macro
+
+
+# ----------------------------------------------------------------------------------------------- wet
+
+
+def wet_sample(params, inputs, outputs, log=None, extra=None):
+    """Switch on the capillary model at the run's suction with the boundary stress held (paper 4.1).
+
+    Equilibrates (stress within tolerance, UFR small, at least numerics.wet.min_steps); records the degree
+    of saturation (water volume / void volume), number of bridges and the void-ratio change.
+    """
+    logger = _logger(log)
+    num = params["numerics"]
+    binary = runner.binary_from_inputs(inputs)
+    work = _workdir(outputs["restart"], "wet")
+    compressed = json.loads(Path(inputs["summary"]).read_text())
+    t0 = time.monotonic()
+    target = float(compressed["target_stress_pa"])
+    params = {**params, "numerics": {**num, "compress": {**num["compress"], "max_steps": num["wet"]["max_steps"]}}}
+    state = _compress_to(params, inputs["restart"], compressed["box"], target, work, binary, "wet", logger,
+                         wet=True, min_steps=num["wet"]["min_steps"])
+    stresses = [state["sxx"], state["syy"], state["szz"]]
+    summary = {
+        "stage": "wet", "suction_kpa": float(params["suction_kpa"]), "target_stress_pa": target,
+        "stress_reached_pa": float(np.mean(stresses)), "stresses_pa": stresses,
+        "max_stress_deviation": float(max(abs(s / target - 1) for s in stresses)),
+        "degree_of_saturation": state["saturation"], "n_bridges": int(round(state["nbridges"])),
+        "water_volume_m3": state["watervolume"], "void_ratio": state["voidratio"],
+        "void_ratio_dry": compressed["void_ratio"], "void_ratio_change": state["voidratio"] - compressed["void_ratio"],
+        "ufr": state["ufr"], "coordination_number": state["coord"], "mean_overlap_m": state["mean_overlap"],
+        "n_particles": compressed["n_particles"], "box": state["box"], "steps": int(state["step"]),
+        "wall_time_s": time.monotonic() - t0, "timestep_s": state["dt"],
+        "capillary": params["capillary"],
+    }
+    runner.atomic_copy(state["restart"], Path(outputs["restart"]))
+    runner.atomic_write_json(Path(outputs["summary"]), summary)
+    logger.info("wetted: Sr=%.4f bridges=%d de=%.4e", summary["degree_of_saturation"], summary["n_bridges"],
+                summary["void_ratio_change"])
+    return summary

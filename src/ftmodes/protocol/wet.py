@@ -1,0 +1,30 @@
+"""Capillary (wet) settings for the LIGGGHTS templates: the project's `capillary/toroidal` cohesion model.
+
+Usage and the water-volume / bridge-count expressions follow envs/liggghts/README.md (the model fills the
+per-atom properties `capillaryVolume` (half the volume of each bridge) and `capillaryBridges`).
+"""
+
+from __future__ import annotations
+
+
+def cohesion_values(params: dict, n_types: int) -> dict:
+    cap = params["capillary"]
+    suction_pa = 1e3 * float(params["suction_kpa"])
+    angles = " ".join([f"{cap['contact_angle_deg']:.6f}"] * n_types)
+    fixes = "\n".join([
+        f"fix             cap_S all property/global matricSuction scalar {suction_pa:.9e}",
+        f"fix             cap_T all property/global surfaceTension scalar {cap['surface_tension_n_per_m']:.9e}",
+        f"fix             cap_theta all property/global contactAngle peratomtype {angles}",
+    ])
+    return {"cohesion": "capillary/toroidal", "cohesion_fixes": fixes}
+
+
+def measure_lines(params: dict) -> str:
+    """v_saturation (water volume / void volume between the walls) and v_nbridges."""
+    return "\n".join([
+        "compute         cap_vw all reduce sum f_capillaryVolume",
+        "compute         cap_nb2 all reduce sum f_capillaryBridges",
+        "variable        nbridges equal c_cap_nb2/2",
+        "variable        watervolume equal c_cap_vw",
+        "variable        saturation equal c_cap_vw/(v_vbox-v_vsolid)",
+    ])
