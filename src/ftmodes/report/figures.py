@@ -133,7 +133,8 @@ def _note_below_range(ax, conds: Sequence[Condition], state: str, quantity: str,
         below = cond.below_range(state, quantity)
         if below >= 0.0005:
             ax.text(0.98, 0.97 - 0.065 * row, f"{label.split(' (')[0]}: {100 * below:.1f} % below 0",
-                    transform=ax.transAxes, ha="right", va="top", fontsize=6.2, color=style["color"])
+                    transform=ax.transAxes, ha="right", va="top", fontsize=6.2, color=style["color"],
+                    bbox=dict(facecolor="white", alpha=0.8, lw=0, pad=0.6))
             row += 1
 
 
