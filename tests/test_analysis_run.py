@@ -1,0 +1,152 @@
+"""analyse_run + aggregate end to end on hand-made LIGGGHTS outputs: the output contract and its numbers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+from scipy import stats
+
+from ftmodes.analysis.aggregate import aggregate, t_interval
+from ftmodes.analysis.run import analyse_run
+from ftmodes.io.convert import convert_run
+from ftmodes.io.synthetic import make_shear_output
+
+CONFIG = {"pdf_bins": 60, "pdf_range": [0.0, 3.0], "critical_window_strain": 0.03, "peak_strain": 0.02,
+          "direction_bins": 18}
+NARROW = {"min_ratio": 0.9, "max_ratio": 1.1}
+
+
+def describe(seed, wet):
+    moisture = "wet" if wet else "dry"
+    return {"run_id": f"hertz-narrow-dense-{'wet-s20kPa' if wet else 'dry'}-p10kPa-seed{seed}", "study": "wet",
+            "contact_model": "hertz", "psd": "narrow", "density": "dense", "seed": seed, "moisture": moisture,
+            "suction_kpa": 20.0 if wet else math.nan, "stress_kind": "absolute", "stress_value": 10.0}
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("study")
+    runs, analyses, macros = [], [], []
+    for seed in (1, 2):
+        for wet in (False, True):
+            run = describe(seed, wet)
+            d = root / "runs" / run["run_id"]
+            make_shear_output(d / "shear", wet=wet, seed=10 * seed + wet, n_side=6)
+            convert_run(d / "shear/macro.txt", d / "shear/snapshots.json", run, d / "macro.nc", d / "contacts.nc",
+                        d / "particles.nc")
+            analyse_run(d / "macro.nc", d / "contacts.nc", d / "particles.nc", CONFIG, NARROW, d / "analysis.nc")
+            runs.append(run)
+            analyses.append(d / "analysis.nc")
+            macros.append(d / "macro.nc")
+    runs.append(describe(3, False) | {"seed": 1, "psd": "wide", "run_id": "hertz-wide-single"})
+    d = root / "runs" / "hertz-wide-single"
+    make_shear_output(d / "shear", seed=99, n_side=5)
+    convert_run(d / "shear/macro.txt", d / "shear/snapshots.json", runs[-1], d / "macro.nc", d / "contacts.nc",
+                d / "particles.nc")
+    analyse_run(d / "macro.nc", d / "contacts.nc", d / "particles.nc", CONFIG, {"min_ratio": 0.5, "max_ratio": 1.5},
+                d / "analysis.nc")
+    analyses.append(d / "analysis.nc")
+    macros.append(d / "macro.nc")
+    out = {"summary": root / "summary.csv", "conditions": root / "summary_by_condition.csv",
+           "pdfs": root / "aggregate/pdfs.nc"}
+    aggregate(analyses, macros, runs, CONFIG, out["summary"], out["conditions"], out["pdfs"])
+    return root, runs, analyses, out
+
+
+def test_analysis_contract(study):
+    _, runs, analyses, _ = study
+    ds = xr.open_dataset(analyses[1])  # wet, seed 1
+    assert list(ds["state"].values) == ["initial", "critical"]
+    assert list(ds["quantity"].values) == ["overlap", "normal_force", "tangential_force"]
+    assert ds["pdf"].dims == ("state", "quantity", "bin") and ds.sizes["bin"] == 60
+    for name in ("bin_lower", "bin_upper", "bin_center", "theta_center", "direction_strain"):
+        assert name in ds.coords
+    for name in ("mean_value", "K_eq17", "K_gamma"):
+        assert ds[name].dims == ("state", "quantity")
+    assert ds["p_theta"].dims == ("direction_strain", "sign", "theta_bin")
+    assert list(ds["sign"].values) == ["compressive", "tensile"]
+    np.testing.assert_allclose(ds["direction_strain"], [0.0, 0.02, 0.1])
+    assert ds["n_particles_sign"].dims == ("direction_strain", "sign")
+    for name in ("K_eq18", "d_min", "d_max", "d_mean", "e_initial", "e_critical", "q_p_peak", "q_p_critical",
+                 "coordination_number", "degree_of_saturation", "critical_stationary", "q_p_slope", "e_slope"):
+        assert ds[name].ndim == 0, name
+    for q in ds["quantity"].values:
+        assert f"critical_samples_{q}" in ds
+    assert ds.attrs["run_id"] == runs[1]["run_id"] and ds.attrs["moisture"] == "wet"
+    assert float(ds["degree_of_saturation"]) == pytest.approx(0.017)
+    assert np.isnan(float(xr.open_dataset(analyses[0])["degree_of_saturation"]))  # dry
+
+
+def test_analysis_numbers_follow_from_the_contacts(study):
+    root, runs, analyses, _ = study
+    ds = xr.open_dataset(analyses[1])
+    contacts = xr.open_dataset(root / "runs" / runs[1]["run_id"] / "contacts.nc")
+    last = contacts.isel(contact=contacts["snapshot_index"].values == contacts.sizes["snapshot"] - 1)
+    pp = last.isel(contact=last["kind"].values != 2)
+    force = pp["force_normal"].values + pp["force_tangential"].values
+    unit = pp["branch"].values / np.linalg.norm(pp["branch"].values, axis=1, keepdims=True)
+    fn = -np.sum(force * unit, axis=1)
+    assert (fn < 0).any()  # capillary bridges pull
+    assert float(ds["mean_value"].sel(state="critical", quantity="normal_force")) == pytest.approx(fn.mean())
+    np.testing.assert_allclose(ds["critical_samples_normal_force"], fn / fn.mean())
+    width = ds["bin_upper"] - ds["bin_lower"]
+    integral = (ds["pdf"] * width).sum("bin")
+    np.testing.assert_allclose(integral, ds["fraction_in_range"], rtol=1e-12)
+    assert float(ds["fraction_below_range"].sel(state="critical", quantity="normal_force")) == pytest.approx(
+        np.mean(fn < 0))
+    overlaps = last["overlap"].values[last["kind"].values == 0]
+    assert float(ds["mean_value"].sel(state="critical", quantity="overlap")) == pytest.approx(overlaps.mean())
+    d = 2 * xr.open_dataset(root / "runs" / runs[1]["run_id"] / "particles.nc")["radius"].values[0]
+    assert float(ds["K_eq18"]) == pytest.approx(1.5 * (2 / 3) ** ((d.max() - d.min()) / d.mean()))
+    # wet runs have tensile particles, dry ones none
+    assert int(ds["n_particles_sign"].sel(sign="tensile").max()) > 0
+    dry = xr.open_dataset(analyses[0])
+    assert int(dry["n_particles_sign"].sel(sign="tensile").max()) == 0
+    omega = 2 * np.pi * (np.cos(dry["theta_lower"]) - np.cos(dry["theta_upper"]))
+    np.testing.assert_allclose((dry["p_theta"].sel(sign="compressive") * omega).sum("theta_bin"), 1.0)
+
+
+def test_summary_tables(study):
+    _, runs, _, out = study
+    summary = pd.read_csv(out["summary"])
+    required = ["run_id", "contact_model", "psd", "density", "moisture", "suction_kpa", "seed", "e_initial",
+                "e_critical", "q_p_peak", "q_p_critical", "degree_of_saturation", "coordination_number", "K_eq17",
+                "K_gamma", "K_eq18", "critical_stationary", "K_eq17_ft", "K_gamma_ft"]
+    assert set(required) <= set(summary.columns)
+    assert list(summary["run_id"]) == [r["run_id"] for r in runs]
+    conditions = pd.read_csv(out["conditions"])
+    assert len(conditions) == 3
+    dry = conditions[(conditions["moisture"] == "dry") & (conditions["psd"] == "narrow")].iloc[0]
+    values = summary[(summary["moisture"] == "dry") & (summary["psd"] == "narrow")]["q_p_critical"].to_numpy()
+    half = stats.t.ppf(0.975, 1) * values.std(ddof=1) / np.sqrt(2)
+    assert dry["n_seeds"] == 2
+    assert dry["q_p_critical_mean"] == pytest.approx(values.mean())
+    assert dry["q_p_critical_ci_high"] == pytest.approx(values.mean() + half)
+    single = conditions[conditions["psd"] == "wide"].iloc[0]
+    assert single["n_seeds"] == 1 and np.isnan(single["q_p_critical_ci_low"])
+
+
+def test_aggregate_pdfs_and_ks(study):
+    _, runs, analyses, out = study
+    pdfs = xr.open_dataset(out["pdfs"])
+    assert pdfs["pdf"].dims == ("run_id", "state", "quantity", "bin")
+    assert list(pdfs["run_id"].values) == [r["run_id"] for r in runs]
+    assert list(pdfs["moisture"].values) == [r["moisture"] for r in runs]
+    ks = pdfs["ks_distance"]
+    assert ks.dims == ("quantity", "run_a", "run_b")
+    np.testing.assert_allclose(ks.values, np.swapaxes(ks.values, 1, 2))
+    a, b = xr.open_dataset(analyses[0]), xr.open_dataset(analyses[1])
+    expected = stats.ks_2samp(a["critical_samples_tangential_force"], b["critical_samples_tangential_force"]).statistic
+    assert float(ks.sel(quantity="tangential_force", run_a=runs[0]["run_id"], run_b=runs[1]["run_id"])) == \
+        pytest.approx(expected)
+
+
+def test_t_interval_known_answer():
+    mean, low, high, n = t_interval(np.array([1.0, 2.0, 3.0]))
+    assert (mean, n) == (2.0, 3)
+    assert high - mean == pytest.approx(4.302652729911275 / np.sqrt(3))
+    assert np.isnan(t_interval(np.array([5.0]))[1])
