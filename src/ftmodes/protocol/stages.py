@@ -277,7 +277,8 @@ def _compress_to(params, restart_in, box, target, work, binary, tag, logger, wet
                   tolerance=comp["stress_tolerance"], ufr_limit=comp["ufr_limit"],
                   stable_checks=comp["stable_checks"], max_steps=comp["max_steps"],
                   restart_out=str(restart_out.resolve()), max_len=f"{max_len:.9e}", min_len=f"{min_len:.9e}",
-                  wet=wet, wet_measure=_wet_measure(params) if wet else "", min_steps=int(min_steps))
+                  wet=wet, wet_measure=_wet_measure(params) if wet else "", min_steps=int(min_steps),
+                  switch_on_cohesion=wet)
     (work / "progress.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("compress.in", values, work, f"compress_{tag}", binary, num["timeout_s"])
     state = runner.read_keyvalues(work / "compressed.txt")
