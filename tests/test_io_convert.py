@@ -135,3 +135,18 @@ def test_periodic_pairs_use_minimum_image(tmp_path):
     write_dump(path, 1, row[None, :], PAIR_COLUMNS, boundary="pp ff ff")
     arrays, _ = pair_contacts(path, None)
     np.testing.assert_allclose(arrays["branch"], [[0.1, 0, 0]], atol=1e-12)
+
+
+def test_macro_repeated_boundary_step_kept_once_and_decreasing_step_fails(tmp_path):
+    from ftmodes.io.convert import macro_dataset
+    names = ["step", "axial_strain", "volumetric_strain", "sigma1", "sigma2", "sigma3", "p", "q", "stress_ratio",
+             "void_ratio", "ufr", "coordination_number"]
+    rows = [[0] + [0.0] * 11, [10] + [1.0] * 11, [10] + [2.0] * 11, [20] + [3.0] * 11]
+    path = tmp_path / "macro.txt"
+    path.write_text("# " + " ".join(names) + "\n" + "\n".join(" ".join(f"{v:g}" for v in r) for r in rows) + "\n")
+    ds = macro_dataset(path, {"moisture": "dry"})
+    assert ds["step"].values.tolist() == [0, 10, 20] and ds["q"].values.tolist() == [0.0, 2.0, 3.0]
+    rows[3][0] = 5
+    path.write_text("# " + " ".join(names) + "\n" + "\n".join(" ".join(f"{v:g}" for v in r) for r in rows) + "\n")
+    with pytest.raises(DumpFormatError, match=r"macro.txt, line 5: step 5 is smaller"):
+        macro_dataset(path, {"moisture": "dry"})

@@ -78,9 +78,13 @@ def macro_dataset(path: str | os.PathLike, run: dict[str, Any] | None = None) ->
         raise DumpFormatError(f"{path}, line 1: missing column(s) {', '.join(missing)} "
                               f"(header: {' '.join(table.columns)})")
     steps = table["step"].to_numpy()
-    if np.any(np.diff(steps) <= 0):
-        bad = int(np.flatnonzero(np.diff(steps) <= 0)[0]) + 1
-        raise DumpFormatError(f"{path}, line {bad + 2}: step {steps[bad]:g} does not increase")
+    if np.any(np.diff(steps) < 0):
+        bad = int(np.flatnonzero(np.diff(steps) < 0)[0]) + 1
+        raise DumpFormatError(f"{path}, line {bad + 2}: step {steps[bad]:g} is smaller than the previous one")
+    # consecutive LIGGGHTS runs print their boundary step twice: keep its last row
+    repeated = np.append(np.diff(steps) == 0, False)
+    table = table[~repeated].reset_index(drop=True)
+    steps = table["step"].to_numpy()
     data_vars = {}
     for name in table.columns:
         if name == "step":
@@ -91,6 +95,7 @@ def macro_dataset(path: str | os.PathLike, run: dict[str, Any] | None = None) ->
     ds = ds.set_coords("axial_strain")
     ds.attrs.update(run_attributes(run))
     ds.attrs["source"] = str(path)
+    ds.attrs["repeated_steps_dropped"] = int(repeated.sum())
     return ds
 
 
