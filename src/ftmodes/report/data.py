@@ -238,9 +238,12 @@ def load_report_data(inputs: Mapping[str, Any], runs: Sequence[Mapping[str, Any]
         macro = _open(macros[run_id]) if run_id in macros else None
         analysis = _open(analyses[run_id]) if run_id in analyses else None
         desc = {}
-        for ds in (macro, analysis):  # file attributes fill in what the matrix does not say
+        # file attributes fill in what the matrix does not say; macro.nc last, as it holds the plain run
+        # description (analysis.nc may reuse a key, e.g. "psd" for the PSD's JSON ratios)
+        for ds in (analysis, macro):
             if ds is not None:
-                desc.update({k: _clean_attr(v) for k, v in ds.attrs.items() if k in DESCRIPTION_KEYS})
+                desc.update({k: _clean_attr(v) for k, v in ds.attrs.items()
+                             if k in DESCRIPTION_KEYS and not (isinstance(v, str) and v.startswith("{"))})
         desc.update(descriptions.get(run_id, {}))
         desc.setdefault("run_id", run_id)
         for key in ("suction_kpa", "stress_value"):

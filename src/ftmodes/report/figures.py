@@ -384,7 +384,7 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
     with report_style():
         fig, axes = plt.subplots(len(conds), len(strains), figsize=(2.7 * len(strains), 3.3 * len(conds)),
                                  squeeze=False, subplot_kw={"projection": "polar"})
-        r_max = 0.0
+        r_max = r_body_max = 0.0
         for row, cond in enumerate(conds):
             direction_strain, theta, p, n, signs = cond.directions()
             for col, strain in enumerate(strains):
@@ -405,6 +405,9 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
                     ax.plot(np.append(angles, angles[0]), np.append(radii, radii[0]),
                             label=f"{sign} principal directions", **SIGN_STYLE.get(sign, {}))
                     r_max = max(r_max, float(np.nanmax(values)))
+                    body = values[1:-1] if values.size > 2 else values
+                    if np.isfinite(body).any():
+                        r_body_max = max(r_body_max, float(np.nanmax(body)))
                     if np.isfinite(count):
                         notes.append(f"{sign}: {int(count)}")
                 circle = np.linspace(0, 2 * np.pi, 181)
@@ -421,7 +424,13 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
                              "\n" rf"$\varepsilon_a$ = {100 * direction_strain[i]:.0f} %", fontsize=8)
                 ax.text(0.5, -0.08, "particles " + ", ".join(notes), transform=ax.transAxes,
                         ha="center", va="top", fontsize=6.5)
-        r_top = 1.08 * max(r_max, 1 / (4 * np.pi))
+        # the two pole bins hold few directions (solid angle ∝ sin θ) and are noisy: the radius axis is
+        # set by the other bins (and the isotropic level); a pole spike beyond it is clipped, and said so
+        r_body = max(r_body_max, 1.5 / (4 * np.pi))
+        r_top = 1.1 * min(r_max, r_body) if r_max > 0 else 1.1 * r_body
+        if r_max > r_top:
+            fig.text(0.5, -0.035, f"radius axis capped at {r_top:.3g}; pole bins up to {r_max:.3g} are clipped",
+                     ha="center", fontsize=7, color="0.35")
         for ax in axes.ravel():
             ax.set_rmax(r_top)
             ax.yaxis.set_major_locator(MaxNLocator(3))

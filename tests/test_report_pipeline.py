@@ -1,0 +1,69 @@
+"""The report on files made by the real conversion and analysis code (ftmodes.io, ftmodes.analysis) from
+synthetic LIGGGHTS-format output (ftmodes.io.synthetic): the report reads the colleagues' actual
+analysis.nc / macro.nc structure, not only this suite's own fixtures. No summary.csv or pdfs.nc here (the
+report falls back to the per-run scalars and binned KS distances)."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from ftmodes import config as ftconfig
+from ftmodes.report import figures as figs
+from ftmodes.report import style
+from ftmodes.report.build import build_report
+from ftmodes.report.data import load_report_data
+
+analysis_run = pytest.importorskip("ftmodes.analysis.run")
+convert = pytest.importorskip("ftmodes.io.convert")
+synthetic = pytest.importorskip("ftmodes.io.synthetic")
+
+
+@pytest.mark.timeout(120)
+def test_report_on_real_analysis_files(tmp_path, monkeypatch):
+    monkeypatch.setattr(style, "SAVE_FORMATS", ("png",))
+    results = tmp_path / "results"
+    cfg = ftconfig.validate_config({
+        "results_dir": str(results), "suctions_kpa": [20, 50],
+        "shear": {"target_axial_strain": 0.1, "snapshot_strains": [0.0, 0.02, 0.05, 0.1]},
+        "studies": {"dry": {"psds": ["narrow"], "densities": ["dense"]}, "wet": {"densities": ["dense"]}}})
+    runs = ftconfig.expand_runs(cfg)
+    macros, analyses = [], []
+    for k, run in enumerate(runs):
+        d = run.describe()
+        run_dir = results / "runs" / d["run_id"]
+        synthetic.make_shear_output(run_dir / "shear", wet=d["moisture"] == "wet", n_side=5, seed=k)
+        convert.convert_run(run_dir / "shear" / "macro.txt", run_dir / "shear" / "snapshots.json",
+                            {**d, "config": json.dumps(cfg)}, run_dir / "macro.nc", run_dir / "contacts.nc",
+                            run_dir / "particles.nc")
+        analysis_run.analyse_run(run_dir / "macro.nc", run_dir / "contacts.nc", run_dir / "particles.nc",
+                                 cfg["analysis"], cfg["psds"][d["psd"]], run_dir / "analysis.nc")
+        macros.append(str(run_dir / "macro.nc"))
+        analyses.append(str(run_dir / "analysis.nc"))
+    report = results / "report"
+    inputs = {"summary": str(results / "summary.csv"), "pdfs": str(results / "aggregate" / "pdfs.nc"),
+              "conditions": str(results / "summary_by_condition.csv"), "macros": macros, "analyses": analyses,
+              "capillary": str(report / "capillary.csv")}
+    outputs = {"replication": str(report / "replication.md"), "replication_csv": str(report / "replication.csv"),
+               "figures": str(report / "figures")}
+    build_report(inputs, outputs, [r.describe() for r in runs], cfg)
+    names = {p.stem for p in Path(outputs["figures"]).glob("*.png")}
+    assert names == set(figs.FIGURE_NAMES.values())
+    table = pd.read_csv(outputs["replication_csv"], keep_default_na=False)
+    assert not table["result"].str.startswith("error").any()
+    # values come from analysis.nc when there is no summary.csv
+    r = table[table["claim"] == "critical q/p higher when wet (narrow, dense, s = 50 kPa)"].iloc[0]
+    assert r["result"] in ("pass", "fail") and "wet" in r["ours"]
+    r = table[table["claim"] == "no particle in tension (dense narrow, dry)"].iloc[0]
+    assert r["result"] == "pass"
+    r = table[table["claim"] == "some particles in tension (dense narrow, wet, s = 20 kPa)"].iloc[0]
+    assert r["result"] == "pass"
+    # without the matrix's descriptions the files' own attributes describe the runs (analysis.nc's "psd"
+    # attribute holds the PSD ratios as JSON; the run's PSD name comes from macro.nc)
+    data = load_report_data(inputs, [], cfg)
+    expected = {r.run_id: r.describe() for r in runs}
+    assert set(data.runs) == set(expected)
+    for run_id, run in data.runs.items():
+        for key in ("psd", "contact_model", "density", "moisture", "study", "state_id"):
+            assert run.desc[key] == expected[run_id][key], (run_id, key)
