@@ -150,3 +150,18 @@ def test_macro_repeated_boundary_step_kept_once_and_decreasing_step_fails(tmp_pa
     path.write_text("# " + " ".join(names) + "\n" + "\n".join(" ".join(f"{v:g}" for v in r) for r in rows) + "\n")
     with pytest.raises(DumpFormatError, match=r"macro.txt, line 5: step 5 is smaller"):
         macro_dataset(path, {"moisture": "dry"})
+
+
+def test_protocol_wall_columns_without_delta(tmp_path):
+    """ftmodes.protocol names wall columns cpx.. x_i.. id_i and dumps no delta: overlap from the radius."""
+    from ftmodes.io.convert import wall_contacts
+    from ftmodes.io.synthetic import write_dump
+    names = ["cpx", "cpy", "cpz", "x_i", "y_i", "z_i", "mesh_id", "tri_id", "id_i", "fx", "fy", "fz",
+             "fnx", "fny", "fnz", "ftx", "fty", "ftz"]
+    row = [0.5, 0.5, 0.0, 0.5, 0.5, 0.9e-5, 2, 7, 42, 0, 0, 1e-3, 0, 0, 1e-3, 0, 0, 0]
+    path = tmp_path / "w.dump"
+    write_dump(path, 1, np.array([row]), [f"c_wl[{k}]" for k in range(1, 19)])
+    arrays, _ = wall_contacts(path, names, (np.array([41, 42]), np.array([2e-5, 1e-5])))
+    assert arrays["id_i"][0] == 42 and arrays["id_j"][0] == -3 and arrays["kind"][0] == 2
+    np.testing.assert_allclose(arrays["branch"], [[0, 0, -0.9e-5]])
+    np.testing.assert_allclose(arrays["overlap"], [1e-6], rtol=1e-9)

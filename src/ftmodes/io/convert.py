@@ -33,6 +33,9 @@ WALL_COLUMNS = ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "mesh_id", "element_id
                 "fnx", "fny", "fnz", "ftx", "fty", "ftz", "delta"]
 # the wall compute fills the pair compute's slots: same position, different meaning
 WALL_FROM_PAIR_NAMES = dict(zip(PAIR_COLUMNS[:19], WALL_COLUMNS))
+# names used by ftmodes.protocol (contact point "cp", particle "i")
+WALL_ALIASES = {"cpx": "x_c", "cpy": "y_c", "cpz": "z_c", "x_i": "x_p", "y_i": "y_p", "z_i": "z_p",
+                "tri_id": "element_id", "id_i": "id_p"}
 
 KIND_CONTACT, KIND_BRIDGE, KIND_WALL = 0, 1, 2
 KIND_MEANINGS = "particle_particle_contact capillary_only_bridge particle_wall_contact"
@@ -183,17 +186,24 @@ def pair_contacts(path: str | os.PathLike, columns: list[str] | None) -> tuple[d
     return arrays, frame
 
 
-def wall_contacts(path: str | os.PathLike, columns: list[str] | None) -> tuple[dict[str, np.ndarray], Any]:
-    """Particle-wall contacts of one `compute wall/gran/local` dump as flat arrays."""
+def wall_contacts(path: str | os.PathLike, columns: list[str] | None,
+                  radius_of: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[dict[str, np.ndarray], Any]:
+    """Particle-wall contacts of one `compute wall/gran/local` dump as flat arrays.
+
+    Without a ``delta`` column the overlap is r - |x_c - x_p| with r looked up in ``radius_of`` =
+    (sorted particle ids, radii) of the same snapshot (NaN if not given).
+    """
     frame = read_dump(path, None)
     names = list(columns) if columns else list(frame.columns)
     if len(names) != len(frame.columns):
         raise DumpFormatError(f"{path}, line 9: the header has {len(frame.columns)} columns but "
                               f"wall_columns names {len(names)}")
-    if "id_p" not in names and "x_i" in names:  # spelled with the pair compute's names: map the slots
+    if names == PAIR_COLUMNS[:len(names)]:  # spelled with the pair compute's names: map the slots
         names = [WALL_FROM_PAIR_NAMES.get(n, n) for n in names]
+    else:
+        names = [WALL_ALIASES.get(n, n) for n in names]
     frame.rename(names)
-    required = ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "id_p", "delta"]
+    required = ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "id_p"]
     _named(frame, required, "particle-wall")
     cols = set(names)
     block = frame.vectors
@@ -214,9 +224,19 @@ def wall_contacts(path: str | os.PathLike, columns: list[str] | None) -> tuple[d
         "kind": np.full(n, KIND_WALL),
         "branch": branch, "contact_point": contact_point,
         "force_normal": force_normal, "force_tangential": force_tangential,
-        "overlap": frame.column("delta"), "periodic": np.zeros(n),
+        "overlap": frame.column("delta") if "delta" in cols else _wall_overlap(branch, frame.column("id_p"), radius_of),
+        "periodic": np.zeros(n),
     }
     return arrays, frame
+
+
+def _wall_overlap(branch: np.ndarray, particle_id: np.ndarray, radius_of) -> np.ndarray:
+    if radius_of is None:
+        return np.full(len(branch), np.nan)
+    ids, radii = radius_of
+    where = np.clip(np.searchsorted(ids, particle_id), 0, max(len(ids) - 1, 0))
+    found = ids[where] == particle_id if len(ids) else np.zeros(len(branch), bool)
+    return np.where(found, radii[where] - np.linalg.norm(branch, axis=1), np.nan)
 
 
 CONTACT_META = {
@@ -248,7 +268,12 @@ def contacts_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any]
         pair, frame = pair_contacts(shear_dir / snap["contacts"], index.get("contact_columns"))
         parts = [pair]
         if snap.get("walls"):
-            wall, _ = wall_contacts(shear_dir / snap["walls"], index.get("wall_columns"))
+            radius_of = None
+            if "delta" not in (index.get("wall_columns") or ["delta"]):
+                atoms = read_dump(shear_dir / snap["particles"])
+                order = np.argsort(atoms.column("id"))
+                radius_of = (atoms.column("id")[order], atoms.column("radius")[order])
+            wall, _ = wall_contacts(shear_dir / snap["walls"], index.get("wall_columns"), radius_of)
             parts.append(wall)
         n = sum(len(p["overlap"]) for p in parts)
         for part in parts:
