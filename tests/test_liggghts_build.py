@@ -1,0 +1,105 @@
+"""envs/liggghts/build.sh: --print-path contract, checksum check of a given tarball, build cache.
+
+These tests never compile: they need an already cached build (else they skip).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from ftmodes.solver import BUILD_SCRIPT
+
+pytestmark = pytest.mark.liggghts
+
+EXPECTED_SHA256 = "c18721d9a870c5170f03b91e4f1ffe13335c66ed1f0ff2c64ebd3be91c37867a"
+
+
+def _run(*args, env=None, timeout=60):
+    return subprocess.run(["bash", str(BUILD_SCRIPT), *args], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@pytest.fixture(scope="module")
+def cached_binary():
+    out = _run("--print-path", "--no-build")
+    if out.returncode != 0:
+        pytest.skip(f"no cached LIGGGHTS build ({out.stderr.strip()[-200:]}); run envs/liggghts/build.sh")
+    return out.stdout
+
+
+@pytest.mark.timeout(60)
+def test_print_path_prints_only_one_absolute_executable(cached_binary):
+    out = _run("--print-path")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.endswith("\n") and out.stdout.count("\n") == 1, repr(out.stdout)
+    path = Path(out.stdout.strip())
+    assert path.is_absolute()
+    assert path.is_file() and os.access(path, os.X_OK)
+    assert path.name == "liggghts"
+    assert out.stdout == cached_binary  # --no-build and the normal call agree
+
+
+@pytest.mark.timeout(60)
+def test_second_invocation_is_instant(cached_binary):
+    first = _run("--print-path")
+    start = time.monotonic()
+    second = _run("--print-path")
+    elapsed = time.monotonic() - start
+    assert first.returncode == second.returncode == 0
+    assert first.stdout == second.stdout
+    assert elapsed < 3.0, f"cached call took {elapsed:.1f} s"
+
+
+def _any_tarball(tmp_path: Path) -> bytes:
+    """Bytes of the real orig tarball when one is around, else a stand-in (any content fails the check)."""
+    cache = Path(os.environ.get("FTMODES_CACHE", Path.home() / ".cache" / "ftmodes"))
+    for candidate in (os.environ.get("LIGGGHTS_TARBALL"),
+                      cache / "downloads" / "liggghts_3.8.0+repack1.orig.tar.xz"):
+        if candidate and Path(candidate).is_file():
+            return Path(candidate).read_bytes()
+    return b"not the LIGGGHTS tarball\n" * 1000
+
+
+@pytest.mark.timeout(60)
+def test_tampered_tarball_gives_checksum_error_without_building(cached_binary, tmp_path):
+    data = bytearray(_any_tarball(tmp_path))
+    data[len(data) // 2] ^= 0xFF  # flip one byte
+    tampered = tmp_path / "liggghts_3.8.0+repack1.orig.tar.xz"
+    tampered.write_bytes(bytes(data))
+    actual = hashlib.sha256(bytes(data)).hexdigest()
+    empty_cache = tmp_path / "cache"
+    env = dict(os.environ, FTMODES_CACHE=str(empty_cache))
+    start = time.monotonic()
+    out = _run("--print-path", "--tarball", str(tampered), env=env)
+    elapsed = time.monotonic() - start
+    assert out.returncode != 0
+    assert out.stdout == ""
+    assert "checksum mismatch" in out.stderr
+    assert EXPECTED_SHA256 in out.stderr and actual in out.stderr  # both sums printed
+    assert elapsed < 10.0, "must fail before any build"
+    built = list(empty_cache.glob("liggghts-*")) + list(empty_cache.glob(".build-*"))
+    assert not built, built
+
+
+@pytest.mark.timeout(60)
+def test_tampered_tarball_rejected_even_when_cached(cached_binary, tmp_path):
+    tampered = tmp_path / "bad.tar.xz"
+    tampered.write_bytes(b"\x00" * 4096)
+    out = _run("--print-path", "--tarball", str(tampered))
+    assert out.returncode != 0 and out.stdout == ""
+    assert "checksum mismatch" in out.stderr
+
+
+@pytest.mark.timeout(60)
+def test_no_build_reports_missing_cache(tmp_path):
+    env = dict(os.environ, FTMODES_CACHE=str(tmp_path / "empty"))
+    out = _run("--print-path", "--no-build", env=env)
+    assert out.returncode == 1
+    assert out.stdout == ""
+    assert "no cached LIGGGHTS build" in out.stderr
