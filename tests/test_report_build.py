@@ -15,6 +15,13 @@ from test_report_fixtures import base_config, build_matrix
 WET_FIGURES = (9, 10, 11, 13)
 
 
+@pytest.fixture(autouse=True)
+def low_resolution(monkeypatch):
+    """Test figures at 60 dpi with Type 3 PDF fonts: the same layout at a fraction of the writing time."""
+    monkeypatch.setitem(style.RC_PARAMS, "savefig.dpi", 60)
+    monkeypatch.setitem(style.RC_PARAMS, "pdf.fonttype", 3)
+
+
 @pytest.fixture
 def png_only(monkeypatch):
     """PDF writing doubles the time; the full-matrix test checks both formats, the others PNG only."""
@@ -48,7 +55,7 @@ def test_full_matrix_with_two_suctions(tmp_path, legend_spy):
     for number, name in figs.FIGURE_NAMES.items():
         for ext in ("png", "pdf"):
             path = out / f"{name}.{ext}"
-            assert path.is_file() and path.stat().st_size > 5000, path
+            assert path.is_file() and path.stat().st_size > 2000, path
     for number in WET_FIGURES:
         joined = " ".join(legend_spy[figs.FIGURE_NAMES[number]])
         assert "s = 20 kPa" in joined and "s = 50 kPa" in joined, number

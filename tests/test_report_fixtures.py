@@ -218,12 +218,12 @@ def _make(tmp_path: Path, config: dict | None, modify, write_netcdf: bool) -> di
     first = pdfs[ids[0]]
     stacked = xr.concat([pdfs[i]["pdf"] for i in ids], dim="run_id").assign_coords(run_id=ids)
     ks = np.zeros((3, len(ids), len(ids)))
-    for qi, q in enumerate(first["quantity"].values):
+    critical = {i: pdfs[i]["pdf"].sel(state="critical").values for i in ids}  # (quantity, bin)
+    lower, upper = first["bin_lower"].values, first["bin_upper"].values
+    for qi in range(3):
         for a, ra in enumerate(ids):
             for b, rb in enumerate(ids):
-                ks[qi, a, b] = ks_distance_binned(pdfs[ra]["pdf"].sel(state="critical", quantity=q).values,
-                                                  pdfs[rb]["pdf"].sel(state="critical", quantity=q).values,
-                                                  first["bin_lower"].values, first["bin_upper"].values)
+                ks[qi, a, b] = ks_distance_binned(critical[ra][qi], critical[rb][qi], lower, upper)
     agg = xr.Dataset({"pdf": stacked,
                       "ks_distance": (("quantity", "run_a", "run_b"), ks)},
                      coords={"run_a": ids, "run_b": ids})

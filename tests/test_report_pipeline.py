@@ -23,6 +23,7 @@ synthetic = pytest.importorskip("ftmodes.io.synthetic")
 @pytest.mark.timeout(120)
 def test_report_on_real_analysis_files(tmp_path, monkeypatch):
     monkeypatch.setattr(style, "SAVE_FORMATS", ("png",))
+    monkeypatch.setitem(style.RC_PARAMS, "savefig.dpi", 60)
     results = tmp_path / "results"
     cfg = ftconfig.validate_config({
         "results_dir": str(results), "suctions_kpa": [20, 50],
