@@ -1,7 +1,7 @@
 """The report on files made by the real conversion and analysis code (ftmodes.io, ftmodes.analysis) from
-synthetic LIGGGHTS-format output (ftmodes.io.synthetic): the report reads the colleagues' actual
-analysis.nc / macro.nc structure, not only this suite's own fixtures. No summary.csv or pdfs.nc here (the
-report falls back to the per-run scalars and binned KS distances)."""
+synthetic LIGGGHTS-format output (ftmodes.io.synthetic), aggregated by ftmodes.analysis.aggregate: the
+report reads the colleagues' actual macro.nc / analysis.nc / summary.csv / pdfs.nc structures, not only
+this suite's own fixtures."""
 
 import json
 from pathlib import Path
@@ -42,6 +42,10 @@ def test_report_on_real_analysis_files(tmp_path, monkeypatch):
                                  cfg["analysis"], cfg["psds"][d["psd"]], run_dir / "analysis.nc")
         macros.append(str(run_dir / "macro.nc"))
         analyses.append(str(run_dir / "analysis.nc"))
+    aggregate = pytest.importorskip("ftmodes.analysis.aggregate")
+    aggregate.aggregate(analyses, macros, [r.describe() for r in runs], cfg["analysis"],
+                        results / "summary.csv", results / "summary_by_condition.csv",
+                        results / "aggregate" / "pdfs.nc")
     report = results / "report"
     inputs = {"summary": str(results / "summary.csv"), "pdfs": str(results / "aggregate" / "pdfs.nc"),
               "conditions": str(results / "summary_by_condition.csv"), "macros": macros, "analyses": analyses,
@@ -53,7 +57,6 @@ def test_report_on_real_analysis_files(tmp_path, monkeypatch):
     assert names == set(figs.FIGURE_NAMES.values())
     table = pd.read_csv(outputs["replication_csv"], keep_default_na=False)
     assert not table["result"].str.startswith("error").any()
-    # values come from analysis.nc when there is no summary.csv
     r = table[table["claim"] == "critical q/p higher when wet (narrow, dense, s = 50 kPa)"].iloc[0]
     assert r["result"] in ("pass", "fail") and "wet" in r["ours"]
     r = table[table["claim"] == "no particle in tension (dense narrow, dry)"].iloc[0]
@@ -63,6 +66,7 @@ def test_report_on_real_analysis_files(tmp_path, monkeypatch):
     # without the matrix's descriptions the files' own attributes describe the runs (analysis.nc's "psd"
     # attribute holds the PSD ratios as JSON; the run's PSD name comes from macro.nc)
     data = load_report_data(inputs, [], cfg)
+    assert data.summary is not None and data.pdfs is not None and "ks_distance" in data.pdfs
     expected = {r.run_id: r.describe() for r in runs}
     assert set(data.runs) == set(expected)
     for run_id, run in data.runs.items():
