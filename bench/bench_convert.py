@@ -62,11 +62,31 @@ def make_input(directory: Path, n_contacts: int) -> None:
     marker.touch()
 
 
+def stages(shear: Path, out: Path) -> None:
+    """Where the time goes: cProfile of one convert_run, the parser, the array filling and the writes."""
+    import cProfile
+    import pstats
+
+    profile = cProfile.Profile()
+    profile.enable()
+    convert_run(shear / "macro.txt", shear / "snapshots.json", {"run_id": "bench", "moisture": "dry"},
+                out / "macro.nc", out / "contacts.nc", out / "particles.nc")
+    profile.disable()
+    stats = pstats.Stats(profile)
+    wanted = {"_read_block_arrow": "parse (Arrow CSV)", "vectors": "fill (n, 3) arrays",
+              "_check_finite": "finite check", "__setitem__": "netCDF writes", "to_netcdf": "to_netcdf total",
+              "convert_run": "convert_run total"}
+    for (filename, _, function), (_, _, _, cumulative, _) in sorted(stats.stats.items(), key=lambda i: -i[1][3]):
+        if function in wanted and ("ftmodes" in filename or function in ("__setitem__", "to_netcdf")):
+            print(f"    {wanted.pop(function):22s} {cumulative:6.2f} s")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--contacts", type=int, default=2_000_000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--workdir", default=os.path.join(tempfile.gettempdir(), "ftmodes-bench-convert"))
+    parser.add_argument("--profile", action="store_true", help="also print a per-stage breakdown (cProfile)")
     args = parser.parse_args(argv)
     work = Path(args.workdir)
     shear = work / "shear"
@@ -78,15 +98,20 @@ def main(argv=None) -> int:
     out.mkdir(exist_ok=True)
     times = []
     for _ in range(args.repeat):
+        load = os.getloadavg()[0]
         start, cpu = time.perf_counter(), time.process_time()
         convert_run(shear / "macro.txt", shear / "snapshots.json", {"run_id": "bench", "moisture": "dry"},
                     out / "macro.nc", out / "contacts.nc", out / "particles.nc")
         times.append((time.perf_counter() - start, time.process_time() - cpu))
-        print(f"  convert_run: {times[-1][0]:.2f} s wall, {times[-1][1]:.2f} s CPU")
-    best = min(t[0] for t in times)
-    rate = args.contacts / best
+        print(f"  convert_run: {times[-1][0]:.2f} s wall, {times[-1][1]:.2f} s CPU (load average before: {load:.2f})")
+    if args.profile:
+        stages(shear, out)
+    walls = sorted(t[0] for t in times)
+    rate = args.contacts / walls[0]
     print(f"contacts.nc size {os.path.getsize(out / 'contacts.nc') / 1e6:.0f} MB; load average "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    print(f"per CPU second: {args.contacts / min(t[1] for t in times):,.0f} contacts; wall rates "
+          f"{args.contacts / walls[-1]:,.0f} .. {rate:,.0f} contacts/s")
     print(f"throughput: {rate:,.0f} contacts/s (best of {args.repeat}; target 2,000,000) -> "
           f"{'PASS' if rate >= 2e6 else 'BELOW TARGET'}")
     return 0

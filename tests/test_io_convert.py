@@ -57,9 +57,22 @@ def test_contacts_round_trip(converted):
         np.testing.assert_array_equal(pw["id_i"], wall[:, wcol["id_p"]])
         np.testing.assert_array_equal(pw["branch"], wall[:, 0:3] - wall[:, 3:6])
         np.testing.assert_array_equal(pw["overlap"], wall[:, wcol["delta"]])
-    for name in ("branch", "force_normal", "overlap"):
+    for name in ("branch", "force_normal", "overlap", "id_i", "kind"):
         assert contacts[name].attrs["units"] and contacts[name].attrs["description"]
-        assert contacts[name].encoding.get("zlib") is True
+        # per-contact arrays: contiguous, no filter (the fast default); per-snapshot ones compressed
+        assert contacts[name].encoding.get("contiguous") is True and not contacts[name].encoding.get("zlib")
+    assert contacts["contact_count"].encoding.get("zlib") is True
+    assert contacts["id_i"].dtype == np.int32 and contacts["kind"].dtype == np.int8
+    assert contacts["branch"].dtype == np.float64  # lossless: no float32 rounding of the parsed values
+
+
+def test_compressed_contacts_read_back_equal(converted, tmp_path):
+    root, index, ds = converted
+    outs = [tmp_path / f"z.{k}.nc" for k in ("macro", "contacts", "particles")]
+    convert_run(root / "shear/macro.txt", root / "shear/snapshots.json", RUN, *outs, compress_contacts=True)
+    with xr.open_dataset(outs[1]) as zipped:
+        assert zipped["branch"].encoding.get("zlib") is True and zipped["branch"].encoding.get("shuffle")
+        xr.testing.assert_identical(zipped.load(), ds["contacts"].load())
 
 
 def test_particles_and_macro_round_trip(converted):

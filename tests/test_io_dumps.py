@@ -91,3 +91,56 @@ def test_macro_round_trip_and_errors(tmp_path):
     path.write_text("step axial_strain q\n0 0 1.5\n")
     with pytest.raises(DumpFormatError, match=r"macro.txt, line 1: expected a header"):
         read_macro(path)
+
+
+def test_many_arrow_blocks_parse_exactly(tmp_path, monkeypatch):
+    """A dump spread over many parser blocks (chunks) gives the same numbers as float() of each token."""
+    from ftmodes.io import dumps
+    monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 4096)
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=(3000, 5)) * 10.0 ** rng.integers(-12, 6, size=(3000, 5))
+    names = ["id", "a", "b", "c", "d"]
+    values[:, 0] = np.arange(1, 3001)
+    text = dump_text(9, values, names)
+    frame = read_dump(write(tmp_path, text))
+    assert isinstance(frame.data["a"], dumps.pa.ChunkedArray) and frame.data["a"].num_chunks > 10
+    expected = np.array([[float(t) for t in line.split()] for line in text.splitlines()[9:]])
+    np.testing.assert_array_equal(frame.vectors(names), expected)
+    np.testing.assert_array_equal(frame.column("c"), expected[:, 3])
+    out = np.ones((3000, 2))
+    frame.vectors(["b", "d"], out=out, subtract=True)
+    np.testing.assert_array_equal(out, 1 - expected[:, [2, 4]])
+
+
+@pytest.mark.parametrize("row, words", [
+    ("1 2 3 4", "expected 3 values, found 4"),  # a value where LIGGGHTS leaves the trailing field empty
+    ("1 2 3 4 ", "expected 3 values, found 4"),
+    ("1 2 ", "expected 3 values, found 2"),
+    ("1 2 3e ", "not a number"),
+    ("1 2 inf ", "non-finite value"),
+])
+def test_bad_row_in_the_middle_of_a_large_dump(tmp_path, monkeypatch, row, words):
+    """The fast parser rejects it (any block), and the line is found."""
+    from ftmodes.io import dumps
+    monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 4096)
+    lines = dump_text(7, np.arange(3000.0).reshape(1000, 3), COLUMNS).rstrip("\n").split("\n")
+    lines[9 + 600] = row
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    with pytest.raises(DumpFormatError) as err:
+        read_dump(path)
+    assert str(err.value).startswith(f"{path}, line {10 + 600}:") and words in str(err.value), str(err.value)
+
+
+def test_empty_line_inside_data_is_tolerated_only_when_all_rows_are_there(tmp_path):
+    lines = dump_text(7, ROWS, COLUMNS).rstrip("\n").split("\n")
+    frame = read_dump(write(tmp_path, "\n".join(lines[:10] + [""] + lines[10:]) + "\n"))
+    np.testing.assert_array_equal(frame.vectors(COLUMNS), ROWS)
+    with pytest.raises(DumpFormatError, match=r", line 11: truncated: the header \(line 4\) promises 2"):
+        read_dump(write(tmp_path, "\n".join(lines[:10] + [""]) + "\n", "short.dump"))
+
+
+def test_dump_rows_reads_the_header_count(tmp_path):
+    from ftmodes.io.dumps import dump_rows
+    assert dump_rows(write(tmp_path, dump_text(3, ROWS, COLUMNS))) == 2
+    with pytest.raises(DumpFormatError, match="line 4: the number of entries must be one integer"):
+        dump_rows(write(tmp_path, dump_text(3, ROWS, COLUMNS).replace("\n2\n", "\nx\n", 1), "b.dump"))

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ftmodes.io.dumps import DumpFormatError, read_dump, read_macro
+from ftmodes.io.dumps import DumpFormatError, dump_rows, read_dump, read_macro
 from ftmodes.io.netcdf import run_attributes, write_atomic
 
 PAIR_COLUMNS = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "periodic", "fx", "fy", "fz",
@@ -151,48 +151,73 @@ def _split_force(force: np.ndarray, branch: np.ndarray) -> tuple[np.ndarray, np.
     return normal, force - normal
 
 
+CONTACT_DTYPES = {"snapshot_index": np.int32, "kind": np.int8, "id_i": np.int32, "id_j": np.int32,
+                  "periodic": np.int8}
+CONTACT_VECTORS = ["branch", "contact_point", "force_normal", "force_tangential"]
+CONTACT_VARIABLES = ["snapshot_index", "kind", "id_i", "id_j", *CONTACT_VECTORS, "overlap", "periodic"]
+
+
+def _allocate_contacts(n: int) -> dict[str, np.ndarray]:
+    """Empty per-contact arrays, filled in place by the readers (no per-file copies to concatenate)."""
+    return {name: np.empty((n, 3) if name in CONTACT_VECTORS else n, dtype=CONTACT_DTYPES.get(name, np.float64))
+            for name in CONTACT_VARIABLES}
+
+
+def _view(arrays: dict[str, np.ndarray], start: int, stop: int) -> dict[str, np.ndarray]:
+    return {name: values[start:stop] for name, values in arrays.items()}
+
+
+def _forces(frame, names: set[str], branch: np.ndarray, out: dict[str, np.ndarray], what: str) -> None:
+    if {"fnx", "ftx"} <= names:
+        frame.vectors(["fnx", "fny", "fnz"], out=out["force_normal"])
+        frame.vectors(["ftx", "fty", "ftz"], out=out["force_tangential"])
+    elif "fx" in names:
+        out["force_normal"][...], out["force_tangential"][...] = _split_force(frame.vectors(["fx", "fy", "fz"]),
+                                                                              branch)
+    else:
+        raise DumpFormatError(f"{frame.path}, line 9: {what} dump needs force or force_normal + "
+                              f"force_tangential columns (columns: {' '.join(frame.columns)})")
+
+
+def read_pair_dump(path: str | os.PathLike, columns: list[str] | None):
+    frame = read_dump(path, columns or None)
+    _named(frame, ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "delta"], "particle-particle")
+    return frame
+
+
+def fill_pair_contacts(frame, out: dict[str, np.ndarray]) -> None:
+    """Write the particle-particle interactions of ``frame`` into ``out`` (arrays of frame.n_rows rows)."""
+    cols = set(frame.columns)
+    branch = frame.vectors(["x_j", "y_j", "z_j"], out=out["branch"])
+    frame.vectors(["x_i", "y_i", "z_i"], out=branch, subtract=True)
+    if "periodic" in cols:
+        periodic = frame.column("periodic")
+        _minimum_image(branch, periodic, frame)
+        out["periodic"][...] = periodic
+    else:
+        out["periodic"][...] = 0
+    _forces(frame, cols, branch, out, "particle-particle")
+    if "cpx" in cols:
+        frame.vectors(["cpx", "cpy", "cpz"], out=out["contact_point"])
+    else:
+        out["contact_point"][...] = np.nan
+    overlap = out["overlap"]
+    overlap[...] = frame.column("delta")
+    out["kind"][...] = np.where(overlap > 0, np.int8(KIND_CONTACT), np.int8(KIND_BRIDGE))
+    out["id_i"][...] = frame.column("id_i")
+    out["id_j"][...] = frame.column("id_j")
+
+
 def pair_contacts(path: str | os.PathLike, columns: list[str] | None) -> tuple[dict[str, np.ndarray], Any]:
     """Particle-particle interactions of one `dump local` file as flat arrays."""
-    frame = read_dump(path, columns or None)
-    names = frame.columns
-    required = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "delta"]
-    _named(frame, required, "particle-particle")
-    cols = set(names)
-    block = frame.vectors
-    n = frame.n_rows
-
-    branch = block(["x_j", "y_j", "z_j"]) - block(["x_i", "y_i", "z_i"])
-    periodic = frame.column("periodic") if "periodic" in cols else np.zeros(n)
-    branch = _minimum_image(branch, periodic, frame)
-    if {"fnx", "ftx"} <= cols:
-        force_normal, force_tangential = block(["fnx", "fny", "fnz"]), block(["ftx", "fty", "ftz"])
-    elif "fx" in cols:
-        force_normal, force_tangential = _split_force(block(["fx", "fy", "fz"]), branch)
-    else:
-        raise DumpFormatError(f"{path}, line 9: particle-particle dump needs force or force_normal + "
-                              f"force_tangential columns (columns: {' '.join(names)})")
-    if "cpx" in cols:
-        contact_point = block(["cpx", "cpy", "cpz"])
-    else:
-        contact_point = np.full_like(branch, np.nan)
-    overlap = frame.column("delta")
-    arrays = {
-        "id_i": frame.column("id_i"), "id_j": frame.column("id_j"),
-        "kind": np.where(overlap > 0, KIND_CONTACT, KIND_BRIDGE),
-        "branch": branch, "contact_point": contact_point,
-        "force_normal": force_normal, "force_tangential": force_tangential,
-        "overlap": overlap, "periodic": periodic,
-    }
+    frame = read_pair_dump(path, columns)
+    arrays = _allocate_contacts(frame.n_rows)
+    del arrays["snapshot_index"]
+    fill_pair_contacts(frame, arrays)
     return arrays, frame
 
 
-def wall_contacts(path: str | os.PathLike, columns: list[str] | None,
-                  radius_of: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[dict[str, np.ndarray], Any]:
-    """Particle-wall contacts of one `compute wall/gran/local` dump as flat arrays.
-
-    Without a ``delta`` column the overlap is r - |x_c - x_p| with r looked up in ``radius_of`` =
-    (sorted particle ids, radii) of the same snapshot (NaN if not given).
-    """
+def read_wall_dump(path: str | os.PathLike, columns: list[str] | None):
     frame = read_dump(path, None)
     names = list(columns) if columns else list(frame.columns)
     if len(names) != len(frame.columns):
@@ -203,30 +228,39 @@ def wall_contacts(path: str | os.PathLike, columns: list[str] | None,
     else:
         names = [WALL_ALIASES.get(n, n) for n in names]
     frame.rename(names)
-    required = ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "id_p"]
-    _named(frame, required, "particle-wall")
-    cols = set(names)
-    block = frame.vectors
+    _named(frame, ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "id_p"], "particle-wall")
+    return frame
 
-    contact_point = block(["x_c", "y_c", "z_c"])
-    branch = contact_point - block(["x_p", "y_p", "z_p"])  # particle centre -> wall contact point
-    if {"fnx", "ftx"} <= cols:
-        force_normal, force_tangential = block(["fnx", "fny", "fnz"]), block(["ftx", "fty", "ftz"])
-    elif "fx" in cols:
-        force_normal, force_tangential = _split_force(block(["fx", "fy", "fz"]), branch)
+
+def fill_wall_contacts(frame, out: dict[str, np.ndarray], radius_of=None) -> None:
+    """Write the particle-wall contacts of ``frame`` into ``out`` (see :func:`wall_contacts`)."""
+    cols = set(frame.columns)
+    contact_point = frame.vectors(["x_c", "y_c", "z_c"], out=out["contact_point"])
+    branch = out["branch"]
+    branch[...] = contact_point
+    frame.vectors(["x_p", "y_p", "z_p"], out=branch, subtract=True)  # particle centre -> wall contact point
+    _forces(frame, cols, branch, out, "particle-wall")
+    out["id_i"][...] = frame.column("id_p")
+    out["id_j"][...] = -(frame.column("mesh_id") + 1) if "mesh_id" in cols else -1
+    out["kind"][...] = KIND_WALL
+    if "delta" in cols:
+        out["overlap"][...] = frame.column("delta")
     else:
-        raise DumpFormatError(f"{path}, line 9: particle-wall dump needs force columns "
-                              f"(columns: {' '.join(names)})")
-    n = frame.n_rows
-    arrays = {
-        "id_i": frame.column("id_p"),
-        "id_j": -(frame.column("mesh_id") + 1) if "mesh_id" in cols else np.full(n, -1.0),
-        "kind": np.full(n, KIND_WALL),
-        "branch": branch, "contact_point": contact_point,
-        "force_normal": force_normal, "force_tangential": force_tangential,
-        "overlap": frame.column("delta") if "delta" in cols else _wall_overlap(branch, frame.column("id_p"), radius_of),
-        "periodic": np.zeros(n),
-    }
+        out["overlap"][...] = _wall_overlap(branch, frame.column("id_p"), radius_of)
+    out["periodic"][...] = 0
+
+
+def wall_contacts(path: str | os.PathLike, columns: list[str] | None,
+                  radius_of: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[dict[str, np.ndarray], Any]:
+    """Particle-wall contacts of one `compute wall/gran/local` dump as flat arrays.
+
+    Without a ``delta`` column the overlap is r - |x_c - x_p| with r looked up in ``radius_of`` =
+    (sorted particle ids, radii) of the same snapshot (NaN if not given).
+    """
+    frame = read_wall_dump(path, columns)
+    arrays = _allocate_contacts(frame.n_rows)
+    del arrays["snapshot_index"]
+    fill_wall_contacts(frame, arrays, radius_of)
     return arrays, frame
 
 
@@ -260,44 +294,39 @@ CONTACT_META = {
 
 
 def contacts_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any] | None = None) -> xr.Dataset:
-    """All interactions of all snapshots on one flat ``contact`` dimension (see docs/analysis.md)."""
-    pieces, offsets, counts, n_pp, n_wall = [], [], [], [], []
+    """All interactions of all snapshots on one flat ``contact`` dimension (see docs/analysis.md).
+
+    The headers give every file's row count first, so each file is parsed straight into its slice of the
+    final arrays (read_dump checks that the rows match the header).
+    """
+    snaps = index["snapshots"]
+    pair_rows = [dump_rows(shear_dir / snap["contacts"]) for snap in snaps]
+    wall_rows = [dump_rows(shear_dir / snap["walls"]) if snap.get("walls") else 0 for snap in snaps]
+    counts = [p + w for p, w in zip(pair_rows, wall_rows)]
+    offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if counts else np.zeros(0, np.int64)
+    total = int(sum(counts))
+    arrays = _allocate_contacts(total)
     box_lo, box_hi, steps_in_file = [], [], []
-    total = 0
-    for k, snap in enumerate(index["snapshots"]):
-        pair, frame = pair_contacts(shear_dir / snap["contacts"], index.get("contact_columns"))
-        parts = [pair]
+    for k, snap in enumerate(snaps):
+        start = int(offsets[k])
+        arrays["snapshot_index"][start:start + counts[k]] = k
+        frame = read_pair_dump(shear_dir / snap["contacts"], index.get("contact_columns"))
+        fill_pair_contacts(frame, _view(arrays, start, start + pair_rows[k]))
+        box_lo.append(frame.box_lo)
+        box_hi.append(frame.box_hi)
+        steps_in_file.append(frame.timestep)
+        del frame  # free the parsed text columns before the next file
         if snap.get("walls"):
             radius_of = None
             if "delta" not in (index.get("wall_columns") or ["delta"]):
                 atoms = read_dump(shear_dir / snap["particles"])
                 order = np.argsort(atoms.column("id"))
                 radius_of = (atoms.column("id")[order], atoms.column("radius")[order])
-            wall, _ = wall_contacts(shear_dir / snap["walls"], index.get("wall_columns"), radius_of)
-            parts.append(wall)
-        n = sum(len(p["overlap"]) for p in parts)
-        for part in parts:
-            part["snapshot_index"] = np.full(len(part["overlap"]), k)
-        pieces.extend(parts)
-        offsets.append(total)
-        counts.append(n)
-        n_pp.append(len(pair["overlap"]))
-        n_wall.append(n - len(pair["overlap"]))
-        total += n
-        box_lo.append(frame.box_lo)
-        box_hi.append(frame.box_hi)
-        steps_in_file.append(frame.timestep)
-    dtypes = {"snapshot_index": np.int32, "kind": np.int8, "id_i": np.int32, "id_j": np.int32,
-              "periodic": np.int8}
+            wall = read_wall_dump(shear_dir / snap["walls"], index.get("wall_columns"))
+            fill_wall_contacts(wall, _view(arrays, start + pair_rows[k], start + counts[k]), radius_of)
     data_vars = {}
-    for name in ["snapshot_index", "kind", "id_i", "id_j", "branch", "contact_point", "force_normal",
-                 "force_tangential", "overlap", "periodic"]:
-        width = pieces[0][name].shape[1:] if pieces else ()
-        values = np.empty((total, *width), dtype=dtypes.get(name, np.float64))
-        start = 0
-        for piece in pieces:  # a few pieces per snapshot, not rows
-            values[start:start + len(piece[name])] = piece[name]
-            start += len(piece[name])
+    for name in CONTACT_VARIABLES:
+        values = arrays[name]
         dims = ("contact", "component") if values.ndim == 2 else ("contact",)
         units, description = CONTACT_META[name]
         extra = {}
@@ -310,9 +339,9 @@ def contacts_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any]
                            _attrs("1", "first index along `contact` of each snapshot")),
         "contact_count": ("snapshot", np.array(counts, dtype=np.int64),
                           _attrs("1", "number of interactions (particle-particle + wall) of each snapshot")),
-        "n_particle_particle": ("snapshot", np.array(n_pp, dtype=np.int64),
+        "n_particle_particle": ("snapshot", np.array(pair_rows, dtype=np.int64),
                                 _attrs("1", "particle-particle interactions incl. capillary-only bridges")),
-        "n_particle_wall": ("snapshot", np.array(n_wall, dtype=np.int64), _attrs("1", "wall contacts")),
+        "n_particle_wall": ("snapshot", np.array(wall_rows, dtype=np.int64), _attrs("1", "wall contacts")),
         "box_lo": (("snapshot", "component"), np.array(box_lo), _attrs("m", "lower box bounds (dump header)")),
         "box_hi": (("snapshot", "component"), np.array(box_hi), _attrs("m", "upper box bounds (dump header)")),
         "dump_step": ("snapshot", np.array(steps_in_file, dtype=np.int64),
@@ -351,15 +380,14 @@ def particles_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any
     position = np.full((n_snap, n_part, 3), np.nan)
     extras = {name: np.full((n_snap, n_part), np.nan) for name in extra}
     for k, frame in enumerate(frames):
-        table = frame.table
-        where = np.searchsorted(ids, table["id"].to_numpy().astype(np.int64))
+        where = np.searchsorted(ids, frame.column("id").astype(np.int64))
         if len(np.unique(where)) != len(where):
             raise DumpFormatError(f"{frame.path}: duplicate particle ids")
-        radius[k, where] = table["radius"].to_numpy()
-        position[k, where] = table[["x", "y", "z"]].to_numpy()
+        radius[k, where] = frame.column("radius")
+        position[k, where] = frame.vectors(["x", "y", "z"])
         for name in extra:
-            if name in table.columns:
-                extras[name][k, where] = table[name].to_numpy()
+            if name in frame.columns:
+                extras[name][k, where] = frame.column(name)
     data_vars = {
         "radius": (("snapshot", "particle"), radius, _attrs("m", "particle radius")),
         "position": (("snapshot", "particle", "component"), position, _attrs("m", "particle centre")),
@@ -382,11 +410,16 @@ def particles_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any
     return ds
 
 
-def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_particles) -> None:
+def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_particles,
+                compress_contacts: bool = False) -> None:
     """Convert one run's LIGGGHTS shear output into its three netCDF files.
 
     Everything is parsed and checked before anything is written, and each file is written to a temporary
     file and moved into place, so a failed conversion never replaces an existing good netCDF.
+
+    The per-contact arrays of contacts.nc are stored uncompressed (contiguous) unless ``compress_contacts``:
+    zlib saves only ~20 % on float64 values parsed from "%g" text and costs ~4x the rest of the conversion
+    (docs/analysis.md, Performance). Everything else is zlib-compressed.
     """
     run = dict(run or {})
     index = read_snapshot_index(shear_snapshots)
@@ -399,5 +432,5 @@ def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_
         if "box_at_snapshot" in index:
             ds.attrs["box_at_snapshot"] = json.dumps(index["box_at_snapshot"], default=str)
     write_atomic(macro, out_macro)
-    write_atomic(contacts, out_contacts)
+    write_atomic(contacts, out_contacts, uncompressed=() if compress_contacts else CONTACT_VARIABLES)
     write_atomic(particles, out_particles)

@@ -1,8 +1,10 @@
 """Readers for LIGGGHTS text outputs: `dump local` / `dump custom` snapshots and the macro series.
 
 Every reader is strict: a truncated or malformed file raises :class:`DumpFormatError` whose message names
-the file and the 1-based line. The data block is parsed by pandas' C tokenizer (no Python loop over lines);
-the slow diagnostic pass that locates a bad line only runs after the fast parse has failed.
+the file and the 1-based line. The data block is parsed by Apache Arrow's multithreaded CSV reader (no
+Python loop over lines) straight from a memory map of the file; a block it does not accept in LIGGGHTS'
+exact layout goes to pandas' whitespace-tolerant C parser, and the slow diagnostic pass that locates a bad
+line only runs after both have failed.
 
 A LIGGGHTS dump frame looks like::
 
@@ -27,17 +29,38 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.csv as pa_csv
 
 HEADER_LINES = 9  # a single-frame dump has 9 header lines before its data block
+ARROW_BLOCK_BYTES = 1 << 24  # Arrow parses blocks of this size in parallel (one chunk of rows each)
+
+Column = "np.ndarray | pa.ChunkedArray"  # float64 values of one column (Arrow chunks are not copied)
 
 
 class DumpFormatError(ValueError):
     """A LIGGGHTS output file is truncated or malformed; the message names the file and the line."""
 
 
+def _chunks(values) -> list[np.ndarray]:
+    """float64 numpy views of a column's pieces (no copy)."""
+    if isinstance(values, pa.ChunkedArray):
+        return [chunk.to_numpy(zero_copy_only=True) for chunk in values.chunks if len(chunk)]
+    return [np.asarray(values, dtype=np.float64)]
+
+
+def _to_numpy(values) -> np.ndarray:
+    if isinstance(values, pa.ChunkedArray):
+        pieces = _chunks(values)
+        if len(pieces) == 1:
+            return pieces[0]
+        return np.concatenate(pieces) if pieces else np.empty(0)
+    return np.asarray(values, dtype=np.float64)
+
+
 @dataclass
 class DumpFrame:
-    """One frame of a LIGGGHTS dump."""
+    """One frame of a LIGGGHTS dump; its columns are float64 (read-only when they come from Arrow)."""
 
     path: str
     timestep: int
@@ -48,22 +71,40 @@ class DumpFrame:
     boundary: list[str]  # e.g. ["ff", "ff", "ff"] or ["pp", "pp", "pp"]
     kind: str  # "ENTRIES" (dump local) or "ATOMS" (dump custom)
     header_columns: list[str]
-    table: pd.DataFrame = field(repr=False)  # float64 columns named by `columns`
+    data: dict = field(repr=False)  # column name -> float64 values (numpy array or Arrow chunked array)
 
     @property
     def columns(self) -> list[str]:
-        return list(self.table.columns)
+        return list(self.data)
+
+    @property
+    def table(self) -> pd.DataFrame:
+        """The columns as a DataFrame (built on demand; copies)."""
+        return pd.DataFrame({name: self.column(name) for name in self.data})
 
     def rename(self, names: list[str]) -> None:
-        self.table.columns = list(names)
+        self.data = dict(zip(names, self.data.values()))
 
     def column(self, name: str) -> np.ndarray:
-        return self.table[name].to_numpy()
+        return _to_numpy(self.data[name])
 
-    def vectors(self, names: list[str]) -> np.ndarray:
-        """(n_rows, len(names)) array of the named columns."""
-        return np.column_stack([self.table[n].to_numpy() for n in names]) if len(self.table) else \
-            np.empty((0, len(names)))
+    def vectors(self, names: list[str], out: np.ndarray | None = None, subtract: bool = False) -> np.ndarray:
+        """(n_rows, len(names)) array of the named columns, filled chunk by chunk (one copy, no temporaries).
+
+        ``out``: fill (or with ``subtract`` decrease) this array in place instead of a new one.
+        """
+        if out is None:
+            out = np.zeros((self.n_rows, len(names))) if subtract else np.empty((self.n_rows, len(names)))
+        for j, name in enumerate(names):
+            start = 0
+            for piece in _chunks(self.data[name]):
+                target = out[start:start + len(piece), j]
+                if subtract:
+                    target -= piece
+                else:
+                    target[...] = piece
+                start += len(piece)
+        return out
 
 
 def _fail(path, line: int | None, message: str) -> DumpFormatError:
@@ -137,30 +178,41 @@ def _parse_header(path: str, raw: bytes) -> tuple[dict, int]:
     return header, offsets[HEADER_LINES]
 
 
-def _is_blank(block: bytes) -> bool:
+def _is_blank(block) -> bool:
     # strip() of a 500 MB block costs half a second: only small blocks can be blank
-    return len(block) < 65536 and not block.strip()
+    return len(block) < 65536 and not bytes(block).strip()
 
 
-def _read_block_fast(block: bytes, n_columns: int) -> pd.DataFrame | None:
-    """Parse a data block written by LIGGGHTS ("%g " single-space separated, trailing space).
+def _read_block_arrow(block: pa.Buffer, n_columns: int) -> list | None:
+    """Parse a data block in LIGGGHTS' layout ("%g " single-space separated, trailing space) with Arrow.
 
-    Returns None when the block is not in that exact layout (the caller then uses the tolerant parser).
+    Single spaces between values; each row ends with one space (``dump local``/``dump custom``) or with
+    its last value (the macro series). Returns the columns, or None when the block is not in that exact
+    layout (a bad token, a ragged row, a doubled space, an empty line): the caller then tries the
+    tolerant parser and, failing that, locates the bad line.
     """
-    if _is_blank(block):
-        return pd.DataFrame(np.empty((0, n_columns)))
+    first_line = block[:min(len(block), 1 << 16)].to_pybytes().split(b"\n", 1)[0].rstrip(b"\r")
+    trailing = first_line.endswith(b" ")
+    names = [f"c{k}" for k in range(n_columns + trailing)]
+    types = {name: pa.float64() for name in names[:n_columns]}
+    if trailing:
+        types[names[-1]] = pa.null()  # the empty field after the trailing space; anything else there fails
     try:
-        # low_memory=False: one pass, no chunk concatenation (a third of the time on large dumps)
-        table = pd.read_csv(io.BytesIO(block), sep=" ", header=None, dtype=np.float64, engine="c",
-                            low_memory=False)
-    except (ValueError, pd.errors.ParserError):
+        table = pa_csv.read_csv(
+            block,
+            read_options=pa_csv.ReadOptions(column_names=names, use_threads=True, block_size=ARROW_BLOCK_BYTES),
+            parse_options=pa_csv.ParseOptions(delimiter=" ", quote_char=False, double_quote=False,
+                                              escape_char=False, newlines_in_values=False,
+                                              ignore_empty_lines=False),
+            # "" (a doubled space or an empty line) is read as null and rejected below
+            convert_options=pa_csv.ConvertOptions(column_types=types, null_values=[""], check_utf8=False,
+                                                  strings_can_be_null=False))
+    except (pa.ArrowException, ValueError):
         return None
-    if table.shape[1] == n_columns + 1:  # the trailing space gives one empty column
-        last = table.columns[-1]
-        return table.drop(columns=last) if table[last].isna().all() else None
-    if table.shape[1] == n_columns:
-        return table
-    return None
+    columns = [table.column(k) for k in range(n_columns)]
+    if any(column.null_count for column in columns):
+        return None
+    return columns
 
 
 def _read_block(block: bytes) -> pd.DataFrame:
@@ -169,22 +221,26 @@ def _read_block(block: bytes) -> pd.DataFrame:
                        low_memory=False)
 
 
-def _parse_block(block: bytes, n_columns: int) -> pd.DataFrame | None:
+def _parse_block(block: pa.Buffer, n_columns: int) -> list | None:
     """Fast LIGGGHTS-layout parse, else the tolerant one; None if neither gives n_columns numbers a row."""
-    values = _read_block_fast(block, n_columns)
-    if values is not None:
-        return values
+    if _is_blank(block):
+        return [np.empty(0) for _ in range(n_columns)]
+    columns = _read_block_arrow(block, n_columns)
+    if columns is not None:
+        return columns
     try:
-        values = _read_block(block)
+        values = _read_block(block.to_pybytes())
     except (ValueError, pd.errors.ParserError):
         return None
     if values.shape[1] != n_columns:
         return None
-    return values
+    return [values[c].to_numpy() for c in values.columns]
 
 
 def _diagnose(path: str, block: bytes, first_line: int, n_columns: int, n_rows: int) -> DumpFormatError:
     """Locate the first bad line of a data block (only called after the fast parse failed)."""
+    if isinstance(block, pa.Buffer):
+        block = block.to_pybytes()
     lines = pd.Series(block.decode("ascii", "replace").split("\n"))
     if len(lines) and lines.iloc[-1] == "":
         lines = lines.iloc[:-1]
@@ -211,16 +267,46 @@ def _diagnose(path: str, block: bytes, first_line: int, n_columns: int, n_rows: 
     return _fail(path, first_line, "the data block could not be parsed")
 
 
-def _check_finite(path, block, values, first_line, n_columns, n_rows) -> None:
+def _n_rows(columns: list) -> int:
+    return len(columns[0]) if columns else 0
+
+
+def _check_finite(path, block, columns, first_line, n_columns, n_rows) -> None:
     """Short rows come back NaN-padded from pandas: name them as such, else report the nan/inf."""
-    if all(np.isfinite(values[c].to_numpy()).all() for c in values.columns):
+    if all(np.isfinite(piece).all() for column in columns for piece in _chunks(column)):
         return
-    finite = np.isfinite(values.to_numpy())
     error = _diagnose(path, block, first_line, n_columns, n_rows)
     if "could not be parsed" not in str(error):
         raise error
+    finite = np.column_stack([np.isfinite(_to_numpy(column)) for column in columns])
     row = int(np.flatnonzero(~finite.all(axis=1))[0])
     raise _fail(path, first_line + row, "non-finite value (nan/inf) in the data")
+
+
+def _map(path: str) -> pa.Buffer:
+    """The whole file as a zero-copy Arrow buffer over a read-only memory map."""
+    try:
+        with pa.memory_map(path, "r") as mapped:
+            return mapped.read_buffer()
+    except FileNotFoundError:
+        raise DumpFormatError(f"{path}: file not found") from None
+
+
+def _head(raw: pa.Buffer) -> bytes:
+    """Enough leading bytes of the file to hold its header lines."""
+    size = 1 << 16
+    while True:
+        head = raw[:min(size, len(raw))].to_pybytes()
+        if head.count(b"\n") >= HEADER_LINES or size >= len(raw):
+            return head
+        size *= 4
+
+
+def dump_rows(path: str | os.PathLike) -> int:
+    """The number of rows a dump's header promises (reads only the header; read_dump checks it holds)."""
+    path = str(path)
+    header, _ = _parse_header(path, _head(_map(path)))
+    return header["n_rows"]
 
 
 def read_dump(path: str | os.PathLike, columns: list[str] | None = None) -> DumpFrame:
@@ -230,11 +316,8 @@ def read_dump(path: str | os.PathLike, columns: list[str] | None = None) -> Dump
     Raises :class:`DumpFormatError` (file + line) for a truncated/malformed file or non-finite values.
     """
     path = str(path)
-    try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise DumpFormatError(f"{path}: file not found") from None
-    header, start = _parse_header(path, raw)
+    raw = _map(path)
+    header, start = _parse_header(path, _head(raw))
     n_columns = len(header["header_columns"])
     if columns is not None and len(columns) != n_columns:
         raise _fail(path, HEADER_LINES, f"the header has {n_columns} columns but {len(columns)} names were "
@@ -246,35 +329,33 @@ def read_dump(path: str | os.PathLike, columns: list[str] | None = None) -> Dump
         raise _diagnose(path, block, first_line, n_columns, header["n_rows"])
     n_rows = header["n_rows"]
     _check_finite(path, block, values, first_line, n_columns, n_rows)  # short rows first: they name the line
-    if values.shape[0] != n_rows:
-        if values.shape[0] < n_rows:
-            raise _fail(path, first_line + values.shape[0],
-                        f"truncated: the header (line 4) promises {n_rows} rows, the file ends after "
-                        f"{values.shape[0]}")
+    found = _n_rows(values)
+    if found != n_rows:
+        if found < n_rows:
+            raise _fail(path, first_line + found,
+                        f"truncated: the header (line 4) promises {n_rows} rows, the file ends after {found}")
         raise _diagnose(path, block, first_line, n_columns, n_rows)
-    values.columns = list(columns or header["header_columns"])
-    return DumpFrame(path=path, table=values, **header)
+    names = list(columns or header["header_columns"])
+    return DumpFrame(path=path, data=dict(zip(names, values)), **header)
 
 
 def read_macro(path: str | os.PathLike) -> pd.DataFrame:
     """Read the shear macro series: first line ``# col1 col2 ...``, then whitespace separated rows."""
     path = str(path)
-    try:
-        with open(path, encoding="ascii", errors="replace") as handle:
-            first = handle.readline()
-    except FileNotFoundError:
-        raise DumpFormatError(f"{path}: file not found") from None
+    raw = _map(path)
+    head = _head(raw)
+    first = head.split(b"\n", 1)[0].decode("ascii", "replace")
     if not first.startswith("#") or not first[1:].split():
         raise _fail(path, 1, f"expected a header '# col1 col2 ...', found '{first.strip()[:80]}'")
     names = first[1:].split()
-    raw = Path(path).read_bytes()
-    block = raw[raw.find(b"\n") + 1:] if b"\n" in raw else b""
-    values = _parse_block(block, len(names)) if not _is_blank(block) else pd.DataFrame(np.empty((0, len(names))))
+    newline = head.find(b"\n")
+    block = raw[newline + 1:] if newline >= 0 else pa.py_buffer(b"")
+    values = _parse_block(block, len(names))
     if values is None:
-        lines = block.count(b"\n") + (0 if block.endswith(b"\n") else 1)
-        raise _diagnose(path, block, 2, len(names), lines)
-    if values.shape[0] == 0:
+        text = block.to_pybytes()
+        lines = text.count(b"\n") + (0 if text.endswith(b"\n") else 1)
+        raise _diagnose(path, text, 2, len(names), lines)
+    if _n_rows(values) == 0:
         raise _fail(path, 2, "no data rows after the header")
-    _check_finite(path, block, values, 2, len(names), values.shape[0])
-    values.columns = names
-    return values
+    _check_finite(path, block, values, 2, len(names), _n_rows(values))
+    return pd.DataFrame({name: _to_numpy(column) for name, column in zip(names, values)})

@@ -7,7 +7,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
 import xarray as xr
@@ -36,28 +36,34 @@ def run_attributes(run: dict[str, Any] | None) -> dict[str, Any]:
     return attrs
 
 
-def encoding_for(dataset: xr.Dataset) -> dict[str, dict]:
-    """zlib on every numeric variable with data (scalars and strings are left alone)."""
+def encoding_for(dataset: xr.Dataset, uncompressed: Iterable[str] = ()) -> dict[str, dict]:
+    """zlib on every numeric variable with data (scalars and strings are left alone).
+
+    Variables named in ``uncompressed`` are stored contiguously without a filter (fastest to write and read).
+    """
+    uncompressed = set(uncompressed)
     encoding = {}
     for name, variable in dataset.variables.items():
         if variable.ndim and variable.dtype.kind in "fiub":
-            encoding[name] = dict(COMPRESSION)
+            encoding[name] = {"contiguous": True} if name in uncompressed else dict(COMPRESSION)
             if variable.dtype.kind == "f":
                 encoding[name]["_FillValue"] = None if name in dataset.coords else np.nan
     return encoding
 
 
-def write_atomic(dataset: xr.Dataset, path: str | os.PathLike) -> None:
+def write_atomic(dataset: xr.Dataset, path: str | os.PathLike, uncompressed: Iterable[str] = ()) -> None:
     """Write ``dataset`` to a temporary file in the target's directory, then ``os.replace`` it.
 
     A failure at any point leaves an existing file at ``path`` untouched and removes the temporary file.
+    ``uncompressed``: variables stored without zlib (see :func:`encoding_for`).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(handle)
     try:
-        dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4", encoding=encoding_for(dataset))
+        dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4",
+                          encoding=encoding_for(dataset, uncompressed))
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
