@@ -178,3 +178,15 @@ def test_protocol_wall_columns_without_delta(tmp_path):
     assert arrays["id_i"][0] == 42 and arrays["id_j"][0] == -3 and arrays["kind"][0] == 2
     np.testing.assert_allclose(arrays["branch"], [[0, 0, -0.9e-5]])
     np.testing.assert_allclose(arrays["overlap"], [1e-6], rtol=1e-9)
+
+
+def test_conversion_in_many_parser_blocks_is_identical(converted, tmp_path, monkeypatch):
+    """Rows streamed block by block into the final arrays give the same files as one block per dump."""
+    from ftmodes.io import dumps
+    root, index, ds = converted
+    monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 2048)
+    outs = [tmp_path / f"b.{k}.nc" for k in ("macro", "contacts", "particles")]
+    convert_run(root / "shear/macro.txt", root / "shear/snapshots.json", RUN, *outs)
+    for out, name in zip(outs, ("macro", "contacts", "particles")):
+        with xr.open_dataset(out) as blocks:
+            xr.testing.assert_identical(blocks.load(), ds[name].load())

@@ -103,7 +103,7 @@ def test_many_arrow_blocks_parse_exactly(tmp_path, monkeypatch):
     values[:, 0] = np.arange(1, 3001)
     text = dump_text(9, values, names)
     frame = read_dump(write(tmp_path, text))
-    assert isinstance(frame.data["a"], dumps.pa.ChunkedArray) and frame.data["a"].num_chunks > 10
+    assert isinstance(frame.data["a"], list) and len(frame.data["a"]) > 10  # one piece per parsed block
     expected = np.array([[float(t) for t in line.split()] for line in text.splitlines()[9:]])
     np.testing.assert_array_equal(frame.vectors(names), expected)
     np.testing.assert_array_equal(frame.column("c"), expected[:, 3])
@@ -144,3 +144,40 @@ def test_dump_rows_reads_the_header_count(tmp_path):
     assert dump_rows(write(tmp_path, dump_text(3, ROWS, COLUMNS))) == 2
     with pytest.raises(DumpFormatError, match="line 4: the number of entries must be one integer"):
         dump_rows(write(tmp_path, dump_text(3, ROWS, COLUMNS).replace("\n2\n", "\nx\n", 1), "b.dump"))
+
+
+def test_consume_gets_every_block_once_in_order(tmp_path, monkeypatch):
+    from ftmodes.io import dumps
+    monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 4096)
+    values = np.arange(6000.0).reshape(2000, 3)
+    path = write(tmp_path, dump_text(7, values, COLUMNS))
+    got = np.full_like(values, np.nan)
+    starts = []
+
+    def consume(start, rows):
+        starts.append((start, rows.n_rows))
+        got[start:start + rows.n_rows] = rows.vectors(COLUMNS)
+
+    frame = read_dump(path, consume=consume)
+    assert frame.n_rows == 2000 and not frame.data and len(starts) > 5
+    assert [s for s, _ in starts] == list(np.cumsum([0] + [n for _, n in starts[:-1]]))
+    np.testing.assert_array_equal(got, values)
+    # hand-edited (tabs): the fast parser gives up, then every row comes once more from the tolerant one
+    text = dump_text(7, values, COLUMNS).split("\n")
+    text[1500] = text[1500].replace(" ", "\t")
+    starts.clear()
+    got[:] = np.nan
+    read_dump(write(tmp_path, "\n".join(text), "tabs.dump"), consume=consume)
+    assert starts[-1] == (0, 2000) and all(n <= 2000 for _, n in starts)
+    np.testing.assert_array_equal(got, values)
+
+
+def test_consume_never_gets_rows_beyond_the_header(tmp_path, monkeypatch):
+    from ftmodes.io import dumps
+    monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 4096)
+    values = np.arange(6000.0).reshape(2000, 3)
+    text = dump_text(7, values, COLUMNS).replace("\n2000\n", "\n1000\n", 1)  # more rows than promised
+    seen = []
+    with pytest.raises(DumpFormatError, match=r", line 1010: more data than the header's 1000 rows"):
+        read_dump(write(tmp_path, text), consume=lambda start, rows: seen.append(start + rows.n_rows))
+    assert max(seen) <= 1000

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ftmodes.io.dumps import DumpFormatError, dump_rows, read_dump, read_macro
+from ftmodes.io.dumps import DumpFormatError, read_dump, read_header, read_macro
 from ftmodes.io.netcdf import run_attributes, write_atomic
 
 PAIR_COLUMNS = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "periodic", "fx", "fy", "fz",
@@ -167,21 +167,36 @@ def _view(arrays: dict[str, np.ndarray], start: int, stop: int) -> dict[str, np.
     return {name: values[start:stop] for name, values in arrays.items()}
 
 
-def _forces(frame, names: set[str], branch: np.ndarray, out: dict[str, np.ndarray], what: str) -> None:
-    if {"fnx", "ftx"} <= names:
-        frame.vectors(["fnx", "fny", "fnz"], out=out["force_normal"])
-        frame.vectors(["ftx", "fty", "ftz"], out=out["force_tangential"])
-    elif "fx" in names:
-        out["force_normal"][...], out["force_tangential"][...] = _split_force(frame.vectors(["fx", "fy", "fz"]),
-                                                                              branch)
-    else:
+def _check_forces(frame, what: str) -> None:
+    if not ({"fnx", "ftx"} <= set(frame.columns) or "fx" in frame.columns):
         raise DumpFormatError(f"{frame.path}, line 9: {what} dump needs force or force_normal + "
                               f"force_tangential columns (columns: {' '.join(frame.columns)})")
 
 
-def read_pair_dump(path: str | os.PathLike, columns: list[str] | None):
-    frame = read_dump(path, columns or None)
-    _named(frame, ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "delta"], "particle-particle")
+def _forces(frame, names: set[str], branch: np.ndarray, out: dict[str, np.ndarray]) -> None:
+    if {"fnx", "ftx"} <= names:
+        frame.vectors(["fnx", "fny", "fnz"], out=out["force_normal"])
+        frame.vectors(["ftx", "fty", "ftz"], out=out["force_tangential"])
+    else:
+        out["force_normal"][...], out["force_tangential"][...] = _split_force(frame.vectors(["fx", "fy", "fz"]),
+                                                                              branch)
+
+
+PAIR_REQUIRED = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "delta"]
+WALL_REQUIRED = ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "id_p"]
+
+
+def _stream_into(path, names: list[str] | None, out: dict[str, np.ndarray], fill, *args):
+    """Parse a dump block by block straight into ``out`` (arrays of its header's row count)."""
+    return read_dump(path, names, consume=lambda start, rows: fill(rows, _view(out, start, start + rows.n_rows),
+                                                                  *args))
+
+
+def read_pair_header(path: str | os.PathLike, columns: list[str] | None):
+    """The header of a particle-particle dump, its column names checked."""
+    frame = read_header(path, columns or None)
+    _named(frame, PAIR_REQUIRED, "particle-particle")
+    _check_forces(frame, "particle-particle")
     return frame
 
 
@@ -196,7 +211,7 @@ def fill_pair_contacts(frame, out: dict[str, np.ndarray]) -> None:
         out["periodic"][...] = periodic
     else:
         out["periodic"][...] = 0
-    _forces(frame, cols, branch, out, "particle-particle")
+    _forces(frame, cols, branch, out)
     if "cpx" in cols:
         frame.vectors(["cpx", "cpy", "cpz"], out=out["contact_point"])
     else:
@@ -209,16 +224,17 @@ def fill_pair_contacts(frame, out: dict[str, np.ndarray]) -> None:
 
 
 def pair_contacts(path: str | os.PathLike, columns: list[str] | None) -> tuple[dict[str, np.ndarray], Any]:
-    """Particle-particle interactions of one `dump local` file as flat arrays."""
-    frame = read_pair_dump(path, columns)
+    """Particle-particle interactions of one `dump local` file as flat arrays (and the header frame)."""
+    frame = read_pair_header(path, columns)
     arrays = _allocate_contacts(frame.n_rows)
     del arrays["snapshot_index"]
-    fill_pair_contacts(frame, arrays)
+    _stream_into(path, frame.columns, arrays, fill_pair_contacts)
     return arrays, frame
 
 
-def read_wall_dump(path: str | os.PathLike, columns: list[str] | None):
-    frame = read_dump(path, None)
+def read_wall_header(path: str | os.PathLike, columns: list[str] | None):
+    """The header of a particle-wall dump with its columns named as in WALL_COLUMNS, checked."""
+    frame = read_header(path, None)
     names = list(columns) if columns else list(frame.columns)
     if len(names) != len(frame.columns):
         raise DumpFormatError(f"{path}, line 9: the header has {len(frame.columns)} columns but "
@@ -228,7 +244,8 @@ def read_wall_dump(path: str | os.PathLike, columns: list[str] | None):
     else:
         names = [WALL_ALIASES.get(n, n) for n in names]
     frame.rename(names)
-    _named(frame, ["x_c", "y_c", "z_c", "x_p", "y_p", "z_p", "id_p"], "particle-wall")
+    _named(frame, WALL_REQUIRED, "particle-wall")
+    _check_forces(frame, "particle-wall")
     return frame
 
 
@@ -239,7 +256,7 @@ def fill_wall_contacts(frame, out: dict[str, np.ndarray], radius_of=None) -> Non
     branch = out["branch"]
     branch[...] = contact_point
     frame.vectors(["x_p", "y_p", "z_p"], out=branch, subtract=True)  # particle centre -> wall contact point
-    _forces(frame, cols, branch, out, "particle-wall")
+    _forces(frame, cols, branch, out)
     out["id_i"][...] = frame.column("id_p")
     out["id_j"][...] = -(frame.column("mesh_id") + 1) if "mesh_id" in cols else -1
     out["kind"][...] = KIND_WALL
@@ -252,15 +269,15 @@ def fill_wall_contacts(frame, out: dict[str, np.ndarray], radius_of=None) -> Non
 
 def wall_contacts(path: str | os.PathLike, columns: list[str] | None,
                   radius_of: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[dict[str, np.ndarray], Any]:
-    """Particle-wall contacts of one `compute wall/gran/local` dump as flat arrays.
+    """Particle-wall contacts of one `compute wall/gran/local` dump as flat arrays (and the header frame).
 
     Without a ``delta`` column the overlap is r - |x_c - x_p| with r looked up in ``radius_of`` =
     (sorted particle ids, radii) of the same snapshot (NaN if not given).
     """
-    frame = read_wall_dump(path, columns)
+    frame = read_wall_header(path, columns)
     arrays = _allocate_contacts(frame.n_rows)
     del arrays["snapshot_index"]
-    fill_wall_contacts(frame, arrays, radius_of)
+    _stream_into(path, frame.columns, arrays, fill_wall_contacts, radius_of)
     return arrays, frame
 
 
@@ -300,30 +317,29 @@ def contacts_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any]
     final arrays (read_dump checks that the rows match the header).
     """
     snaps = index["snapshots"]
-    pair_rows = [dump_rows(shear_dir / snap["contacts"]) for snap in snaps]
-    wall_rows = [dump_rows(shear_dir / snap["walls"]) if snap.get("walls") else 0 for snap in snaps]
+    pair_headers = [read_pair_header(shear_dir / snap["contacts"], index.get("contact_columns")) for snap in snaps]
+    wall_headers = [read_wall_header(shear_dir / snap["walls"], index.get("wall_columns")) if snap.get("walls")
+                    else None for snap in snaps]
+    pair_rows = [frame.n_rows for frame in pair_headers]
+    wall_rows = [frame.n_rows if frame is not None else 0 for frame in wall_headers]
     counts = [p + w for p, w in zip(pair_rows, wall_rows)]
     offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if counts else np.zeros(0, np.int64)
-    total = int(sum(counts))
-    arrays = _allocate_contacts(total)
-    box_lo, box_hi, steps_in_file = [], [], []
-    for k, snap in enumerate(snaps):
+    arrays = _allocate_contacts(int(sum(counts)))
+    for k, (snap, pair, wall) in enumerate(zip(snaps, pair_headers, wall_headers)):
         start = int(offsets[k])
         arrays["snapshot_index"][start:start + counts[k]] = k
-        frame = read_pair_dump(shear_dir / snap["contacts"], index.get("contact_columns"))
-        fill_pair_contacts(frame, _view(arrays, start, start + pair_rows[k]))
-        box_lo.append(frame.box_lo)
-        box_hi.append(frame.box_hi)
-        steps_in_file.append(frame.timestep)
-        del frame  # free the parsed text columns before the next file
-        if snap.get("walls"):
+        _stream_into(pair.path, pair.columns, _view(arrays, start, start + pair_rows[k]), fill_pair_contacts)
+        if wall is not None:
             radius_of = None
-            if "delta" not in (index.get("wall_columns") or ["delta"]):
+            if "delta" not in wall.columns:
                 atoms = read_dump(shear_dir / snap["particles"])
                 order = np.argsort(atoms.column("id"))
                 radius_of = (atoms.column("id")[order], atoms.column("radius")[order])
-            wall = read_wall_dump(shear_dir / snap["walls"], index.get("wall_columns"))
-            fill_wall_contacts(wall, _view(arrays, start + pair_rows[k], start + counts[k]), radius_of)
+            _stream_into(wall.path, wall.columns, _view(arrays, start + pair_rows[k], start + counts[k]),
+                         fill_wall_contacts, radius_of)
+    box_lo = [frame.box_lo for frame in pair_headers]
+    box_hi = [frame.box_hi for frame in pair_headers]
+    steps_in_file = [frame.timestep for frame in pair_headers]
     data_vars = {}
     for name in CONTACT_VARIABLES:
         values = arrays[name]

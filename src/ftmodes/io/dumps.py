@@ -1,10 +1,12 @@
 """Readers for LIGGGHTS text outputs: `dump local` / `dump custom` snapshots and the macro series.
 
 Every reader is strict: a truncated or malformed file raises :class:`DumpFormatError` whose message names
-the file and the 1-based line. The data block is parsed by Apache Arrow's multithreaded CSV reader (no
-Python loop over lines) straight from a memory map of the file; a block it does not accept in LIGGGHTS'
-exact layout goes to pandas' whitespace-tolerant C parser, and the slow diagnostic pass that locates a bad
-line only runs after both have failed.
+the file and the 1-based line. The data block is parsed by Apache Arrow's CSV reader (no Python loop over
+lines) straight from a memory map of the file, block by block: a caller can take each block of rows as it
+comes (``read_dump(..., consume=...)``) and write it into its final arrays, so the parsed text never has to
+be held as a whole. A block that Arrow does not accept in LIGGGHTS' exact layout sends the whole file to
+pandas' whitespace-tolerant C parser, and the slow diagnostic pass that locates a bad line only runs after
+both have failed.
 
 A LIGGGHTS dump frame looks like::
 
@@ -22,8 +24,10 @@ A LIGGGHTS dump frame looks like::
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,9 +37,9 @@ import pyarrow as pa
 import pyarrow.csv as pa_csv
 
 HEADER_LINES = 9  # a single-frame dump has 9 header lines before its data block
-ARROW_BLOCK_BYTES = 1 << 24  # Arrow parses blocks of this size in parallel (one chunk of rows each)
-
-Column = "np.ndarray | pa.ChunkedArray"  # float64 values of one column (Arrow chunks are not copied)
+# Arrow parses the text in blocks of this size (one batch of rows each); 4 MB blocks stay in cache and were
+# measured faster than 1 or 16 MB ones
+ARROW_BLOCK_BYTES = 1 << 22
 
 
 class DumpFormatError(ValueError):
@@ -43,24 +47,22 @@ class DumpFormatError(ValueError):
 
 
 def _chunks(values) -> list[np.ndarray]:
-    """float64 numpy views of a column's pieces (no copy)."""
-    if isinstance(values, pa.ChunkedArray):
-        return [chunk.to_numpy(zero_copy_only=True) for chunk in values.chunks if len(chunk)]
+    """The pieces of a column (a list of arrays, one per parsed block, or one array), without copying."""
+    if isinstance(values, list):
+        return [piece for piece in values if len(piece)]
     return [np.asarray(values, dtype=np.float64)]
 
 
 def _to_numpy(values) -> np.ndarray:
-    if isinstance(values, pa.ChunkedArray):
-        pieces = _chunks(values)
-        if len(pieces) == 1:
-            return pieces[0]
-        return np.concatenate(pieces) if pieces else np.empty(0)
-    return np.asarray(values, dtype=np.float64)
+    pieces = _chunks(values)
+    if len(pieces) == 1:
+        return pieces[0]
+    return np.concatenate(pieces) if pieces else np.empty(0)
 
 
 @dataclass
 class DumpFrame:
-    """One frame of a LIGGGHTS dump; its columns are float64 (read-only when they come from Arrow)."""
+    """One frame of a LIGGGHTS dump (or one block of its rows); float64 columns, read-only from Arrow."""
 
     path: str
     timestep: int
@@ -71,25 +73,30 @@ class DumpFrame:
     boundary: list[str]  # e.g. ["ff", "ff", "ff"] or ["pp", "pp", "pp"]
     kind: str  # "ENTRIES" (dump local) or "ATOMS" (dump custom)
     header_columns: list[str]
-    data: dict = field(repr=False)  # column name -> float64 values (numpy array or Arrow chunked array)
+    names: list[str]  # column names (header_columns, or the names given to read_dump)
+    # column name -> float64 values: one array, or a list of arrays (one per parsed block). Empty for a
+    # header-only frame (read_header, or read_dump with consume)
+    data: dict = field(default_factory=dict, repr=False)
 
     @property
     def columns(self) -> list[str]:
-        return list(self.data)
+        return list(self.names)
 
     @property
     def table(self) -> pd.DataFrame:
         """The columns as a DataFrame (built on demand; copies)."""
-        return pd.DataFrame({name: self.column(name) for name in self.data})
+        return pd.DataFrame({name: self.column(name) for name in self.names})
 
     def rename(self, names: list[str]) -> None:
-        self.data = dict(zip(names, self.data.values()))
+        if self.data:
+            self.data = {new: self.data[old] for new, old in zip(names, self.names)}
+        self.names = list(names)
 
     def column(self, name: str) -> np.ndarray:
         return _to_numpy(self.data[name])
 
     def vectors(self, names: list[str], out: np.ndarray | None = None, subtract: bool = False) -> np.ndarray:
-        """(n_rows, len(names)) array of the named columns, filled chunk by chunk (one copy, no temporaries).
+        """(n_rows, len(names)) array of the named columns, filled piece by piece (one copy, no temporaries).
 
         ``out``: fill (or with ``subtract`` decrease) this array in place instead of a new one.
         """
@@ -183,34 +190,62 @@ def _is_blank(block) -> bool:
     return len(block) < 65536 and not bytes(block).strip()
 
 
-def _read_block_arrow(block: pa.Buffer, n_columns: int) -> list | None:
-    """Parse a data block in LIGGGHTS' layout ("%g " single-space separated, trailing space) with Arrow.
+class _NotFastLayout(Exception):
+    """The block is not in LIGGGHTS' exact layout (or is bad): take the tolerant, diagnosing path."""
 
-    Single spaces between values; each row ends with one space (``dump local``/``dump custom``) or with
-    its last value (the macro series). Returns the columns, or None when the block is not in that exact
-    layout (a bad token, a ragged row, a doubled space, an empty line): the caller then tries the
-    tolerant parser and, failing that, locates the bad line.
+
+def _arrow_options(block: pa.Buffer, n_columns: int, use_threads: bool = True):
+    """Arrow CSV options for LIGGGHTS' layout: single spaces; each row ends with one space (`dump local` /
+    `dump custom`) or with its last value (the macro series), as the first line shows.
+
+    The empty field after a trailing space is typed null, so a value there fails; "" elsewhere (a doubled
+    space, an empty line) comes back null and is rejected by the caller.
     """
     first_line = block[:min(len(block), 1 << 16)].to_pybytes().split(b"\n", 1)[0].rstrip(b"\r")
     trailing = first_line.endswith(b" ")
     names = [f"c{k}" for k in range(n_columns + trailing)]
     types = {name: pa.float64() for name in names[:n_columns]}
     if trailing:
-        types[names[-1]] = pa.null()  # the empty field after the trailing space; anything else there fails
+        types[names[-1]] = pa.null()
+    return dict(
+        read_options=pa_csv.ReadOptions(column_names=names, use_threads=use_threads,
+                                        block_size=ARROW_BLOCK_BYTES),
+        parse_options=pa_csv.ParseOptions(delimiter=" ", quote_char=False, double_quote=False,
+                                          escape_char=False, newlines_in_values=False, ignore_empty_lines=False),
+        convert_options=pa_csv.ConvertOptions(column_types=types, null_values=[""], check_utf8=False,
+                                              strings_can_be_null=False))
+
+
+def _arrow_batches(block: pa.Buffer, n_columns: int) -> Iterator[list[np.ndarray]]:
+    """The block's rows in LIGGGHTS' layout, one list of float64 columns per parsed block of text.
+
+    Raises _NotFastLayout at the first block Arrow rejects or that holds a null (see _arrow_options).
+    """
     try:
-        table = pa_csv.read_csv(
-            block,
-            read_options=pa_csv.ReadOptions(column_names=names, use_threads=True, block_size=ARROW_BLOCK_BYTES),
-            parse_options=pa_csv.ParseOptions(delimiter=" ", quote_char=False, double_quote=False,
-                                              escape_char=False, newlines_in_values=False,
-                                              ignore_empty_lines=False),
-            # "" (a doubled space or an empty line) is read as null and rejected below
-            convert_options=pa_csv.ConvertOptions(column_types=types, null_values=[""], check_utf8=False,
-                                                  strings_can_be_null=False))
+        reader = pa_csv.open_csv(pa.BufferReader(block), **_arrow_options(block, n_columns))
     except (pa.ArrowException, ValueError):
-        return None
-    columns = [table.column(k) for k in range(n_columns)]
-    if any(column.null_count for column in columns):
+        raise _NotFastLayout from None
+    while True:
+        try:
+            batch = reader.read_next_batch()
+        except StopIteration:
+            return
+        except (pa.ArrowException, ValueError):
+            raise _NotFastLayout from None
+        columns = [batch.column(k) for k in range(n_columns)]
+        if any(column.null_count for column in columns):
+            raise _NotFastLayout
+        yield [column.to_numpy(zero_copy_only=True) for column in columns]
+
+
+def _read_block_arrow(block: pa.Buffer, n_columns: int) -> list | None:
+    """The whole block in LIGGGHTS' layout as columns (lists of per-block arrays), or None if not in it."""
+    columns: list[list[np.ndarray]] = [[] for _ in range(n_columns)]
+    try:
+        for batch in _arrow_batches(block, n_columns):
+            for pieces, values in zip(columns, batch):
+                pieces.append(values)
+    except _NotFastLayout:
         return None
     return columns
 
@@ -237,7 +272,7 @@ def _parse_block(block: pa.Buffer, n_columns: int) -> list | None:
     return [values[c].to_numpy() for c in values.columns]
 
 
-def _diagnose(path: str, block: bytes, first_line: int, n_columns: int, n_rows: int) -> DumpFormatError:
+def _diagnose(path: str, block, first_line: int, n_columns: int, n_rows: int) -> DumpFormatError:
     """Locate the first bad line of a data block (only called after the fast parse failed)."""
     if isinstance(block, pa.Buffer):
         block = block.to_pybytes()
@@ -249,7 +284,8 @@ def _diagnose(path: str, block: bytes, first_line: int, n_columns: int, n_rows: 
     numbers = pd.to_numeric(tokens.explode(), errors="coerce")
     bad_token = numbers.isna().groupby(level=0).any() & (counts > 0)
     wrong_count = counts != n_columns
-    bad = np.flatnonzero((wrong_count | bad_token).to_numpy())
+    beyond = np.arange(len(lines)) >= n_rows  # well-formed rows after the promised ones count too
+    bad = np.flatnonzero((wrong_count | bad_token).to_numpy() | beyond)
     if bad.size:
         index = int(bad[0])
         text = lines.iloc[index].strip()
@@ -268,12 +304,16 @@ def _diagnose(path: str, block: bytes, first_line: int, n_columns: int, n_rows: 
 
 
 def _n_rows(columns: list) -> int:
-    return len(columns[0]) if columns else 0
+    return sum(len(piece) for piece in _chunks(columns[0])) if columns else 0
+
+
+def _all_finite(columns: list) -> bool:
+    return all(np.isfinite(piece).all() for column in columns for piece in _chunks(column))
 
 
 def _check_finite(path, block, columns, first_line, n_columns, n_rows) -> None:
     """Short rows come back NaN-padded from pandas: name them as such, else report the nan/inf."""
-    if all(np.isfinite(piece).all() for column in columns for piece in _chunks(column)):
+    if _all_finite(columns):
         return
     error = _diagnose(path, block, first_line, n_columns, n_rows)
     if "could not be parsed" not in str(error):
@@ -281,6 +321,21 @@ def _check_finite(path, block, columns, first_line, n_columns, n_rows) -> None:
     finite = np.column_stack([np.isfinite(_to_numpy(column)) for column in columns])
     row = int(np.flatnonzero(~finite.all(axis=1))[0])
     raise _fail(path, first_line + row, "non-finite value (nan/inf) in the data")
+
+
+def _read_all(path: str, block: pa.Buffer, first_line: int, n_columns: int, n_rows: int) -> list:
+    """The whole data block, checked: every row has n_columns finite numbers and there are n_rows rows."""
+    values = _parse_block(block, n_columns)
+    if values is None:
+        raise _diagnose(path, block, first_line, n_columns, n_rows)
+    _check_finite(path, block, values, first_line, n_columns, n_rows)  # short rows first: they name the line
+    found = _n_rows(values)
+    if found < n_rows:
+        raise _fail(path, first_line + found,
+                    f"truncated: the header (line 4) promises {n_rows} rows, the file ends after {found}")
+    if found > n_rows:
+        raise _diagnose(path, block, first_line, n_columns, n_rows)
+    return values
 
 
 def _map(path: str) -> pa.Buffer:
@@ -302,41 +357,74 @@ def _head(raw: pa.Buffer) -> bytes:
         size *= 4
 
 
-def dump_rows(path: str | os.PathLike) -> int:
-    """The number of rows a dump's header promises (reads only the header; read_dump checks it holds)."""
-    path = str(path)
-    header, _ = _parse_header(path, _head(_map(path)))
-    return header["n_rows"]
-
-
-def read_dump(path: str | os.PathLike, columns: list[str] | None = None) -> DumpFrame:
-    """Read one frame of a LIGGGHTS `dump local` or `dump custom` text file.
-
-    ``columns`` renames the header's columns (e.g. ``c_pc[1] ...`` -> ``x_i ...``); its length must match.
-    Raises :class:`DumpFormatError` (file + line) for a truncated/malformed file or non-finite values.
-    """
-    path = str(path)
+def _open(path: str, columns: list[str] | None) -> tuple[DumpFrame, pa.Buffer]:
     raw = _map(path)
     header, start = _parse_header(path, _head(raw))
     n_columns = len(header["header_columns"])
     if columns is not None and len(columns) != n_columns:
         raise _fail(path, HEADER_LINES, f"the header has {n_columns} columns but {len(columns)} names were "
                                         f"given ({' '.join(columns)})")
-    block = raw[start:]
-    first_line = HEADER_LINES + 1
-    values = _parse_block(block, n_columns)
-    if values is None:
-        raise _diagnose(path, block, first_line, n_columns, header["n_rows"])
-    n_rows = header["n_rows"]
-    _check_finite(path, block, values, first_line, n_columns, n_rows)  # short rows first: they name the line
-    found = _n_rows(values)
-    if found != n_rows:
+    return DumpFrame(path=path, names=list(columns or header["header_columns"]), **header), raw[start:]
+
+
+def read_header(path: str | os.PathLike, columns: list[str] | None = None) -> DumpFrame:
+    """The header of a dump as a frame without data (``n_rows`` is what the header promises)."""
+    return _open(str(path), columns)[0]
+
+
+def dump_rows(path: str | os.PathLike) -> int:
+    """The number of rows a dump's header promises (reads only the header; read_dump checks it holds)."""
+    return read_header(path).n_rows
+
+
+def read_dump(path: str | os.PathLike, columns: list[str] | None = None,
+              consume: Callable[[int, DumpFrame], None] | None = None) -> DumpFrame:
+    """Read one frame of a LIGGGHTS `dump local` or `dump custom` text file.
+
+    ``columns`` renames the header's columns (e.g. ``c_pc[1] ...`` -> ``x_i ...``); its length must match.
+    Raises :class:`DumpFormatError` (file + line) for a truncated/malformed file or non-finite values.
+
+    ``consume(first_row, rows)``: called with each block of rows as it is parsed (``rows`` is a DumpFrame
+    of that block, valid during the call), never for more rows than the header promises; the returned
+    frame then holds no data. After a block that is not in LIGGGHTS' layout, it is called once more with
+    all rows (``first_row`` 0) from the tolerant parser. If read_dump raises, the rows consumed so far
+    are not to be used.
+    """
+    path = str(path)
+    frame, block = _open(path, columns)
+    n_columns, n_rows, first_line = len(frame.names), frame.n_rows, HEADER_LINES + 1
+    pieces: list[list[np.ndarray]] = [[] for _ in range(n_columns)]
+
+    def deliver(start: int, values: list) -> None:
+        if consume is None:
+            for column, value in zip(pieces, values):
+                column.extend(_chunks(value))
+        else:
+            rows = sum(len(piece) for piece in _chunks(values[0]))
+            consume(start, dataclasses.replace(frame, n_rows=rows, data=dict(zip(frame.names, values))))
+
+    found = 0
+    try:
+        if _is_blank(block):
+            raise _NotFastLayout  # no rows (or a header that promises some: the full path says so)
+        for batch in _arrow_batches(block, n_columns):
+            rows = len(batch[0])
+            if found + rows > n_rows or not _all_finite(batch):
+                raise _NotFastLayout  # the full path names the line
+            deliver(found, batch)
+            found += rows
         if found < n_rows:
             raise _fail(path, first_line + found,
                         f"truncated: the header (line 4) promises {n_rows} rows, the file ends after {found}")
-        raise _diagnose(path, block, first_line, n_columns, n_rows)
-    names = list(columns or header["header_columns"])
-    return DumpFrame(path=path, data=dict(zip(names, values)), **header)
+    except _NotFastLayout:
+        for column in pieces:
+            column.clear()
+        values = _read_all(path, block, first_line, n_columns, n_rows)
+        if n_rows or consume is None:
+            deliver(0, values)
+    if consume is None:
+        frame.data = dict(zip(frame.names, pieces))
+    return frame
 
 
 def read_macro(path: str | os.PathLike) -> pd.DataFrame:
