@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 import xarray as xr
 
 from ftmodes.io.dumps import DumpFormatError, read_dump, read_header, read_macro
