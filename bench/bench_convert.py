@@ -73,8 +73,9 @@ def stages(shear: Path, out: Path) -> None:
                 out / "macro.nc", out / "contacts.nc", out / "particles.nc")
     profile.disable()
     stats = pstats.Stats(profile)
-    wanted = {"_read_block_arrow": "parse (Arrow CSV)", "vectors": "fill (n, 3) arrays",
-              "_check_finite": "finite check", "__setitem__": "netCDF writes", "to_netcdf": "to_netcdf total",
+    # (the parser runs in worker threads, which cProfile does not see: it is what convert_run spends
+    # waiting in _stream)
+    wanted = {"_stream": "parse + fill (threads)", "__setitem__": "netCDF writes", "to_netcdf": "to_netcdf total",
               "convert_run": "convert_run total"}
     for (filename, _, function), (_, _, _, cumulative, _) in sorted(stats.stats.items(), key=lambda i: -i[1][3]):
         if function in wanted and ("ftmodes" in filename or function in ("__setitem__", "to_netcdf")):

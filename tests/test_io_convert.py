@@ -185,6 +185,7 @@ def test_conversion_in_many_parser_blocks_is_identical(converted, tmp_path, monk
     from ftmodes.io import dumps
     root, index, ds = converted
     monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 2048)
+    monkeypatch.setattr(dumps, "PARSE_THREADS", 3)
     outs = [tmp_path / f"b.{k}.nc" for k in ("macro", "contacts", "particles")]
     convert_run(root / "shear/macro.txt", root / "shear/snapshots.json", RUN, *outs)
     for out, name in zip(outs, ("macro", "contacts", "particles")):

@@ -97,6 +97,7 @@ def test_many_arrow_blocks_parse_exactly(tmp_path, monkeypatch):
     """A dump spread over many parser blocks (chunks) gives the same numbers as float() of each token."""
     from ftmodes.io import dumps
     monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 4096)
+    monkeypatch.setattr(dumps, "PARSE_THREADS", 3)  # parts parsed in parallel, whatever the machine
     rng = np.random.default_rng(3)
     values = rng.normal(size=(3000, 5)) * 10.0 ** rng.integers(-12, 6, size=(3000, 5))
     names = ["id", "a", "b", "c", "d"]
@@ -119,16 +120,19 @@ def test_many_arrow_blocks_parse_exactly(tmp_path, monkeypatch):
     ("1 2 3e ", "not a number"),
     ("1 2 inf ", "non-finite value"),
 ])
-def test_bad_row_in_the_middle_of_a_large_dump(tmp_path, monkeypatch, row, words):
-    """The fast parser rejects it (any block), and the line is found."""
+@pytest.mark.parametrize("index", [100, 1600, 2900])  # in the first, middle and last of 3 parallel parts
+def test_bad_row_in_a_large_dump(tmp_path, monkeypatch, row, words, index):
+    """The fast parser rejects it (any block, any part), and the line is found."""
     from ftmodes.io import dumps
     monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 4096)
-    lines = dump_text(7, np.arange(3000.0).reshape(1000, 3), COLUMNS).rstrip("\n").split("\n")
-    lines[9 + 600] = row
+    monkeypatch.setattr(dumps, "PARSE_THREADS", 3)
+    lines = dump_text(7, np.arange(9000.0).reshape(3000, 3), COLUMNS).rstrip("\n").split("\n")
+    assert len(dumps._parts(dumps.pa.py_buffer("\n".join(lines[9:]).encode()), 3)) == 3
+    lines[9 + index] = row
     path = write(tmp_path, "\n".join(lines) + "\n")
     with pytest.raises(DumpFormatError) as err:
         read_dump(path)
-    assert str(err.value).startswith(f"{path}, line {10 + 600}:") and words in str(err.value), str(err.value)
+    assert str(err.value).startswith(f"{path}, line {10 + index}:") and words in str(err.value), str(err.value)
 
 
 def test_empty_line_inside_data_is_tolerated_only_when_all_rows_are_there(tmp_path):
@@ -146,9 +150,10 @@ def test_dump_rows_reads_the_header_count(tmp_path):
         dump_rows(write(tmp_path, dump_text(3, ROWS, COLUMNS).replace("\n2\n", "\nx\n", 1), "b.dump"))
 
 
-def test_consume_gets_every_block_once_in_order(tmp_path, monkeypatch):
+def test_consume_gets_every_block_once(tmp_path, monkeypatch):
     from ftmodes.io import dumps
     monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 4096)
+    monkeypatch.setattr(dumps, "PARSE_THREADS", 3)  # parts parsed in parallel, whatever the machine
     values = np.arange(6000.0).reshape(2000, 3)
     path = write(tmp_path, dump_text(7, values, COLUMNS))
     got = np.full_like(values, np.nan)
@@ -160,7 +165,8 @@ def test_consume_gets_every_block_once_in_order(tmp_path, monkeypatch):
 
     frame = read_dump(path, consume=consume)
     assert frame.n_rows == 2000 and not frame.data and len(starts) > 5
-    assert [s for s, _ in starts] == list(np.cumsum([0] + [n for _, n in starts[:-1]]))
+    starts.sort()  # parts of a large file are parsed in parallel: blocks may come in any order
+    assert [s for s, _ in starts] == list(np.cumsum([0] + [n for _, n in starts[:-1]]))  # they tile the rows
     np.testing.assert_array_equal(got, values)
     # hand-edited (tabs): the fast parser gives up, then every row comes once more from the tolerant one
     text = dump_text(7, values, COLUMNS).split("\n")
@@ -175,9 +181,10 @@ def test_consume_gets_every_block_once_in_order(tmp_path, monkeypatch):
 def test_consume_never_gets_rows_beyond_the_header(tmp_path, monkeypatch):
     from ftmodes.io import dumps
     monkeypatch.setattr(dumps, "ARROW_BLOCK_BYTES", 4096)
+    monkeypatch.setattr(dumps, "PARSE_THREADS", 3)  # parts parsed in parallel, whatever the machine
     values = np.arange(6000.0).reshape(2000, 3)
     text = dump_text(7, values, COLUMNS).replace("\n2000\n", "\n1000\n", 1)  # more rows than promised
     seen = []
     with pytest.raises(DumpFormatError, match=r", line 1010: more data than the header's 1000 rows"):
         read_dump(write(tmp_path, text), consume=lambda start, rows: seen.append(start + rows.n_rows))
-    assert max(seen) <= 1000
+    assert max(seen, default=0) <= 1000

@@ -27,7 +27,9 @@ from __future__ import annotations
 import dataclasses
 import io
 import os
+import threading
 from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +39,9 @@ import pyarrow as pa
 import pyarrow.csv as pa_csv
 
 HEADER_LINES = 9  # a single-frame dump has 9 header lines before its data block
+# a large data block is cut at line ends into this many parts, parsed by as many threads (Arrow releases the
+# GIL); each part knows its first row from a count of the line ends before it
+PARSE_THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 # Arrow parses the text in blocks of this size (one batch of rows each); 4 MB blocks stay in cache and were
 # measured faster than 1 or 16 MB ones
 ARROW_BLOCK_BYTES = 1 << 22
@@ -216,13 +221,13 @@ def _arrow_options(block: pa.Buffer, n_columns: int, use_threads: bool = True):
                                               strings_can_be_null=False))
 
 
-def _arrow_batches(block: pa.Buffer, n_columns: int) -> Iterator[list[np.ndarray]]:
+def _arrow_batches(block: pa.Buffer, n_columns: int, options: dict | None = None) -> Iterator[list[np.ndarray]]:
     """The block's rows in LIGGGHTS' layout, one list of float64 columns per parsed block of text.
 
     Raises _NotFastLayout at the first block Arrow rejects or that holds a null (see _arrow_options).
     """
     try:
-        reader = pa_csv.open_csv(pa.BufferReader(block), **_arrow_options(block, n_columns))
+        reader = pa_csv.open_csv(pa.BufferReader(block), **(options or _arrow_options(block, n_columns)))
     except (pa.ArrowException, ValueError):
         raise _NotFastLayout from None
     while True:
@@ -338,6 +343,69 @@ def _read_all(path: str, block: pa.Buffer, first_line: int, n_columns: int, n_ro
     return values
 
 
+def _count_newlines(block: pa.Buffer) -> int:
+    data = np.frombuffer(block, dtype=np.uint8)
+    step = 1 << 22  # in cache-sized pieces: no block-sized temporary
+    return sum(int(np.count_nonzero(data[k:k + step] == 10)) for k in range(0, len(data), step))
+
+
+def _parts(block: pa.Buffer, n_parts: int) -> list[pa.Buffer]:
+    """The block cut just after line ends into about n_parts equal parts (one if it is small)."""
+    size = len(block)
+    if n_parts < 2 or size < 4 * ARROW_BLOCK_BYTES:
+        return [block]
+    cuts = [0]
+    for k in range(1, n_parts):
+        at = max(k * size // n_parts, cuts[-1])
+        newline = block[at:min(size, at + (1 << 16))].to_pybytes().find(b"\n")
+        if newline >= 0 and at + newline + 1 < size:
+            cuts.append(at + newline + 1)
+    cuts.append(size)
+    return [block[a:b] for a, b in zip(cuts, cuts[1:]) if b > a]
+
+
+def _stream(block: pa.Buffer, n_columns: int, n_rows: int, deliver: Callable[[int, list], None]) -> int:
+    """Parse the block in LIGGGHTS' layout part by part in parallel, delivering each parsed block of rows.
+
+    Returns the number of rows; raises _NotFastLayout (the caller takes the tolerant path) at anything
+    unexpected: a block Arrow rejects, a null, a non-finite value, more rows than ``n_rows``.
+    """
+    parts = _parts(block, PARSE_THREADS)
+    options = _arrow_options(block, n_columns, use_threads=len(parts) == 1)
+    stop = threading.Event()
+
+    def run(part: pa.Buffer, first_row: int, expected: int | None) -> int:
+        try:
+            found = 0
+            for batch in _arrow_batches(part, n_columns, options):
+                if stop.is_set():
+                    return found
+                rows = len(batch[0])
+                if first_row + found + rows > n_rows or not _all_finite(batch):
+                    raise _NotFastLayout
+                deliver(first_row + found, batch)
+                found += rows
+            if expected is not None and found != expected:  # a part's rows are its line ends
+                raise _NotFastLayout
+            return found
+        except BaseException:
+            stop.set()  # the other parts stop at their next block
+            raise
+
+    if len(parts) == 1:
+        return run(block, 0, None)
+    with ThreadPoolExecutor(len(parts)) as pool:
+        counts = list(pool.map(_count_newlines, parts[:-1]))
+        firsts = np.concatenate([[0], np.cumsum(counts)]).astype(int).tolist()
+        futures = [pool.submit(run, part, first, count)
+                   for part, first, count in zip(parts, firsts, counts + [None])]
+        wait(futures)
+    errors = [future.exception() for future in futures if future.exception() is not None]
+    if errors:  # a consumer's own error first: it is the real one
+        raise next((e for e in errors if not isinstance(e, _NotFastLayout)), errors[0])
+    return firsts[-1] + futures[-1].result()
+
+
 def _map(path: str) -> pa.Buffer:
     """The whole file as a zero-copy Arrow buffer over a read-only memory map."""
     try:
@@ -385,45 +453,39 @@ def read_dump(path: str | os.PathLike, columns: list[str] | None = None,
     Raises :class:`DumpFormatError` (file + line) for a truncated/malformed file or non-finite values.
 
     ``consume(first_row, rows)``: called with each block of rows as it is parsed (``rows`` is a DumpFrame
-    of that block, valid during the call), never for more rows than the header promises; the returned
-    frame then holds no data. After a block that is not in LIGGGHTS' layout, it is called once more with
-    all rows (``first_row`` 0) from the tolerant parser. If read_dump raises, the rows consumed so far
-    are not to be used.
+    of that block, valid during the call), possibly from several threads at once for disjoint row ranges,
+    never for rows beyond those the header promises; the returned frame then holds no data. After a block
+    that is not in LIGGGHTS' layout, it is called once more with all rows (``first_row`` 0) from the
+    tolerant parser. If read_dump raises, the rows consumed so far are not to be used.
     """
     path = str(path)
     frame, block = _open(path, columns)
     n_columns, n_rows, first_line = len(frame.names), frame.n_rows, HEADER_LINES + 1
-    pieces: list[list[np.ndarray]] = [[] for _ in range(n_columns)]
+    collected: list[tuple[int, list]] = []  # (first row, columns) when no consumer is given
 
     def deliver(start: int, values: list) -> None:
         if consume is None:
-            for column, value in zip(pieces, values):
-                column.extend(_chunks(value))
+            collected.append((start, values))
         else:
             rows = sum(len(piece) for piece in _chunks(values[0]))
             consume(start, dataclasses.replace(frame, n_rows=rows, data=dict(zip(frame.names, values))))
 
-    found = 0
     try:
         if _is_blank(block):
             raise _NotFastLayout  # no rows (or a header that promises some: the full path says so)
-        for batch in _arrow_batches(block, n_columns):
-            rows = len(batch[0])
-            if found + rows > n_rows or not _all_finite(batch):
-                raise _NotFastLayout  # the full path names the line
-            deliver(found, batch)
-            found += rows
+        found = _stream(block, n_columns, n_rows, deliver)
         if found < n_rows:
             raise _fail(path, first_line + found,
                         f"truncated: the header (line 4) promises {n_rows} rows, the file ends after {found}")
-    except _NotFastLayout:
-        for column in pieces:
-            column.clear()
+    except _NotFastLayout:  # the full path names the bad line, or parses a tolerable layout
+        collected.clear()
         values = _read_all(path, block, first_line, n_columns, n_rows)
         if n_rows or consume is None:
             deliver(0, values)
     if consume is None:
-        frame.data = dict(zip(frame.names, pieces))
+        collected.sort(key=lambda item: item[0])
+        frame.data = {name: [piece for _, values in collected for piece in _chunks(values[k])]
+                      for k, name in enumerate(frame.names)}
     return frame
 
 
