@@ -9,8 +9,19 @@ rve:
 shear:
   target_axial_strain: 0.10
   snapshot_strains: [0.0, 0.02, 0.05, 0.10]
+  # a 6 d̄ RVE at 10 kPa has an unbalanced-force ratio of ~0.007 even at 2 % of the rate cap (few, rattling
+  # particles), so the paper's 0.01 would stall the quick profile; 0.03 keeps it quasi-static enough to look.
+  ufr_limit: 0.03
 studies:
   dry: {}
   wet: {}
 analysis:
   critical_window_strain: 0.03
+# Faster numerics for the small RVE (the full study keeps the defaults): quicker quasi-static growth and
+# an axial-rate cap of inertial number 1e-2 instead of 1e-3 in shear (the UFR bound still holds). The
+# lateral servo's speed factor is cut by the same 10x so that its absolute gain stays that of the full study
+# (a faster servo wall limit-cycles at 10 kPa, where Hertz overlaps are ~1e-10 m).
+numerics:
+  prep: {slow_inertial_number: 0.05, jam_relax_steps: 500}
+  wet: {min_steps: 5000}
+  shear: {inertial_number_max: 1.0e-2, servo_speed_factor: 2.0, checkpoint_every: 5000}

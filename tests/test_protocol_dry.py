@@ -5,8 +5,6 @@ Checks against independent numbers: void ratio in the range of random packings, 
 the UFR is above the limit), strictly increasing steps, Hooke dt limit check.
 """
 import json
-import os
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -15,16 +13,6 @@ import pytest
 
 from ftmodes import config as ftconfig
 from ftmodes.protocol import numerics, stages
-
-
-def _binary():
-    env = os.environ.get("FTMODES_LIGGGHTS")
-    if env:
-        return env
-    return "/usr/bin/liggghts" if Path("/usr/bin/liggghts").is_file() else None
-
-
-pytestmark = pytest.mark.skipif(_binary() is None, reason="no LIGGGHTS binary (set FTMODES_LIGGGHTS)")
 
 
 def test_hooke_dt_check_rejects_unstable_step():
@@ -36,8 +24,8 @@ def test_hooke_dt_check_rejects_unstable_step():
 
 @pytest.mark.liggghts
 @pytest.mark.timeout(600)
-def test_dry_prepare_compress_shear(tmp_path, monkeypatch):
-    monkeypatch.setenv("FTMODES_LIGGGHTS", _binary())
+def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
+    monkeypatch.setenv("FTMODES_LIGGGHTS", str(liggghts_path))
     cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5},
                                     "shear": {"target_axial_strain": 0.03, "snapshot_strains": [0.0, 0.03]}})
     sample = ftconfig.Sample("hertz", "narrow", "dense", 1)

@@ -13,7 +13,16 @@ REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 
 
-def plan(*args: str) -> subprocess.CompletedProcess:
+def plan(*args: str, results_dir: str | None = None) -> subprocess.CompletedProcess:
+    """`snakemake -n` into an empty results folder (what a fresh clone plans, whatever results/ holds)."""
+    import tempfile
+    results_dir = results_dir or tempfile.mkdtemp(prefix="ftmodes-plan-")
+    args = list(args)
+    override = f"results_dir={results_dir}"
+    if "--config" in args:
+        args.insert(args.index("--config") + 1, override)
+    else:
+        args += ["--config", override]
     return subprocess.run([*SNAKEMAKE, "-n", "--quiet", "rules", *args], cwd=REPO,
                           capture_output=True, text=True, timeout=300)
 

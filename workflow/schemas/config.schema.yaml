@@ -195,7 +195,7 @@ properties:
           solid_fraction_guess:
             type: object
             additionalProperties: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.75}
-            default: {dense: 0.63, loose: 0.58}
+            default: {dense: 0.60, loose: 0.57}
             description: "jamming solid fraction used to choose N for the target edge (refined by a second pass)"
           psd_solid_fraction_bonus: {type: number, default: 0.03, description: "added to the guess per unit of (max_ratio - min_ratio) (wider PSDs pack denser)"}
           initial_solid_fraction: {type: number, exclusiveMinimum: 0, maximum: 0.3, default: 0.2}
@@ -203,10 +203,13 @@ properties:
           check_every: {type: integer, minimum: 1, default: 100, description: "steps between radius increments and jamming checks"}
           jam_stress_hooke: {type: number, exclusiveMinimum: 0, default: 1.0e-6, description: "Hooke: wall stress x R̄/k_n that marks jamming"}
           jam_stress_hertz: {type: number, exclusiveMinimum: 0, default: 1.0e-8, description: "Hertz: wall stress / E* that marks jamming"}
+          slow_coordination: {type: number, minimum: 0, default: 1.0, description: "growth switches from fast to slow (and velocities are zeroed) once the mean coordination exceeds this"}
+          slow_inertial_number: {type: number, exclusiveMinimum: 0, default: 2.0e-2, description: "slow-phase radius growth rate as an inertial number at the jamming stress"}
           jam_coordination: {type: number, minimum: 0, default: 3.0, description: "jamming also needs this mean contacts per particle (a gas of colliding spheres has ~0)"}
           jam_checks: {type: integer, minimum: 1, default: 2, description: "consecutive checks above jam_stress"}
-          relax_steps: {type: integer, minimum: 0, default: 2000}
-          edge_tolerance: {type: number, exclusiveMinimum: 0, default: 0.03, description: "accepted |edge/target - 1| after rescaling; else a second pass with the measured fraction"}
+          relax_steps: {type: integer, minimum: 0, default: 2000, description: "relaxation of the rescaled packing with the shear friction (settle)"}
+          jam_relax_steps: {type: integer, minimum: 1, default: 2000, description: "relaxation without growth that confirms a candidate jam"}
+          edge_tolerance: {type: number, exclusiveMinimum: 0, default: 0.04, description: "accepted |edge/target - 1| after rescaling; else a second pass with the measured fraction"}
           max_passes: {type: integer, minimum: 1, default: 2}
           max_steps: {type: integer, minimum: 1000, default: 2000000}
       compress:
@@ -219,7 +222,8 @@ properties:
           ufr_limit: {type: number, exclusiveMinimum: 0, default: 0.01, description: "equilibrium: unbalanced-force ratio below this"}
           stable_checks: {type: integer, minimum: 1, default: 3}
           inertial_number: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "servo wall speed cap as an inertial number at the target stress"}
-          servo_kp: {type: number, exclusiveMinimum: 0, default: 1.0}
+          servo_kp: {type: number, exclusiveMinimum: 0, default: 0.3, description: "proportional gain of the six servo walls (wall speed = vel_max x kp x relative force error); 1.0 limit-cycles at 10 kPa (Hertz overlaps ~1e-10 m)"}
+          damping_time_steps: {type: number, minimum: 0, default: 2000, description: "global viscous damping during compression and wetting (fix viscous, time constant in steps for a d̄ sphere; 0 = off); never in shear"}
           sigma_star_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Hertz: |sigma*/target - 1| of eq 15"}
           sigma_star_iterations: {type: integer, minimum: 1, default: 6}
           max_steps: {type: integer, minimum: 1000, default: 3000000}
@@ -240,6 +244,7 @@ properties:
           inertial_number_max: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "cap of the axial strain rate, I = rate d̄ sqrt(rho/p)"}
           initial_rate_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1}
           fixed_rate_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0}
+          rate_min_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.02, description: "floor of the adaptive axial rate as a fraction of the inertial cap (pauses, not an ever-smaller rate, keep the UFR bound)"}
           rate_up: {type: number, minimum: 1, default: 1.1, description: "rate factor per check while UFR < rate_up_below x limit"}
           rate_up_below: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
           rate_down: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "rate factor when UFR exceeds the limit (loading pauses)"}

@@ -7,6 +7,7 @@ checks the result and writes its outputs atomically (a failed stage leaves no co
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import math
@@ -141,11 +142,15 @@ def _expand_once(params: dict, phi_guess: float, work: Path, binary: Path, logge
     stl = geometry.write_walls(work / "walls_prep", box, num["wall_extent_factor"] * edge)
     walls, pos, ids = _wall_specs(box, stl, {w: "fixed" for w in geometry.WALLS}, "wp")
     values = _common_values(params, float(params["prep_friction"]), classes)
-    growth = (1.0 / s0) ** (prep["check_every"] / prep["expansion_steps"])
+    growth_fast = (1.0 / s0) ** (prep["check_every"] / prep["expansion_steps"])
+    # slow phase: strain rate of inertial number slow_inertial_number at the jamming stress
+    slow_rate = numerics.inertial_rate(prep["slow_inertial_number"], _jam_stress(params), params)
+    growth_slow = 1.0 + slow_rate * float(values["dt"]) * prep["check_every"]
     values.update(data_file=str(data.resolve()), walls=walls, pos=pos, ids=ids,
-                  growth_factor=f"{growth:.12f}",
+                  growth_fast=f"{growth_fast:.12f}", growth_slow=f"{min(growth_slow, growth_fast):.12f}",
+                  slow_coordination=prep["slow_coordination"],
                   check_every=prep["check_every"], jam_stress=f"{_jam_stress(params):.6e}",
-                  jam_checks=prep["jam_checks"], jam_coordination=prep["jam_coordination"], relax_steps=prep["relax_steps"],
+                  jam_checks=prep["jam_checks"], jam_coordination=prep["jam_coordination"], jam_relax_steps=prep["jam_relax_steps"],
                   max_steps=prep["max_steps"])
     (work / "progress.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("prepare.in", values, work, "prepare", binary, num["timeout_s"])
@@ -272,13 +277,25 @@ def _compress_to(params, restart_in, box, target, work, binary, tag, logger, wet
                                    {"x": "tx", "y": "ty", "z": "tz"})
     restart_out = work / f"compressed_{tag}.restart"
     max_len, min_len = _length_limits(box, params)
-    values.update(read_restart=str(Path(restart_in).resolve()), walls=walls, pos=pos, ids=ids,
+    if wet:
+        data_out = work / "dry_state.data"
+        dry = _common_values({k: v for k, v in params.items() if k != "suction_kpa"}, _stage_friction(params), classes)
+        dry.update(read_restart=str(Path(restart_in).resolve()), data_out=str(data_out.resolve()))
+        runner.run_input("to_data.in", dry, work, "to_data", binary, num["timeout_s"])
+        values.update(data_file=str(data_out.resolve()))
+        restart_in = None
+    viscous_gamma = 0.0
+    if comp["damping_time_steps"]:
+        mass = float(numerics.sphere_mass(params["material"]["mean_diameter_m"], params["material"]["particle_density_kg_m3"]))
+        viscous_gamma = mass / (comp["damping_time_steps"] * float(values["dt"]))
+    values.update(viscous_gamma=f"{viscous_gamma:.9e}" if viscous_gamma else None)
+    values.update(read_restart=str(Path(restart_in).resolve()) if restart_in else None, walls=walls, pos=pos, ids=ids,
                   target_stress=f"{target:.9e}", check_every=comp["check_every"],
                   tolerance=comp["stress_tolerance"], ufr_limit=comp["ufr_limit"],
                   stable_checks=comp["stable_checks"], max_steps=comp["max_steps"],
                   restart_out=str(restart_out.resolve()), max_len=f"{max_len:.9e}", min_len=f"{min_len:.9e}",
                   wet=wet, wet_measure=_wet_measure(params) if wet else "", min_steps=int(min_steps),
-                  switch_on_cohesion=wet)
+                  switch_on_cohesion=False)
     (work / "progress.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("compress.in", values, work, f"compress_{tag}", binary, num["timeout_s"])
     state = runner.read_keyvalues(work / "compressed.txt")
@@ -431,6 +448,14 @@ def shear(params, inputs, outputs, log=None, extra=None):
     ufr_limit = float(cfg_shear["ufr_limit"])
     t_start = time.monotonic()
 
+    # Checkpoints belong to one set of parameters and one input state: a re-run with other settings (or a
+    # recompressed sample) must start afresh, not resume someone else's shear.
+    key = _checkpoint_key(params, inputs["restart"])
+    key_file = ckdir / "checkpoint_key.txt"
+    if not key_file.is_file() or key_file.read_text().strip() != key:
+        for stale in list(ckdir.glob("ckpt.*")) + [macro_part, snaplog]:
+            stale.unlink(missing_ok=True)
+        runner.atomic_write_text(key_file, key + "\n")
     ck = latest_checkpoint(ckdir)
     if ck is None:
         for stale in (macro_part, snaplog):
@@ -476,7 +501,7 @@ def shear(params, inputs, outputs, log=None, extra=None):
         macro=str(macro_part.resolve()), max_len=fmt(max_len), min_len=fmt(min_len),
         max_evol=fmt(sh["max_volumetric_strain"]), ufr_limit=fmt(ufr_limit),
         resume_ufr=fmt(sh["resume_below"] * ufr_limit), up_ufr=fmt(sh["rate_up_below"] * ufr_limit),
-        rate_up=fmt(sh["rate_up"]), rate_down=fmt(sh["rate_down"]), adaptive=bool(sh["adaptive"]),
+        rate_up=fmt(sh["rate_up"]), rate_min_fraction=fmt(sh["rate_min_fraction"]), rate_down=fmt(sh["rate_down"]), adaptive=bool(sh["adaptive"]),
         max_paused=sh["max_paused_checks"], snapdir=str(snapdir.resolve()), snaplog=str(snaplog.resolve()),
         snapshot_strains=[fmt(s) for s in snaps], ckdir=str(ckdir.resolve()),
         checkpoint_every=sh["checkpoint_every"])
@@ -505,6 +530,14 @@ def shear(params, inputs, outputs, log=None, extra=None):
     logger.info("shear done: %d steps, %.1f s (this session), max |s3/target-1|=%.4f", meta["steps"],
                 time.monotonic() - t_start, meta["lateral_stress_max_deviation"])
     return meta
+
+
+def _checkpoint_key(params: dict, restart: str | Path) -> str:
+    digest = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode())
+    with open(restart, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def runner_kv(line: str) -> dict:
