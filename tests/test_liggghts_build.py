@@ -96,6 +96,37 @@ def test_tampered_tarball_rejected_even_when_cached(cached_binary, tmp_path):
     assert "checksum mismatch" in out.stderr
 
 
+def _copy_build_inputs(dest: Path) -> Path:
+    """build.sh, patches/ and models/ (the cache-key inputs, not the README) copied to dest/liggghts."""
+    import shutil
+
+    here = BUILD_SCRIPT.parent
+    target = dest / "liggghts"
+    target.mkdir(parents=True)
+    shutil.copy2(here / "build.sh", target / "build.sh")
+    for sub in ("patches", "models"):
+        shutil.copytree(here / sub, target / sub)
+    return target
+
+
+@pytest.mark.timeout(60)
+def test_cache_key_covers_models_not_readme(cached_binary, tmp_path):
+    """An identical copy of the inputs (without the README) finds the same cached build; a changed model
+    header gives another key, i.e. a rebuild (checked with --no-build, so nothing is compiled)."""
+    same = _copy_build_inputs(tmp_path / "same")
+    out = subprocess.run(["bash", str(same / "build.sh"), "--print-path", "--no-build"], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout == cached_binary, out.stderr
+    changed = _copy_build_inputs(tmp_path / "changed")
+    header = next((changed / "models").glob("*.h"))
+    header.write_text(header.read_text() + "\n// changed\n")
+    out = subprocess.run(["bash", str(changed / "build.sh"), "--print-path", "--no-build"], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 1 and out.stdout == ""
+    assert "no cached LIGGGHTS build" in out.stderr
+    assert str(Path(cached_binary.strip()).parent.parent) not in out.stderr  # another key, another path
+
+
 @pytest.mark.timeout(60)
 def test_no_build_reports_missing_cache(tmp_path):
     env = dict(os.environ, FTMODES_CACHE=str(tmp_path / "empty"))

@@ -47,6 +47,7 @@ COHESION_MODEL(COHESION_CAPILLARY_TOROIDAL,capillary/toroidal,10)
 #include <cmath>
 #include <cstdio>
 #include <algorithm>
+#include <vector>
 
 namespace MODEL_PARAMS
 {
@@ -62,68 +63,84 @@ namespace ContactModels {
   /* ---- the bridge geometry (pure functions, no LIGGGHTS state) ---- */
   namespace CapillaryToroidal {
 
+    // Geometry for one filling angle phi1. Only products of sines and cosines appear: the angles
+    // phi1 + theta, phi2 and phi2 + theta enter through angle-addition formulas (one sincos per evaluation);
+    // the angle phi2 itself is only needed for the water volume (phi2_of).
     struct Shape {
       double D, dD;           // gap for this phi1 and dD/dphi1
-      double r_ext, r_int, phi2;
+      double r_ext, r_int;
+      double sp, cp, st, ct;  // sin/cos of phi1 and of phi1 + theta
+      double s2, c2, st2, ct2;// sin/cos of phi2 and of phi2 + theta
       bool ok;
     };
 
     struct Params {
       double R1, R2;          // R1 >= R2
       double S, T, theta;
+      double cth, sth;        // cos(theta), sin(theta)
       bool equal;             // R1 == R2: phi2 = phi1 exactly
     };
+
+    inline void set_angle(Params &p, const double theta)
+    {
+      p.theta = theta;
+      p.cth = cos(theta);
+      p.sth = sin(theta);
+    }
 
     // Evaluate the geometry for filling angle phi1 on sphere 1 (with the derivative if want_dD).
     inline void eval(const Params &p, const double phi1, Shape &s, const bool want_dD)
     {
       s.ok = false;
-      const double st = sin(phi1 + p.theta), ct = cos(phi1 + p.theta);
       const double sp = sin(phi1), cp = cos(phi1);
+      const double st = sp * p.cth + cp * p.sth, ct = cp * p.cth - sp * p.sth;   // phi1 + theta
       const double a = p.R1 * sp;                 // triple-line radius on sphere 1
       const double c = 1.0 - st;
       if (!(a > 0.0)) return;
       const double B = p.S * a + p.T * (1.0 + c);
-      const double disc = B * B - 4.0 * p.S * c * p.T * a;
-      if (disc < 0.0) return;
+      // B^2 - 4 S c T a written as a sum of non-negative terms (no cancellation)
+      const double Bm = p.S * a + p.T * (1.0 - c);
+      const double disc = Bm * Bm + 4.0 * c * p.T * p.T;
       const double sq = sqrt(disc);
       const double r_ext = 2.0 * p.T * a / (B + sq);   // smaller root of S c r^2 - B r + T a = 0, cancellation-free
       const double r_int = a - c * r_ext;
       if (!(r_ext > 0.0) || !(r_int > 0.0)) return;
       const double K = a + r_ext * st;                  // = r_int + r_ext
 
-      double phi2, dphi2_dr = 0.0, dphi2_dK = 0.0, A = 0.0, q = 0.0;
-      bool branch_up = true;
+      double s2, c2, dphi2_dr = 0.0, dphi2_dK = 0.0;
       if (p.equal) {
-        phi2 = phi1;
+        s2 = sp; c2 = cp;
       } else {
-        const double cth = cos(p.theta), sth = sin(p.theta);
-        A = sqrt(p.R2 * p.R2 + r_ext * r_ext + 2.0 * p.R2 * r_ext * cth);
-        const double psi = atan2(r_ext * sth, p.R2 + r_ext * cth);
-        q = K / A;
+        // (b): A sin(phi2 + psi) = K with A cos(psi) = R2 + r_ext cos(theta), A sin(psi) = r_ext sin(theta)
+        const double Ac = p.R2 + r_ext * p.cth, As = r_ext * p.sth;
+        const double A = sqrt(Ac * Ac + As * As);
+        const double cpsi = Ac / A, spsi = As / A;
+        const double q = K / A;
         if (q > 1.0) return;
-        // take phi2 on the same side of the maximum of R sin(phi) + r_ext sin(phi+theta) as phi1
-        const double psi1 = atan2(r_ext * sth, p.R1 + r_ext * cth);
-        branch_up = (phi1 + psi1 <= 0.5 * M_PI);
-        const double as = asin(q);
-        phi2 = branch_up ? as - psi : M_PI - as - psi;
-        if (!(phi2 > 0.0)) return;
+        const double sq1 = sqrt(std::max(1.0 - q * q, 0.0));
+        // phi2 on the same side of the maximum of R sin(phi) + r_ext sin(phi + theta) as phi1:
+        // phi1 + psi1 <= pi/2  <=>  R1 cos(phi1) + r_ext cos(phi1 + theta) >= 0
+        const bool branch_up = (p.R1 * cp + r_ext * ct >= 0.0);
+        if (branch_up) { s2 = q * cpsi - sq1 * spsi; c2 = sq1 * cpsi + q * spsi; }   // phi2 = asin(q) - psi
+        else           { s2 = q * cpsi + sq1 * spsi; c2 = q * spsi - sq1 * cpsi; }   // phi2 = pi - asin(q) - psi
+        if (!(s2 > 0.0)) return;
         if (want_dD) {
-          const double sq1 = sqrt(std::max(1.0 - q * q, 1e-300));
-          const double dA_dr = (r_ext + p.R2 * cth) / A;
-          const double dpsi_dr = p.R2 * sth / (A * A);
+          const double sq1d = std::max(sq1, 1e-150);
+          const double dA_dr = (r_ext + p.R2 * p.cth) / A;
+          const double dpsi_dr = p.R2 * p.sth / (A * A);
           const double dq_dr = -K * dA_dr / (A * A);
           const double dq_dK = 1.0 / A;
           const double sgn = branch_up ? 1.0 : -1.0;
-          dphi2_dr = sgn * dq_dr / sq1 - dpsi_dr;
-          dphi2_dK = sgn * dq_dK / sq1;
+          dphi2_dr = sgn * dq_dr / sq1d - dpsi_dr;
+          dphi2_dK = sgn * dq_dK / sq1d;
         }
       }
-      const double ct2 = cos(phi2 + p.theta), st2 = sin(phi2 + p.theta);
-      s.D = r_ext * (ct + ct2) - p.R1 * (1.0 - cp) - p.R2 * (1.0 - cos(phi2));
+      const double st2 = s2 * p.cth + c2 * p.sth, ct2 = c2 * p.cth - s2 * p.sth;   // phi2 + theta
+      s.D = r_ext * (ct + ct2) - p.R1 * (1.0 - cp) - p.R2 * (1.0 - c2);
       s.r_ext = r_ext;
       s.r_int = r_int;
-      s.phi2 = phi2;
+      s.sp = sp; s.cp = cp; s.st = st; s.ct = ct;
+      s.s2 = s2; s.c2 = c2; s.st2 = st2; s.ct2 = ct2;
       s.ok = true;
       if (!want_dD) return;
 
@@ -135,7 +152,7 @@ namespace ContactModels {
       const double dr = 2.0 * p.T * (da * (B + sq) - a * (dB + dsq)) / ((B + sq) * (B + sq));
       const double dK = da + dr * st + r_ext * ct;
       const double dphi2 = p.equal ? 1.0 : dphi2_dr * dr + dphi2_dK * dK;
-      s.dD = dr * (ct + ct2) - r_ext * (st + st2 * dphi2) - p.R1 * sp - p.R2 * sin(phi2) * dphi2;
+      s.dD = dr * (ct + ct2) - r_ext * (st + st2 * dphi2) - p.R1 * sp - p.R2 * s2 * dphi2;
     }
 
     inline double force(const Params &p, const double r_int)
@@ -144,23 +161,29 @@ namespace ContactModels {
     }
 
     // Water volume: solid of revolution under the meridian arc between the triple lines, minus the two caps.
+    // Axial coordinate u from the neck: u1 = -r cos(phi1 + theta), u2 = r cos(phi2 + theta);
+    // sqrt(r^2 - u_i^2) = r sin(phi_i + theta), asin(u1/r) + ... = pi - phi1 - phi2 - 2 theta.
     inline double volume(const Params &p, const double phi1, const Shape &s)
     {
       const double r = s.r_ext, rc = s.r_int + s.r_ext;
-      const double u1 = -r * cos(phi1 + p.theta), u2 = r * cos(s.phi2 + p.theta);
+      const double phi2 = p.equal ? phi1 : atan2(s.s2, s.c2);
+      const double u1 = -r * s.ct, u2 = r * s.ct2;
       const double L = u2 - u1;
-      const double w1 = std::min(1.0, std::max(-1.0, u1 / r)), w2 = std::min(1.0, std::max(-1.0, u2 / r));
-      const double G1 = 0.5 * (u1 * sqrt(std::max(0.0, r * r - u1 * u1)) + r * r * asin(w1));
-      const double G2 = 0.5 * (u2 * sqrt(std::max(0.0, r * r - u2 * u2)) + r * r * asin(w2));
-      const double inner = rc * rc * L - 2.0 * rc * (G2 - G1) + r * r * L - (u2 * u2 * u2 - u1 * u1 * u1) / 3.0;
-      const double h1 = p.R1 * (1.0 - cos(phi1)), h2 = p.R2 * (1.0 - cos(s.phi2));
+      const double G21 = 0.5 * (u2 * r * s.st2 - u1 * r * s.st + r * r * (M_PI - phi1 - phi2 - 2.0 * p.theta));
+      const double inner = rc * rc * L - 2.0 * rc * G21 + r * r * L - (u2 * u2 * u2 - u1 * u1 * u1) / 3.0;
+      const double h1 = p.R1 * (1.0 - s.cp), h2 = p.R2 * (1.0 - s.c2);
       const double caps = M_PI * h1 * h1 * (3.0 * p.R1 - h1) / 3.0 + M_PI * h2 * h2 * (3.0 * p.R2 - h2) / 3.0;
       return M_PI * inner - caps;
     }
 
     // Bracketed Newton for D(phi) = target on [lo, hi] with D decreasing; starts at x0.
+    // accept > 0 (per-step solves, phi_fold = the fold): a Newton step smaller than accept x (distance of x
+    // from the fold) is taken without a further evaluation of its residual; its truncation error is
+    // ~ step^2 / (2 (x - phi_fold)) <= accept^2/2 (x - phi_fold). In quasi-static motion the stored phi moves
+    // by ~1e-6 x per step, so a warm start then costs one evaluation with derivative and one without.
+    // accept = 0: iterate to |D - target| <= 1e-15 (R1 + R2) (or a step below 1e-15 x).
     inline bool solve_stable(const Params &p, double lo, double hi, double x0, const double target,
-                             double &phi, Shape &s)
+                             const double phi_fold, const double accept, double &phi, Shape &s)
     {
       double x = (x0 > lo && x0 < hi) ? x0 : 0.5 * (lo + hi);
       const double dtol = 1e-15 * (p.R1 + p.R2);
@@ -174,7 +197,10 @@ namespace ContactModels {
         if (fabs(f) <= dtol) { phi = x; return true; }
         double xn = (s.dD < 0.0) ? x - f / s.dD : 0.5 * (lo + hi);
         if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
-        if (fabs(xn - x) <= 1e-15 * x) { phi = xn; eval(p, xn, s, false); return s.ok; }
+        const double step = fabs(xn - x);
+        if (step <= 1e-15 * x || step <= accept * (x - phi_fold)) {
+          phi = xn; eval(p, xn, s, false); return s.ok;
+        }
         x = xn;
       }
       phi = x;
@@ -226,7 +252,7 @@ namespace ContactModels {
       }
       if (k0 < 0) return;
       double lo = std::max(b.phi_fold, phi_hi * (k0 - 1) / n), hi = phi_hi * k0 / n, phi0;
-      if (!solve_stable(p, lo, hi, 0.5 * (lo + hi), 0.0, phi0, s)) return;
+      if (!solve_stable(p, lo, hi, 0.5 * (lo + hi), 0.0, b.phi_fold, 0.0, phi0, s)) return;  // full precision
       b.phi_0 = phi0;
       b.F0 = force(p, s.r_int);
       b.V0 = volume(p, phi0, s);
@@ -245,7 +271,7 @@ namespace ContactModels {
       CohesionModelBase(lmp, hsetup, cmb),
       suction_(0.0), tension_(0.0), contactAngle_(NULL),
       form_initial_(true), first_pass_done_(false), is_wall_(cmb->is_wall()),
-      fix_volume_(NULL), fix_count_(NULL), history_offset_(0)
+      fix_volume_(NULL), fix_count_(NULL), history_offset_(0), required_cdf_(1.0), ntypes_(0)
     {
       static const char *names[H_N] = {"capBridgeState", "capR1", "capR2", "capPhiFold", "capPhi0",
                                        "capDrup", "capPhi", "capF0", "capV0", "capTheta"};
@@ -287,13 +313,25 @@ namespace ContactModels {
         snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: surfaceTension must be > 0 N/m (got %g)", tension_);
         error->all(FLERR, msg);
       }
-      for (int t = 1; t <= atom->ntypes; ++t) {
+      const int nt = atom->ntypes;
+      for (int t = 1; t <= nt; ++t) {
         if (contactAngle_[t] < 0.0 || contactAngle_[t] > 0.5 * M_PI + 1e-12) {
           snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: contactAngle must be between 0 and 90 degrees (type %d: %g)",
                    t, contactAngle_[t] * 180.0 / M_PI);
           error->all(FLERR, msg);
         }
       }
+      // mean contact angle of each type pair with its cosine and sine (no trigonometry per pair and step)
+      ntypes_ = nt;
+      theta_tab_.assign((nt + 1) * (nt + 1), 0.0);
+      cth_tab_.assign((nt + 1) * (nt + 1), 1.0);
+      sth_tab_.assign((nt + 1) * (nt + 1), 0.0);
+      for (int ti = 1; ti <= nt; ++ti)
+        for (int tj = 1; tj <= nt; ++tj) {
+          const double th = 0.5 * (contactAngle_[ti] + contactAngle_[tj]);
+          const int k = ti * (nt + 1) + tj;
+          theta_tab_[k] = th; cth_tab_[k] = cos(th); sth_tab_[k] = sin(th);
+        }
       if (force->cg_active())
         error->cg(FLERR, "cohesion model capillary/toroidal");
 
@@ -329,6 +367,11 @@ namespace ContactModels {
     void beginPass(SurfacesIntersectData & sidata, ForceData &, ForceData &)
     {
       if (is_wall_ || !sidata.computeflag) return;
+      // Modify::setup() resets a just-created fix property/atom to its default value after the setup force
+      // evaluation of the first run, which would zero these outputs at that run's step 0. They are set
+      // here on every pass, so that reset is not needed.
+      fix_volume_->just_created = 0;
+      fix_count_->just_created = 0;
       double *vol = fix_volume_->vector_atom, *cnt = fix_count_->vector_atom;
       const int nlocal = atom->nlocal;
       for (int i = 0; i < nlocal; ++i) { vol[i] = 0.0; cnt[i] = 0.0; }
@@ -382,7 +425,11 @@ namespace ContactModels {
       else {
         CapillaryToroidal::Shape s;
         double phi;
-        if (!CapillaryToroidal::solve_stable(p, h[H_PHIFOLD], h[H_PHI0], h[H_PHI], gap, phi, s)) {
+        // a Newton step below 1e-6 of the distance from the fold is taken without re-evaluating its
+        // residual (truncation error <= 5e-13 of that distance; see solve_stable)
+        const double newton_accept = 1e-6;
+        if (!CapillaryToroidal::solve_stable(p, h[H_PHIFOLD], h[H_PHI0], h[H_PHI], gap, h[H_PHIFOLD], newton_accept,
+                                             phi, s)) {
           h[H_STATE] = 0.0;                   // no root (within round-off of the fold): rupture
           if (scdata.contact_flags) *scdata.contact_flags &= ~CONTACT_COHESION_MODEL;
           return;
@@ -418,7 +465,8 @@ namespace ContactModels {
     {
       CapillaryToroidal::Params p;
       p.R1 = std::max(Ra, Rb); p.R2 = std::min(Ra, Rb);
-      p.S = S < 0.0 ? suction_ : S; p.T = tension_; p.theta = theta;
+      p.S = S < 0.0 ? suction_ : S; p.T = tension_;
+      CapillaryToroidal::set_angle(p, theta);
       p.equal = (p.R1 == p.R2);
       CapillaryToroidal::Bridge0 b;
       CapillaryToroidal::characterise(p, b);
@@ -432,7 +480,10 @@ namespace ContactModels {
       p.equal = (p.R1 == p.R2);
       p.S = suction_;
       p.T = tension_;
-      p.theta = 0.5 * (contactAngle_[d.itype] + contactAngle_[d.jtype]);
+      const int k = d.itype * (ntypes_ + 1) + d.jtype;
+      p.theta = theta_tab_[k];
+      p.cth = cth_tab_[k];
+      p.sth = sth_tab_[k];
     }
 
     // radii changed (e.g. radius growth) since the bridge's constants were computed
@@ -483,6 +534,8 @@ namespace ContactModels {
     FixPropertyAtom *fix_volume_, *fix_count_;
     int history_offset_;
     double required_cdf_;
+    int ntypes_;
+    std::vector<double> theta_tab_, cth_tab_, sth_tab_;   // per type pair (ti * (ntypes + 1) + tj)
   };
 
 }
