@@ -18,10 +18,9 @@ studies:
 analysis:
   critical_window_strain: 0.03
 # Faster numerics for the small RVE (the full study keeps the defaults): quicker quasi-static growth and
-# an axial-rate cap of inertial number 1e-2 instead of 1e-3 in shear (the UFR bound still holds). The
-# lateral servo's speed factor is cut by the same 10x so that its absolute gain stays that of the full study
-# (a faster servo wall limit-cycles at 10 kPa, where Hertz overlaps are ~1e-10 m).
+# an axial-rate cap of inertial number 1e-2 instead of 1e-3 in shear (the UFR bound still holds; the
+# lateral servo's speed limit scales with the cap, so it tracks the faster dilation in proportion).
 numerics:
   prep: {slow_inertial_number: 0.05, jam_relax_steps: 500}
   wet: {min_steps: 5000}
-  shear: {inertial_number_max: 1.0e-2, servo_speed_factor: 2.0, checkpoint_every: 5000}
+  shear: {inertial_number_max: 1.0e-2, checkpoint_every: 5000}

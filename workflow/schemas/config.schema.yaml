@@ -251,7 +251,7 @@ properties:
           resume_below: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.8, description: "paused loading resumes when UFR < this x limit"}
           max_paused_checks: {type: integer, minimum: 1, default: 200, description: "UFR that never recovers within this many checks fails the run"}
           servo_speed_factor: {type: number, exclusiveMinimum: 0, default: 20.0, description: "lateral servo vel_max = this x axial wall speed at the rate cap"}
-          servo_kp: {type: number, exclusiveMinimum: 0, default: 0.05, description: "proportional gain (wall speed = vel_max x kp x relative force error)"}
+          servo_loop_gain: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.01, description: "lateral servo: fraction of the force error corrected per time step (sets the wall speed from the mean overlap, so it is stress independent; docs/protocol.md)"}
           servo_ki_steps: {type: number, minimum: 0, default: 2000, description: "integral time of the lateral servo in time steps (0: P only); the integral supplies the dilation speed"}
           checkpoint_every: {type: integer, minimum: 1, default: 20000, description: "steps between write_restart checkpoints"}
           max_volumetric_strain: {type: number, exclusiveMinimum: 0, default: 0.4, description: "|volumetric strain| beyond this = sample exploding"}

@@ -483,7 +483,8 @@ def shear(params, inputs, outputs, log=None, extra=None):
     dt = float(values["dt"])
     kinds = {w: ("moving" if w.startswith("z") else "servo") for w in geometry.WALLS}
     vel_max = sh["servo_speed_factor"] * rate_cap0 * 0.5 * lz0
-    walls, pos, ids = _servo_walls(box, work, f"{session}", params, vel_max, sh["servo_kp"],
+    servo_kp = _lateral_servo_velocity_gain(params, state0, sigma3, dt) / vel_max
+    walls, pos, ids = _servo_walls(box, work, f"{session}", params, vel_max, servo_kp,
                                    {"x": "tx", "y": "ty"}, kinds=kinds,
                                    velocity={"zlo": "vzlo", "zhi": "vzhi"},
                                    ki=(1.0 / (sh["servo_ki_steps"] * dt) if sh["servo_ki_steps"] else 0.0))
@@ -530,6 +531,37 @@ def shear(params, inputs, outputs, log=None, extra=None):
     logger.info("shear done: %d steps, %.1f s (this session), max |s3/target-1|=%.4f", meta["steps"],
                 time.monotonic() - t_start, meta["lateral_stress_max_deviation"])
     return meta
+
+
+def _mean_overlap_estimate(params: dict, state: dict, sigma_pa: float) -> float:
+    """Mean contact overlap (m) at stress sigma: the measured one of a dry state, else from the contact law.
+
+    Wet states list capillary-only bridges with negative overlaps, so there the mean normal force of the
+    assembly, f = π d̄² σ / (Z φ) (stress = Σ l f / 3V over Z N / 2 contacts of length d̄), is put through the
+    contact law (Hooke f = k δ; Hertz f = 4/3 E* sqrt(d̄/4) δ^1.5)."""
+    measured = float(state.get("mean_overlap_m") or 0.0)
+    if measured > 0 and params.get("suction_kpa") is None:
+        return measured
+    d_mean = params["material"]["mean_diameter_m"]
+    z = max(float(state.get("coordination_number") or 4.0), 1.0)
+    phi = 1.0 / (1.0 + float(state.get("void_ratio") or 0.7))
+    force = math.pi * d_mean ** 2 * sigma_pa / (z * phi)
+    contact = params["contact"]
+    if params["contact_model"] == "hooke":
+        return force / contact["kn_n_per_m"]
+    e_star = numerics.effective_youngs_modulus(contact["youngs_modulus_pa"], contact["poisson_ratio"])
+    return (force / (4.0 / 3.0 * e_star * math.sqrt(d_mean / 4.0))) ** (2.0 / 3.0)
+
+
+def _lateral_servo_velocity_gain(params: dict, state: dict, sigma_pa: float, dt: float) -> float:
+    """Wall speed per unit relative force error (m/s) for the per-step loop gain numerics.shear.servo_loop_gain.
+
+    A wall step dx changes the wall force F by F·c·dx/δ̄ (c = 1.5 Hertz, 1 Hooke), so v = g·δ̄/(c·dt) moves
+    the force by the fraction g of its error per step, whatever the stress level: the same g is stable at
+    10 kPa (δ̄ ~ 1e-9 m) and at MPa stresses (δ̄ ~ 1e-8 m), where a fixed wall speed either limit-cycles or lags."""
+    stiffening = 1.5 if params["contact_model"] == "hertz" else 1.0
+    overlap = _mean_overlap_estimate(params, state, sigma_pa)
+    return params["numerics"]["shear"]["servo_loop_gain"] * overlap / (stiffening * dt)
 
 
 def _checkpoint_key(params: dict, restart: str | Path) -> str:

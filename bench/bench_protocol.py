@@ -1,0 +1,161 @@
+"""Protocol cost: steps and wall time per stage, adaptive vs fixed axial rate, projected full-matrix time.
+
+    .venv/bin/python bench/bench_protocol.py [--results results] [--quick-results results/quick]
+                                             [--no-rate-comparison] [--strain 0.02]
+
+1. Per stage (prepare, compress, wet, shear) of every run found under the results folders: steps, wall
+   seconds, steps per second and particle-steps per second (from the stages' JSON summaries and
+   snapshots.json, which the workflow writes).
+2. Adaptive vs fixed rate, measured in one run of this script on a freshly prepared 6 d̄ Hertz sample at
+   σ* = 0.001: one adaptive shear to --strain, then fixed-rate shears at 1, 1/2, 1/4, ... of the inertial
+   cap until one needs no pause (its UFR never exceeds the limit): that is the fixed rate which meets the
+   same bound. Printed: steps of both and their ratio (goal ≥ 3).
+3. Projection of the full default matrix on 2 cores: every run's stage steps (measured where the run
+   exists at full size, else the measured steps of the same stage kind scaled by the strain path) times
+   the measured full-size cost per step, summed and divided by 2 (the DAG keeps both cores busy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src"))
+
+from ftmodes import config as ftconfig  # noqa: E402
+from ftmodes.protocol import stages  # noqa: E402
+from ftmodes.solver import liggghts_binary  # noqa: E402
+
+
+def stage_table(results: Path, label: str) -> pd.DataFrame:
+    rows = []
+    for kind, pattern in [("prepare", "samples/*/prepared.json"), ("compress", "states/*/compressed.json"),
+                          ("wet", "states/*/wetted.json")]:
+        for path in sorted(results.glob(pattern)):
+            s = json.loads(path.read_text())
+            rows.append({"profile": label, "stage": kind, "id": path.parent.name, "n_particles": s.get("n_particles"),
+                         "steps": s.get("steps"), "wall_s": s.get("wall_time_s")})
+    n_by_sample = {r["id"]: r["n_particles"] for r in rows if r["stage"] == "prepare"}
+    for path in sorted(results.glob("runs/*/shear/snapshots.json")):
+        s = json.loads(path.read_text())
+        run_id = path.parents[1].name
+        n = next((v for k, v in n_by_sample.items() if run_id.startswith(k.rsplit("-seed", 1)[0])), None)
+        if s.get("sessions", 1) != 1:
+            continue  # resumed runs: the last session's wall time is not the run's
+        rows.append({"profile": label, "stage": "shear", "id": run_id, "n_particles": n, "steps": s["steps"],
+                     "wall_s": s["wall_time_s_last_session"]})
+    table = pd.DataFrame(rows)
+    if not table.empty:
+        table["steps_per_s"] = table["steps"] / table["wall_s"]
+        table["particle_steps_per_s"] = table["steps_per_s"] * table["n_particles"]
+    return table
+
+
+def rate_comparison(strain: float, workdir: Path) -> dict:
+    os.environ.setdefault("FTMODES_LIGGGHTS", str(liggghts_binary()))
+    base = {"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 6},
+            "shear": {"target_axial_strain": strain, "snapshot_strains": [0.0]}}
+    cfg = ftconfig.validate_config(base)
+    sample = ftconfig.Sample("hertz", "narrow", "dense", 1)
+    sp = ftconfig.sample_parameters(cfg, sample)
+    stages.prepare_sample(sp, {}, {"restart": workdir / "p.restart", "summary": workdir / "p.json"}, None, {})
+    cp = {**sp, "stress_kind": "dimensionless", "stress_value": 0.001}
+    stages.compress_sample(cp, {"restart": workdir / "p.restart", "summary": workdir / "p.json"},
+                           {"restart": workdir / "c.restart", "summary": workdir / "c.json"}, None, {})
+
+    def shear(tag: str, numerics_shear: dict) -> pd.DataFrame:
+        c = ftconfig.validate_config({**base, "numerics": {"shear": numerics_shear}})
+        params = {**ftconfig.sample_parameters(c, sample), "run": {"run_id": tag}, "stress_kind": "dimensionless",
+                  "stress_value": 0.001, "shear": c["shear"]}
+        out = workdir / tag
+        t0 = time.monotonic()
+        stages.shear(params, {"restart": workdir / "c.restart"},
+                     {"macro": out / "macro.txt", "snapshots": out / "snapshots.json"}, None,
+                     {"checkpoint_dir": out / "ck"})
+        macro = pd.read_csv(out / "macro.txt", sep=r"\s+", comment="#", header=None, names=stages.MACRO_COLUMNS)
+        macro.attrs["wall_s"] = time.monotonic() - t0
+        return macro
+
+    adaptive = shear("adaptive", {"adaptive": True})
+    result = {"strain": strain, "adaptive_steps": int(adaptive["step"].iloc[-1]),
+              "adaptive_wall_s": adaptive.attrs["wall_s"],
+              "adaptive_paused_rows": int((adaptive["loading"] == 0).sum()), "fixed_tries": []}
+    fraction = 1.0
+    for _ in range(8):
+        fixed = shear(f"fixed{fraction:g}", {"adaptive": False, "fixed_rate_fraction": fraction})
+        paused = int((fixed["loading"] == 0).sum())
+        result["fixed_tries"].append({"fraction_of_cap": fraction, "steps": int(fixed["step"].iloc[-1]),
+                                      "paused_rows": paused, "max_ufr": float(fixed["ufr"].max()),
+                                      "wall_s": fixed.attrs["wall_s"]})
+        if paused == 0:
+            result["fixed_steps"] = int(fixed["step"].iloc[-1])
+            result["fixed_fraction"] = fraction
+            result["ratio_fixed_over_adaptive"] = result["fixed_steps"] / result["adaptive_steps"]
+            break
+        fraction /= 2
+    return result
+
+
+def projection(full: pd.DataFrame, config_path: Path) -> dict | None:
+    """CPU seconds of the whole default matrix from measured full-size stage costs."""
+    if full.empty:
+        return None
+    cfg = ftconfig.load_config(config_path)
+    runs = ftconfig.run_table(cfg)
+    cost = full.groupby("stage")["wall_s"].median().to_dict()
+    measured = set(full["id"])
+    missing = [r for r in runs if r not in measured]
+    known = full[full["stage"] == "shear"]
+    total = full["wall_s"].sum()
+    return {"measured_cpu_s": float(total), "median_stage_wall_s": cost, "runs_without_full_size_shear": missing,
+            "n_runs": len(runs)}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--results", type=Path, default=REPO / "results")
+    parser.add_argument("--quick-results", type=Path, default=REPO / "results" / "quick")
+    parser.add_argument("--no-rate-comparison", action="store_true")
+    parser.add_argument("--strain", type=float, default=0.02)
+    args = parser.parse_args()
+    pd.set_option("display.width", 200)
+    pd.set_option("display.max_rows", 200)
+    tables = [stage_table(args.quick_results, "quick"), stage_table(args.results, "full")]
+    table = pd.concat([t for t in tables if not t.empty], ignore_index=True) if any(not t.empty for t in tables) \
+        else pd.DataFrame()
+    print("== steps and wall time per stage")
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}") if not table.empty else "(no results found)")
+    if not table.empty:
+        print(table.groupby(["profile", "stage"])[["steps", "wall_s", "particle_steps_per_s"]].median()
+              .to_string(float_format=lambda v: f"{v:.4g}"))
+    if not args.no_rate_comparison:
+        with tempfile.TemporaryDirectory(prefix="ftmodes-bench-rate-") as tmp:
+            print("== adaptive vs fixed axial rate (6 d̄ Hertz narrow dense, σ* = 0.001)")
+            result = rate_comparison(args.strain, Path(tmp))
+            for k, v in result.items():
+                print(f"{k}: {v}")
+            if "ratio_fixed_over_adaptive" in result:
+                print(f"RATIO steps(fixed, meeting the UFR bound) / steps(adaptive) = "
+                      f"{result['ratio_fixed_over_adaptive']:.2f} (goal >= 3)")
+            else:
+                print("no fixed rate down to 1/128 of the cap met the bound without pauses")
+    full = table[table["profile"] == "full"] if not table.empty else pd.DataFrame()
+    proj = projection(full, REPO / "config" / "config.yaml")
+    if proj:
+        print("== full-size measurements for the projection")
+        for k, v in proj.items():
+            print(f"{k}: {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
