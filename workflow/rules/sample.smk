@@ -3,7 +3,8 @@
 
 rule prepare_sample:
     input:
-        solver=rules.build_liggghts.output,
+        # ancient: a rebuilt solver (same or new key) does not invalidate finished simulations; see README
+        solver=ancient(rules.build_liggghts.output),
     output:
         restart=f"{RESULTS}/samples/{{sample_id}}/prepared.restart",
         summary=f"{RESULTS}/samples/{{sample_id}}/prepared.json",
@@ -19,7 +20,8 @@ rule prepare_sample:
 
 rule compress_sample:
     input:
-        solver=rules.build_liggghts.output,
+        # ancient: a rebuilt solver (same or new key) does not invalidate finished simulations; see README
+        solver=ancient(rules.build_liggghts.output),
         restart=lambda w: f"{RESULTS}/samples/{COMPRESSED[w.compressed_id].sample.sample_id}/prepared.restart",
         summary=lambda w: f"{RESULTS}/samples/{COMPRESSED[w.compressed_id].sample.sample_id}/prepared.json",
     output:
@@ -37,7 +39,8 @@ rule compress_sample:
 
 rule wet_sample:
     input:
-        solver=rules.build_liggghts.output,
+        # ancient: a rebuilt solver (same or new key) does not invalidate finished simulations; see README
+        solver=ancient(rules.build_liggghts.output),
         restart=f"{RESULTS}/states/{{compressed_id}}/compressed.restart",
         summary=f"{RESULTS}/states/{{compressed_id}}/compressed.json",
     output:

@@ -4,7 +4,8 @@
 
 rule shear:
     input:
-        solver=rules.build_liggghts.output,
+        # ancient: a rebuilt solver (same or new key) does not invalidate finished simulations; see README
+        solver=ancient(rules.build_liggghts.output),
         restart=lambda w: state_restart(w.run_id),
     output:
         macro=f"{RESULTS}/runs/{{run_id}}/shear/macro.txt",
