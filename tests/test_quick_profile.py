@@ -1,0 +1,51 @@
+"""The quick profile end to end: the whole 12-run matrix on a small RVE, through the real DAG.
+
+This is the integration test of every stage: LIGGGHTS preparation, compression, wetting and shear,
+conversion to netCDF, analysis, aggregation and the report.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import xarray as xr
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.liggghts
+@pytest.mark.slow
+@pytest.mark.timeout(1800)
+def test_quick_profile_end_to_end(tmp_path):
+    results = tmp_path / "quick"
+    started = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-m", "snakemake", "--cores", "2", "--configfile", "config/quick.yaml",
+         "--config", f"results_dir={results}", "--quiet", "rules"],
+        cwd=REPO, capture_output=True, text=True, timeout=1700)
+    elapsed = time.monotonic() - started
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
+    print(f"quick profile: {elapsed:.0f} s wall on 2 cores")
+
+    summary = pd.read_csv(results / "summary.csv")
+    assert len(summary) == 12
+    assert set(summary["moisture"]) == {"dry", "wet"}
+    # physical sanity that any real run satisfies and a broken pipeline does not
+    assert summary["e_initial"].between(0.3, 1.2).all()
+    assert (summary["q_p_critical"] > 0).all()
+    wet = summary[summary["moisture"] == "wet"]
+    assert (wet["degree_of_saturation"] > 0).all()
+    dry = summary[summary["moisture"] == "dry"]
+    assert dry["degree_of_saturation"].isna().all()
+
+    for run_id in summary["run_id"]:
+        with xr.open_dataset(results / "runs" / run_id / "macro.nc") as macro:
+            assert float(macro["axial_strain"].max()) >= 0.099
+            assert float(macro["ufr"].median()) <= 0.03  # config/quick.yaml shear.ufr_limit
+    assert (results / "report" / "replication.md").is_file()
+    assert any((results / "report" / "figures" / "paper").glob("*.png"))
