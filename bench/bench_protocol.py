@@ -109,19 +109,68 @@ def rate_comparison(strain: float, workdir: Path, inertial_cap: float) -> dict:
     return result
 
 
-def projection(full: pd.DataFrame, config_path: Path) -> dict | None:
-    """CPU seconds of the whole default matrix from measured full-size stage costs."""
-    if full.empty:
-        return None
-    cfg = ftconfig.load_config(config_path)
+def _shear_efficiency(results: Path) -> dict[str, float]:
+    """Steps actually taken / steps at the inertial cap, per shear of a results folder (pauses, slow starts)."""
+    out = {}
+    for path in sorted(results.glob("runs/*/shear/snapshots.json")):
+        meta = json.loads(path.read_text())
+        run_dir = path.parents[1]
+        macro = pd.read_csv(path.parent / "macro.txt", sep=r"\s+", comment="#", header=None)
+        strain = float(macro.iloc[-1, 2])
+        out[run_dir.name] = {"steps": meta["steps"], "dt": meta["timestep_s"], "sigma3": meta["sigma3_target_pa"],
+                             "strain": strain}
+    return out
+
+
+def projection(table: pd.DataFrame, quick_results: Path, capillary_cost_ratio: float) -> dict | None:
+    """Wall time of the full default matrix on 2 cores, from measured costs.
+
+    Every stage that exists at full size counts with its measured wall time. A shear not (yet) run at full
+    size is estimated as: minimum steps at the inertial cap (target strain / (cap rate x dt), at the run's
+    σ3 and the full-size dt) x the excess of steps over that minimum measured on the same run in the quick
+    profile, times the full-size cost per step of the measured shears (x the capillary/dry step cost ratio of
+    bench_capillary for wet runs). The DAG keeps both cores busy, so wall = CPU / 2 (lower bound).
+    """
+    from ftmodes.protocol import numerics
+    cfg = ftconfig.load_config(REPO / "config" / "config.yaml")
     runs = ftconfig.run_table(cfg)
-    cost = full.groupby("stage")["wall_s"].median().to_dict()
-    measured = set(full["id"])
-    missing = [r for r in runs if r not in measured]
-    known = full[full["stage"] == "shear"]
-    total = full["wall_s"].sum()
-    return {"measured_cpu_s": float(total), "median_stage_wall_s": cost, "runs_without_full_size_shear": missing,
-            "n_runs": len(runs)}
+    full = table[table["profile"] == "full"] if not table.empty else table
+    quick = table[table["profile"] == "quick"] if not table.empty else table
+    measured_cpu = float(full["wall_s"].sum()) if not full.empty else 0.0
+    full_shears = full[full["stage"] == "shear"] if not full.empty else full
+    if full_shears.empty:
+        return {"note": "no full-size shear measured yet: no cost per shear step to project with",
+                "measured_full_size_cpu_s": measured_cpu}
+    s_per_step = float((full_shears["wall_s"] / full_shears["steps"]).median())
+    quick_meta = _shear_efficiency(quick_results)
+    quick_cfg = ftconfig.load_config(REPO / "config" / "quick.yaml")
+    estimated = []
+    for run_id, run in runs.items():
+        if run_id in set(full_shears["id"]):
+            continue
+        st = run.state
+        sp = ftconfig.sample_parameters(cfg, st.sample)
+        dt = numerics.time_step(sp)
+        sigma3 = st.stress_value * 1e3 if st.stress_kind == "absolute" else None
+        if sigma3 is None:
+            ref = full_shears["steps"].median()
+            steps = float(ref)
+        else:
+            cap = numerics.inertial_rate(cfg["numerics"]["shear"]["inertial_number_max"], sigma3, sp)
+            minimum = cfg["shear"]["target_axial_strain"] / (cap * dt)
+            excess = 1.0
+            q = quick_meta.get(run_id)
+            if q:
+                qsp = ftconfig.sample_parameters(quick_cfg, st.sample)
+                qcap = numerics.inertial_rate(quick_cfg["numerics"]["shear"]["inertial_number_max"], sigma3, qsp)
+                excess = q["steps"] / (q["strain"] / (qcap * q["dt"]))
+            steps = minimum * excess
+        cost = steps * s_per_step * (capillary_cost_ratio if st.suction_kpa is not None else 1.0)
+        estimated.append({"run_id": run_id, "steps_estimated": int(steps), "cpu_s_estimated": cost})
+    est_cpu = sum(e["cpu_s_estimated"] for e in estimated)
+    return {"full_size_s_per_shear_step": s_per_step, "measured_full_size_cpu_s": measured_cpu,
+            "estimated_shears": estimated, "projected_total_cpu_h": (measured_cpu + est_cpu) / 3600,
+            "projected_wall_h_on_2_cores": (measured_cpu + est_cpu) / 3600 / 2}
 
 
 def main() -> int:
@@ -130,6 +179,8 @@ def main() -> int:
     parser.add_argument("--quick-results", type=Path, default=REPO / "results" / "quick")
     parser.add_argument("--no-rate-comparison", action="store_true")
     parser.add_argument("--strain", type=float, default=0.02)
+    parser.add_argument("--capillary-cost-ratio", type=float, default=2.5,
+                        help="wet/dry cost per step (bench/bench_capillary.py measured 2.50-2.85)")
     parser.add_argument("--inertial-cap", type=float, default=0.05,
                         help="inertial-number cap of both rate schemes in the comparison (the UFR bound, not the "
                              "cap, is then what limits the rate; the study's default cap is 1e-3)")
@@ -155,10 +206,9 @@ def main() -> int:
                       f"{result['ratio_fixed_over_adaptive']:.2f} (goal >= 3)")
             else:
                 print("no fixed rate down to 1/128 of the cap met the bound without pauses")
-    full = table[table["profile"] == "full"] if not table.empty else pd.DataFrame()
-    proj = projection(full, REPO / "config" / "config.yaml")
+    proj = projection(table, args.quick_results, args.capillary_cost_ratio) if not table.empty else None
     if proj:
-        print("== full-size measurements for the projection")
+        print("== projected wall time of the full default matrix (goal <= 4 h on 2 cores)")
         for k, v in proj.items():
             print(f"{k}: {v}")
     return 0

@@ -76,9 +76,9 @@ def _run(input_path: Path, workdir: Path, log_path: Path, screen_path: Path, tim
          binary: Path) -> None:
     """Like ftmodes.solver.run_liggghts but with the screen going to a file: LIGGGHTS 3.8.0 writes
     mesh-reading messages with an unguarded fprintf(screen), so `-screen none` segfaults on STL walls."""
-    cmd = ["timeout", "-s", "KILL", str(int(timeout_s)), str(binary), "-in", str(input_path.resolve()),
+    cmd = [str(binary), "-in", str(input_path.resolve()),
            "-log", str(log_path.resolve()), "-echo", "none", "-screen", str(screen_path.resolve())]
-    proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True)
+    proc = solver.run_hard_limited(cmd, workdir, timeout_s)
     if proc.returncode in (137, -9):
         raise solver.SolverError(f"LIGGGHTS killed after {timeout_s:.0f} s (input {input_path}); "
                                  f"log {log_path}:\n{solver.log_tail(log_path)}")

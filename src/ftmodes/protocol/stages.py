@@ -483,6 +483,12 @@ def shear(params, inputs, outputs, log=None, extra=None):
     dt = float(values["dt"])
     kinds = {w: ("moving" if w.startswith("z") else "servo") for w in geometry.WALLS}
     vel_max = sh["servo_speed_factor"] * rate_cap0 * 0.5 * lz0
+    skin = float(values["skin"])
+    if vel_max >= skin / (2.0 * dt):  # LIGGGHTS' servo refuses this; say which keys make it so, before running
+        raise numerics.NumericsError(
+            f"lateral servo speed limit {vel_max:.3g} m/s >= skin/(2 dt) = {skin / (2 * dt):.3g} m/s: lower "
+            f"numerics.shear.servo_speed_factor ({sh['servo_speed_factor']}) or numerics.shear.inertial_number_max "
+            f"({sh['inertial_number_max']}), or raise numerics.skin_diameters")
     servo_kp = _lateral_servo_velocity_gain(params, state0, sigma3, dt) / vel_max
     walls, pos, ids = _servo_walls(box, work, f"{session}", params, vel_max, servo_kp,
                                    {"x": "tx", "y": "ty"}, kinds=kinds,

@@ -1,0 +1,133 @@
+"""Shear checkpoints and blow-up detection on a small RVE (edge 5 d̄, Hertz narrow dense, σ* = 0.001).
+
+* A shear killed with SIGKILL (LIGGGHTS and its Python driver, the whole process group) and run again
+  resumes from its last checkpoint and ends like an uninterrupted shear of the same sample, within the
+  noise of the method (the resumed session rebuilds the servo state and the wall meshes).
+* A shear whose lateral servo is unstable (loop gain 0.5 per step: the walls overshoot and lose the
+  sample) fails with a diagnostic BlowUpError and leaves no macro series or snapshot index behind.
+* A servo speed LIGGGHTS would refuse is rejected before LIGGGHTS starts, naming the keys.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ftmodes import config as ftconfig
+from ftmodes.protocol import runner, stages
+from ftmodes.solver import SolverError
+
+pytestmark = pytest.mark.liggghts
+
+STRAIN = 0.04
+BASE = {"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5},
+        "shear": {"target_axial_strain": STRAIN, "snapshot_strains": [0.0, STRAIN]},
+        "numerics": {"shear": {"checkpoint_every": 1500}}}
+SAMPLE = ftconfig.Sample("hertz", "narrow", "dense", 1)
+
+
+def _shear_params(overrides: dict | None = None) -> dict:
+    raw = json.loads(json.dumps(BASE))
+    for key, value in (overrides or {}).items():
+        raw["numerics"]["shear"][key] = value
+    cfg = ftconfig.validate_config(raw)
+    run = ftconfig.Run(ftconfig.State(SAMPLE, "dimensionless", 0.001), "dry")
+    return {**ftconfig.sample_parameters(cfg, SAMPLE), "run": run.describe(), "stress_kind": "dimensionless",
+            "stress_value": 0.001, "shear": cfg["shear"]}
+
+
+@pytest.fixture(scope="module")
+def compressed(tmp_path_factory, liggghts_path):
+    os.environ["FTMODES_LIGGGHTS"] = str(liggghts_path)
+    work = tmp_path_factory.mktemp("compressed")
+    sp = ftconfig.sample_parameters(ftconfig.validate_config(BASE), SAMPLE)
+    stages.prepare_sample(sp, {}, {"restart": work / "p.restart", "summary": work / "p.json"}, work / "log", {})
+    stages.compress_sample({**sp, "stress_kind": "dimensionless", "stress_value": 0.001},
+                           {"restart": work / "p.restart", "summary": work / "p.json"},
+                           {"restart": work / "c.restart", "summary": work / "c.json"}, work / "log", {})
+    return work / "c.restart"
+
+
+def _read_macro(path: Path) -> pd.DataFrame:
+    return pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=stages.MACRO_COLUMNS)
+
+
+DRIVER = """
+import json, sys
+from ftmodes.protocol import stages
+params, restart, out, ck = json.loads(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4]
+stages.shear(params, {"restart": restart}, {"macro": out + "/macro.txt", "snapshots": out + "/snapshots.json"},
+             out + "/log", {"checkpoint_dir": ck})
+"""
+
+
+@pytest.mark.timeout(600)
+def test_killed_shear_resumes_from_checkpoint_and_matches(compressed, tmp_path):
+    params = _shear_params()
+    plain = tmp_path / "plain"
+    stages.shear(params, {"restart": compressed}, {"macro": plain / "macro.txt", "snapshots": plain / "s.json"},
+                 tmp_path / "log", {"checkpoint_dir": plain / "ck"})
+    reference = _read_macro(plain / "macro.txt")
+
+    out, ck = tmp_path / "killed", tmp_path / "killed" / "ck"
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(compressed), str(out), str(ck)],
+                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        states = list(ck.glob("ckpt.*.state"))
+        if len(states) >= 2:  # two checkpoints written: we are well inside the shear
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the shear finished before it could be killed (make it longer)"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert not (out / "macro.txt").exists()  # a killed run publishes nothing
+    partial = _read_macro(ck / "macro.partial")
+    assert partial["axial_strain"].iloc[-1] < STRAIN
+
+    meta = stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
+                        tmp_path / "log", {"checkpoint_dir": ck})
+    assert meta["sessions"] == 2  # it resumed instead of starting over
+    resumed = _read_macro(out / "macro.txt")
+    assert np.all(np.diff(resumed["step"]) > 0)
+    assert resumed["axial_strain"].iloc[-1] >= STRAIN - 1e-9
+    # same physics: the end state of the resumed run matches the uninterrupted one within the method's noise
+    # (5 d̄ RVE: q/p fluctuates by ~0.05 between checks; e is smooth)
+    last = slice(-10, None)
+    assert abs(resumed["stress_ratio"].iloc[last].mean() - reference["stress_ratio"].iloc[last].mean()) < 0.1
+    assert abs(resumed["void_ratio"].iloc[-1] - reference["void_ratio"].iloc[-1]) < 0.01
+    # the snapshot at the final strain exists once
+    snaps = json.loads((out / "s.json").read_text())["snapshots"]
+    assert [s["target_strain"] for s in snaps] == [0.0, STRAIN]
+
+
+@pytest.mark.timeout(600)
+def test_blow_up_fails_with_a_diagnostic_and_no_output(compressed, tmp_path):
+    params = _shear_params({"servo_loop_gain": 0.5})
+    out = tmp_path / "blown"
+    with pytest.raises((runner.BlowUpError, SolverError)) as info:
+        stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
+                     tmp_path / "log", {"checkpoint_dir": out / "ck"})
+    message = str(info.value)
+    assert any(word in message.lower() for word in ("nan", "lost", "exploding", "negative wall stress",
+                                                     "volumetric strain", "did not recover", "left the domain")), message
+    assert not (out / "macro.txt").exists()
+    assert not (out / "s.json").exists()
+
+
+def test_servo_speed_beyond_the_neighbour_skin_is_rejected_before_liggghts(compressed, tmp_path):
+    params = _shear_params({"inertial_number_max": 5.0})
+    out = tmp_path / "fast"
+    with pytest.raises(Exception, match="servo_speed_factor"):
+        stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
+                     tmp_path / "log", {"checkpoint_dir": out / "ck"})
+    assert not list((out / "work").glob("shear_*.log"))  # LIGGGHTS never started
