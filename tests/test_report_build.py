@@ -106,3 +106,53 @@ def test_a_broken_input_fails_the_rule_after_writing_the_rest(tmp_path, png_only
         build_report(**m)
     assert Path(m["outputs"]["replication"]).is_file()
     assert (Path(m["outputs"]["figures"]) / f"{figs.FIGURE_NAMES[9]}.png").is_file()
+
+
+@pytest.fixture
+def text_spy(monkeypatch):
+    """Every text drawn in a figure's panels (notes such as N and 'no data'), recorded before saving."""
+    texts: dict[str, list[str]] = {}
+    real_save = figs.save_figure
+
+    def spy(fig, directory, name):
+        texts[name] = [t.get_text() for ax in fig.axes for t in ax.texts] + [t.get_text() for t in fig.texts]
+        return real_save(fig, directory, name)
+
+    monkeypatch.setattr(figs, "save_figure", spy)
+    return texts
+
+
+@pytest.mark.timeout(60)
+def test_a_missing_run_is_named_in_its_panels_and_the_rest_is_drawn(tmp_path, text_spy, png_only):
+    cfg = base_config(tmp_path / "results", wet=False, studies={"dry": {"psds": ["narrow"]},
+                                                               "wet": {"enabled": False}})
+    m = build_matrix(tmp_path, cfg)
+    gone = "hooke-narrow-loose-dry-sstar0.001-seed1"
+    for key in ("macros", "analyses"):  # the run failed: neither file exists
+        for path in m["inputs"][key]:
+            if f"/{gone}/" in path:
+                Path(path).unlink()
+    build_report(**m)
+    fig4 = " ".join(text_spy[figs.FIGURE_NAMES[4]])
+    assert "no data: Hooke, loose" in fig4
+    fig6 = text_spy[figs.FIGURE_NAMES[6]]
+    assert "Hooke, loose: no data" in fig6
+    assert any(t.startswith("Hooke, dense: N = ") or t == "Hooke, dense" for t in fig6)
+    fig8 = " ".join(text_spy[figs.FIGURE_NAMES[8]])
+    assert "no data: Hooke, loose" in fig8
+    assert not any("no data" in t for t in text_spy[figs.FIGURE_NAMES[5]] if "loose" not in t)
+
+
+@pytest.mark.timeout(60)
+def test_html_tables_for_the_snakemake_report(tmp_path, png_only):
+    cfg = base_config(tmp_path / "results", dry=False)
+    m = build_matrix(tmp_path, cfg)
+    out = Path(m["outputs"]["replication"]).parent
+    m["outputs"]["replication_html"] = str(out / "replication.html")
+    m["outputs"]["summary_html"] = str(out / "summary.html")
+    result = build_report(**m)
+    page = (out / "replication.html").read_text()
+    assert page.count("<tr") == len(result["replication"]) + 1  # header + one row per claim
+    assert "critical q/p higher when wet (narrow, dense, s = 20 kPa)" in page
+    runs = (out / "summary.html").read_text()
+    assert runs.count("<tr>") == len(m["runs"]) + 1 and "hertz-narrow-dense-wet-s20kPa-p10kPa-seed1" in runs

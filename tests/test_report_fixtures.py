@@ -160,6 +160,8 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
                 "direction_strain": strains, "sign": ["compressive", "tensile"],
                 "theta_center": ("theta_bin", theta)},
     )
+    if values.get("n_samples"):  # interactions behind each PDF (absent: no sampling-noise estimates)
+        ds["n_samples"] = (("state", "quantity"), np.full((2, 3), float(values["n_samples"])))
     ds.attrs.update({k: v for k, v in desc.items() if v is not None})
     return ds
 

@@ -58,7 +58,10 @@ def test_report_on_real_analysis_files(tmp_path, monkeypatch):
     table = pd.read_csv(outputs["replication_csv"], keep_default_na=False)
     assert not table["result"].str.startswith("error").any()
     r = table[table["claim"] == "critical q/p higher when wet (narrow, dense, s = 50 kPa)"].iloc[0]
-    assert r["result"] in ("pass", "fail") and "wet" in r["ours"]
+    # a verdict (the synthetic series are noisy: pass/fail beyond 2σ, else inconclusive), never n/a
+    assert r["result"].split(":")[0] in ("pass", "fail", "inconclusive") and "wet" in r["ours"]
+    assert "σ = " in r["ours"]  # the noise of the window means is estimated from the real macro.nc
+    assert f"- Matrix: {len(runs)} of {len(runs)} runs with data" in Path(outputs["replication"]).read_text()
     r = table[table["claim"] == "no particle in tension (dense narrow, dry)"].iloc[0]
     assert r["result"] == "pass"
     r = table[table["claim"] == "some particles in tension (dense narrow, wet, s = 20 kPa)"].iloc[0]

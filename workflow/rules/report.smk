@@ -1,4 +1,8 @@
 # The paper's figures, the replication table and the toroidal-vs-exact meniscus comparison.
+# Outputs wrapped in report() make up `snakemake --report results/report.html` (figures, the replication
+# table and the run table as HTML pages, each with its caption from workflow/report/).
+
+report: "../report/workflow.rst"
 
 
 rule capillary_comparison:
@@ -29,6 +33,10 @@ rule report:
     output:
         replication=f"{RESULTS}/report/replication.md",
         replication_csv=f"{RESULTS}/report/replication.csv",
+        replication_html=report(f"{RESULTS}/report/replication.html", caption="../report/replication.rst",
+                                category="Tables"),
+        summary_html=report(f"{RESULTS}/report/summary.html", caption="../report/summary.rst",
+                            category="Tables"),
         figures=report(directory(f"{RESULTS}/report/figures/paper"),
                        patterns=["{name}.png"], caption="../report/figures.rst", category="Figures"),
     params:

@@ -1,4 +1,14 @@
-"""All runs together: ``summary.csv``, ``summary_by_condition.csv`` and ``aggregate/pdfs.nc``."""
+"""All runs together: ``summary.csv``, ``summary_by_condition.csv`` and ``aggregate/pdfs.nc``.
+
+Besides each run's analysis.nc scalars, summary.csv carries two columns read from elsewhere:
+
+- ``K_eq18_nominal``: eq 18 with the paper's d̄ (the configured mean diameter, PSD ratios max − min), next to
+  ``K_eq18`` from the sample's actual diameters with the NUMBER-mean d̄ (for the wide PSD, uniform by
+  weight on 0.5–1.5 d̄, the number mean is 0.75 d̄, so the two differ: 0.87 against 1.0);
+- ``q_p_peak_smoothed``: the peak of q/p after a running mean over ``PEAK_WINDOW_STRAIN`` of axial strain
+  (from macro.nc). ``q_p_peak`` is the largest single macro row, which a noisy small-RVE series (stick–slip,
+  servo noise, logged every few hundred steps) pushes up by its fluctuation, not by its strength.
+"""
 
 from __future__ import annotations
 
@@ -24,6 +34,33 @@ SCALARS = ["e_initial", "e_critical", "q_p_peak", "strain_at_q_p_peak", "q_p_cri
            "coordination_number", "coordination_number_contacts", "K_eq18", "d_min", "d_max", "d_mean",
            "critical_stationary", "q_p_slope", "q_p_relative_drift", "e_slope", "e_relative_drift"]
 K_COLUMNS = {"": "normal_force", "_ft": "tangential_force", "_overlap": "overlap"}
+#: strain window of the running mean behind ``q_p_peak_smoothed`` (and the smoothed curves of the report)
+PEAK_WINDOW_STRAIN = 0.005
+
+
+def running_mean(strain, values, window: float) -> np.ndarray:
+    """Mean of ``values`` over the samples within ±window/2 of each strain (``strain`` non-decreasing)."""
+    strain = np.asarray(strain, dtype=float)
+    values = np.asarray(values, dtype=float)
+    cumulative = np.concatenate([[0.0], np.cumsum(values)])
+    lo = np.searchsorted(strain, strain - window / 2, side="left")
+    hi = np.searchsorted(strain, strain + window / 2, side="right")
+    return (cumulative[hi] - cumulative[lo]) / (hi - lo)
+
+
+def smoothed_peak(strain, stress_ratio, window: float = PEAK_WINDOW_STRAIN) -> tuple[float, float]:
+    """(peak, strain at the peak) of the running mean of q/p over ``window`` of axial strain."""
+    strain = np.asarray(strain, dtype=float)
+    stress_ratio = np.asarray(stress_ratio, dtype=float)
+    ok = np.isfinite(strain) & np.isfinite(stress_ratio)
+    strain, stress_ratio = strain[ok], stress_ratio[ok]
+    if strain.size == 0:
+        return math.nan, math.nan
+    order = np.argsort(strain, kind="stable")
+    strain, stress_ratio = strain[order], stress_ratio[order]
+    smooth = running_mean(strain, stress_ratio, window)
+    i = int(np.argmax(smooth))
+    return float(smooth[i]), float(strain[i])
 
 
 def t_interval(values: np.ndarray, confidence: float = 0.95) -> tuple[float, float, float, int]:
@@ -44,7 +81,7 @@ def _run_id_of(path: str, ds: xr.Dataset) -> str:
     return str(ds.attrs.get("run_id") or Path(path).parent.name)
 
 
-def summary_row(ds: xr.Dataset, run: dict[str, Any]) -> dict[str, Any]:
+def summary_row(ds: xr.Dataset, run: dict[str, Any], macro: xr.Dataset | None = None) -> dict[str, Any]:
     row = {key: run.get(key, ds.attrs.get(key)) for key in RUN_COLUMNS}
     for key in SCALARS:
         row[key] = float(ds[key].values) if key in ds else math.nan
@@ -54,6 +91,11 @@ def summary_row(ds: xr.Dataset, run: dict[str, Any]) -> dict[str, Any]:
         row[f"K_eq17{suffix}_initial"] = float(ds["K_eq17"].sel(state="initial", quantity=quantity).values)
         row[f"K_gamma{suffix}_initial"] = float(ds["K_gamma"].sel(state="initial", quantity=quantity).values)
     row["critical_stationary"] = int(row["critical_stationary"]) if np.isfinite(row["critical_stationary"]) else 0
+    row["K_eq18_nominal"] = float(ds["K_eq18_nominal"].values) if "K_eq18_nominal" in ds else math.nan
+    row["q_p_peak_smoothed"], row["strain_at_q_p_peak_smoothed"] = math.nan, math.nan
+    if macro is not None and "stress_ratio" in macro and "axial_strain" in macro:
+        row["q_p_peak_smoothed"], row["strain_at_q_p_peak_smoothed"] = smoothed_peak(
+            macro["axial_strain"].values, macro["stress_ratio"].values)
     return row
 
 
@@ -83,16 +125,22 @@ def aggregate(analyses, macros, runs, analysis_config, out_summary, out_conditio
     are only checked to exist one per analysis (curves stay in each run's macro.nc).
     """
     described = {r["run_id"]: r for r in runs}
-    if len(list(macros)) not in (0, len(list(analyses))):
-        raise ValueError(f"aggregate: {len(list(macros))} macro files for {len(list(analyses))} analyses")
+    macros, analyses = list(macros), list(analyses)
+    if len(macros) not in (0, len(analyses)):
+        raise ValueError(f"aggregate: {len(macros)} macro files for {len(analyses)} analyses")
     datasets = []
     for path in analyses:
         with xr.open_dataset(path) as ds:
             datasets.append((_run_id_of(str(path), ds), ds.load()))
+    macro_by_run = {}
+    for path in macros:
+        with xr.open_dataset(path) as ds:
+            macro_by_run[_run_id_of(str(path), ds)] = ds[[v for v in ("axial_strain", "stress_ratio")
+                                                          if v in ds.variables]].load()
     rows = []
     for run_id, ds in datasets:
         run = described.get(run_id, {"run_id": run_id})
-        rows.append(summary_row(ds, run))
+        rows.append(summary_row(ds, run, macro_by_run.get(run_id)))
     summary = pd.DataFrame(rows)
     conditions = condition_table(summary)
     for path, table in ((out_summary, summary), (out_conditions, conditions)):

@@ -92,9 +92,12 @@ def plot_capillary_comparison(table: pd.DataFrame, out_figure: str | Path, radiu
             ax.set_xlabel(r"gap $D/R$ (–, linear below 0.01)")
             ax.axhline(0, color="0.6", lw=0.8)
         handles, labels = axes[0, 0].get_legend_handles_labels()
-        handles += [Line2D([], [], color="0.3", ls="-"), Line2D([], [], color="0.3", ls="--")]
-        labels += ["toroidal (eqs 12–13)", "exact Young–Laplace"]
-        fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=4, frameon=False)
+        fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=len(handles),
+                   frameon=False, title="colour: suction")
+        # line style = model, in its own legend so that its sample lines are not read as a suction
+        axes[0, 0].legend([Line2D([], [], color="k", ls="-"), Line2D([], [], color="k", ls="--")],
+                          ["toroidal (eqs 12–13)", "exact Young–Laplace"], loc="lower left",
+                          title="line: model", frameon=True, framealpha=0.9)
         fig.text(0.5, -0.02, f"equal spheres, R = {radius_m * 1e6:g} µm, T = {surface_tension:g} N/m; "
                  "curves end at the rupture distance", ha="center", fontsize=7.5)
         fig.tight_layout()

@@ -93,6 +93,15 @@ class Condition:
         value = self.mean_state_quantity("fraction_below_range", state, quantity)
         return value if math.isfinite(value) else 0.0
 
+    def n_samples(self, state: str, quantity: str) -> int:
+        """Interactions behind the PDF, summed over seeds (0 when analysis.nc does not record them)."""
+        total = 0
+        for a in self.analyses():
+            if "n_samples" in a:
+                value = float(a["n_samples"].sel(state=state, quantity=quantity).values)
+                total += int(value) if math.isfinite(value) else 0
+        return total
+
     def mean_scalar(self, name: str) -> float:
         values = [float(a[name].values) for a in self.analyses() if name in a]
         values = [v for v in values if math.isfinite(v)]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import gammaln
+from scipy.special import gammaln, polygamma
 
 
 def eq17_printed(f, k: float):
@@ -112,3 +112,82 @@ def axial_to_horizontal_ratio(p_theta, theta_center, half_width: float = SECTOR_
     if mean_horizontal <= 0:
         return math.inf if mean_axial > 0 else math.nan
     return float(mean_axial / mean_horizontal)
+
+
+# ------------------------------------------------------------------------------ sampling noise
+# Standard errors that a small RVE makes large; the replication table calls a claim only beyond them.
+
+#: c(α) of the asymptotic two-sample Kolmogorov–Smirnov test at α = 0.05
+KS_C_ALPHA_05 = 1.358
+
+
+def ks_noise_floor(n_a: float, n_b: float) -> float:
+    """KS distance two samples of sizes n_a, n_b drawn from ONE distribution exceed with 5 % probability:
+    c(0.05) sqrt((n_a + n_b)/(n_a n_b)). NaN when a size is unknown (0)."""
+    if not (n_a > 0 and n_b > 0):
+        return math.nan
+    return KS_C_ALPHA_05 * math.sqrt((n_a + n_b) / (n_a * n_b))
+
+
+def fraction_sigma(fraction: float, n: float) -> float:
+    """Binomial standard error of a fraction estimated from n samples (NaN when n is unknown)."""
+    if not (n > 0) or not math.isfinite(fraction):
+        return math.nan
+    p = min(max(fraction, 0.0), 1.0)
+    return math.sqrt(p * (1.0 - p) / n)
+
+
+def gamma_k_stderr(k: float, n: float) -> float:
+    """Standard error of the maximum-likelihood shape K of the mean-1 gamma density from n samples.
+
+    Per sample, ∂²/∂K² [K ln K − ln Γ(K) + (K−1) ln f − K f] = 1/K − ψ'(K), so the Fisher information is
+    ψ'(K) − 1/K (> 0 for every K > 0) and SE = 1/sqrt(n (ψ'(K) − 1/K)).
+    """
+    if not (n > 0 and math.isfinite(k) and k > 0):
+        return math.nan
+    information = float(polygamma(1, k)) - 1.0 / k
+    return 1.0 / math.sqrt(n * information) if information > 0 else math.nan
+
+
+def window_mean_sigma(values) -> float:
+    """Standard error of the mean of a serially correlated series (a macro variable over the critical
+    window): residual standard deviation about its linear trend, over sqrt of the effective sample size
+    n (1 − ρ₁)/(1 + ρ₁) of an AR(1) process with the residuals' lag-1 autocorrelation ρ₁ (≥ 1 sample)."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    n = values.size
+    if n < 4:
+        return math.nan
+    x = np.arange(n, dtype=float)
+    residual = values - np.polyval(np.polyfit(x, values, 1), x)
+    sd = float(residual.std(ddof=2))
+    if sd == 0:
+        return 0.0
+    rho = float(np.corrcoef(residual[:-1], residual[1:])[0, 1])
+    rho = min(max(rho, 0.0), 0.999) if math.isfinite(rho) else 0.0
+    n_eff = max(1.0, n * (1.0 - rho) / (1.0 + rho))
+    return sd / math.sqrt(n_eff)
+
+
+def axial_to_horizontal_ratio_sigma(p_theta, theta_center, n_particles: float,
+                                    half_width: float = SECTOR_HALF_WIDTH_RAD) -> float:
+    """Poisson standard error of :func:`axial_to_horizontal_ratio` for ``n_particles`` particles.
+
+    The P(θ) of eq 20 counts both ±v of each particle, so a sector symmetric about the equator holds two
+    directions per particle: its particle count is P·Ω·N/2 summed over its bands (Ω: band solid angle,
+    N = 2·n_particles). σ(ratio)/ratio = sqrt(1/n_axial + 1/n_horizontal).
+    """
+    p = np.asarray(p_theta, dtype=float)
+    theta = np.asarray(theta_center, dtype=float)
+    if not (n_particles > 0) or theta.size == 0:
+        return math.nan
+    half_bin = 0.5 * math.pi / theta.size  # equal bins on [0, π]
+    omega = 2 * np.pi * (np.cos(theta - half_bin) - np.cos(theta + half_bin))
+    particles = np.nan_to_num(p) * omega * n_particles  # = directions / 2
+    axial = np.minimum(theta, math.pi - theta) <= half_width
+    horizontal = np.abs(theta - math.pi / 2) <= half_width
+    n_axial, n_horizontal = float(particles[axial].sum()), float(particles[horizontal].sum())
+    ratio = axial_to_horizontal_ratio(p, theta, half_width)
+    if n_axial <= 0 or n_horizontal <= 0 or not math.isfinite(ratio):
+        return math.nan
+    return ratio * math.sqrt(1.0 / n_axial + 1.0 / n_horizontal)

@@ -16,6 +16,8 @@ import numpy as np
 import matplotlib.pyplot as plt
 from matplotlib.ticker import MaxNLocator
 
+from ftmodes.analysis.aggregate import PEAK_WINDOW_STRAIN, running_mean
+
 from . import distributions as dist
 from .data import Condition, ReportData
 from .style import (DENSITY_LINESTYLES, DRY_COLOUR, MODEL_COLOURS, MODEL_NAMES, QUANTITY_LABELS,
@@ -46,6 +48,10 @@ MACRO_PANELS = [
     ("void_ratio", r"void ratio $e$ (–)", 1.0),
 ]
 AXIAL_STRAIN_LABEL = r"axial strain $\varepsilon_a$ (%)"
+#: stress–strain series with at least SMOOTH_MIN_POINTS samples per SMOOTH_WINDOW_STRAIN of axial strain
+#: (e.g. a servo-noisy run logged every few steps) get a running mean over that window on top of the raw data
+SMOOTH_WINDOW_STRAIN = PEAK_WINDOW_STRAIN  # the window of summary.csv's q_p_peak_smoothed
+SMOOTH_MIN_POINTS = 8
 PDF_LABEL = "probability density (–)"
 
 
@@ -97,20 +103,38 @@ def _marker_kwargs(style: dict[str, Any], density: str, marker: str = "o") -> di
                 markeredgecolor=style["color"], markeredgewidth=0.9)
 
 
+def _marker_indices(strain: np.ndarray, n_markers: int = 10) -> list[int]:
+    """Indices of the samples nearest ``n_markers`` evenly spaced strains (markers spaced in strain, not
+    along the path length, which a noisy curve makes long)."""
+    if strain.size == 0:
+        return []
+    wanted = np.linspace(strain[0], strain[-1], n_markers)
+    return sorted({int(np.argmin(np.abs(strain - w))) for w in wanted})
+
+
 def _plot_curve(ax, cond: Condition, variable: str, scale: float, style: dict[str, Any], label: str,
                 marker: str | None = None):
+    """Seed-mean curve against axial strain. A densely sampled, noisy series (more than
+    ``SMOOTH_MIN_POINTS`` samples per ``SMOOTH_WINDOW_STRAIN``) is drawn raw (thin, pale) and as a
+    running mean over that strain window (bold); a sparse one is drawn as it is."""
     curve = cond.mean_curve(variable)
     if curve is None:
         return None
     strain, mean, low, high = curve
+    x = strain * 100.0
+    y = mean * scale
+    per_window = strain.size * SMOOTH_WINDOW_STRAIN / max(float(strain[-1] - strain[0]), 1e-12)
+    if per_window >= SMOOTH_MIN_POINTS:
+        ax.plot(x, y, color=style["color"], linestyle="-", lw=0.4, alpha=0.35, zorder=1)
+        y = running_mean(strain, mean, SMOOTH_WINDOW_STRAIN) * scale
     extra = {}
     if marker:  # sparse markers keep coinciding curves (e.g. Hooke under Hertz) distinguishable
         filled = cond.desc["density"] != "loose"
-        extra = dict(marker=marker, markevery=0.1, markersize=3.5, markeredgecolor=style["color"],
-                     markerfacecolor=style["color"] if filled else "white")
-    (line,) = ax.plot(strain * 100.0, mean * scale, label=label, **style, **extra)
+        extra = dict(marker=marker, markevery=_marker_indices(strain), markersize=3.5,
+                     markeredgecolor=style["color"], markerfacecolor=style["color"] if filled else "white")
+    (line,) = ax.plot(x, y, label=label, **style, **extra, zorder=2)
     if cond.n_seeds > 1:
-        ax.fill_between(strain * 100.0, low * scale, high * scale, color=style["color"], alpha=0.15, lw=0)
+        ax.fill_between(x, low * scale, high * scale, color=style["color"], alpha=0.15, lw=0)
     return line
 
 
@@ -126,16 +150,43 @@ def _plot_pdf(ax, cond: Condition, state: str, quantity: str, style: dict[str, A
     return line
 
 
-def _note_below_range(ax, conds: Sequence[Condition], state: str, quantity: str, styles, labels):
-    """Tensile (negative) normal forces lie off the 0–3 axis: list their share in the panel."""
+def _note_counts(ax, conds: Sequence[Condition], state: str, quantity: str, styles, labels, drawn):
+    """One line per condition, top right: its sample size N (so the noise of a small RVE can be judged) and
+    the share of tensile (negative) normal forces, which lie off the 0–3 axis; conditions without data are
+    listed as such."""
     row = 0
-    for cond, style, label in zip(conds, styles, labels):
-        below = cond.below_range(state, quantity)
-        if below >= 0.0005:
-            ax.text(0.98, 0.97 - 0.065 * row, f"{label.split(' (')[0]}: {100 * below:.1f} % below 0",
-                    transform=ax.transAxes, ha="right", va="top", fontsize=6.2, color=style["color"],
-                    bbox=dict(facecolor="white", alpha=0.8, lw=0, pad=0.6))
-            row += 1
+    for cond, style, label, line in zip(conds, styles, labels, drawn):
+        name = label.split(" (")[0]
+        if line is None:
+            text, colour = f"{name}: no data", "0.45"
+        else:
+            n = cond.n_samples(state, quantity)
+            text = f"{name}: N = {n:,}" if n else name
+            below = cond.below_range(state, quantity)
+            if below >= 0.0005:
+                text += f", {100 * below:.1f} % < 0"
+            colour = style["color"]
+        ax.text(0.98, 0.97 - 0.065 * row, text, transform=ax.transAxes, ha="right", va="top", fontsize=6.2,
+                color=colour, bbox=dict(facecolor="white", alpha=0.8, lw=0, pad=0.6))
+        row += 1
+    if not any(line is not None for line in drawn):
+        _no_data(ax)
+
+
+def _no_data(ax, text: str = "no data"):
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.45")
+
+
+def _note_missing_curves(ax, labels: Sequence[str], drawn: Sequence[Any]):
+    """Name the conditions of the matrix that have no curve in this panel (run missing or failed)."""
+    missing = [label.split(" (")[0] for label, line in zip(labels, drawn) if line is None]
+    if not missing:
+        return
+    if len(missing) == len(labels):
+        _no_data(ax, "no data:\n" + "\n".join(missing))
+    else:
+        ax.text(0.02, 0.02, "no data: " + "; ".join(missing), transform=ax.transAxes, ha="left", va="bottom",
+                fontsize=6.2, color="0.45")
 
 
 def _figure_legend(fig, axes, ncol: int = 4):
@@ -150,12 +201,32 @@ def _figure_legend(fig, axes, ncol: int = 4):
                    bbox_to_anchor=(0.5, 1.0), frameon=False)
 
 
-def _pdf_axes(ax, quantity: str, title: str):
+def _pdf_axes(ax, quantity: str, title: str, drawn: Sequence[Any] = ()):
     ax.set_xlim(0, 3)
     ax.set_ylim(bottom=0)
+    _clip_first_bin(ax, drawn)
     ax.set_xlabel(QUANTITY_LABELS[quantity])
     ax.set_ylabel(PDF_LABEL)
     ax.set_title(title)
+
+
+#: a first bin above this multiple of every other bin sets no y range of its own (it is clipped, and said so)
+FIRST_BIN_CLIP = 2.5
+
+
+def _clip_first_bin(ax, drawn: Sequence[Any]):
+    """A spike in the first bin (e.g. capillary-only bridges, whose tangential force is zero, or barely
+    touching contacts of a wide PSD) would flatten every other bin: the y axis is then set by the other bins
+    and the panel states how high the first bin goes."""
+    lines = [line for line in drawn if line is not None]
+    if not lines:
+        return
+    first = max(float(np.nanmax(np.asarray(line.get_ydata(), dtype=float)[:1])) for line in lines)
+    rest = max(float(np.nanmax(np.asarray(line.get_ydata(), dtype=float)[1:], initial=0.0)) for line in lines)
+    if rest > 0 and first > FIRST_BIN_CLIP * rest:
+        ax.set_ylim(0, 1.25 * rest)
+        ax.text(0.035, 0.985, f"first bin up to {first:.2g} (clipped)", transform=ax.transAxes, ha="left",
+                va="top", fontsize=6.2, color="0.3")
 
 
 def _stress_text(cond: Condition) -> str:
@@ -182,10 +253,13 @@ def figure_dry_stress_strain(data: ReportData, out_dir: Path) -> list[Path]:
             conds = _sort_conditions(data.conditions(study="dry", psd=psd))
             for row, (variable, ylabel, scale) in enumerate(MACRO_PANELS):
                 ax = axes[row, col]
+                labels, drawn = [], []
                 for cond in conds:
                     label = condition_label(cond.desc, omit=("psd", "moisture")) + _seeds_note(cond)
-                    _plot_curve(ax, cond, variable, scale, _dry_style(cond), label,
-                                marker="o" if cond.desc["contact_model"] == "hooke" else "s")
+                    labels.append(label)
+                    drawn.append(_plot_curve(ax, cond, variable, scale, _dry_style(cond), label,
+                                             marker="o" if cond.desc["contact_model"] == "hooke" else "s"))
+                _note_missing_curves(ax, labels, drawn)
                 ax.set_ylabel(ylabel)
                 if row == 0:
                     ax.set_title(f"{psd} PSD, dry, {_stress_text(conds[0])}")
@@ -212,11 +286,11 @@ def figure_dry_pdf(data: ReportData, out_dir: Path, quantity: str) -> list[Path]
                 ax = axes[row, col]
                 styles = [_dry_style(cond) for cond in conds]
                 labels = [condition_label(c.desc, omit=("psd", "moisture")) + _seeds_note(c) for c in conds]
-                for cond, style, label in zip(conds, styles, labels):
-                    _plot_pdf(ax, cond, state, quantity, style, label,
-                              marker="o" if cond.desc["contact_model"] == "hooke" else "s")
-                _note_below_range(ax, conds, state, quantity, styles, labels)
-                _pdf_axes(ax, quantity, f"{psd} PSD, dry: {STATE_NAMES[state]}")
+                drawn = [_plot_pdf(ax, cond, state, quantity, style, label,
+                                   marker="o" if cond.desc["contact_model"] == "hooke" else "s")
+                         for cond, style, label in zip(conds, styles, labels)]
+                _note_counts(ax, conds, state, quantity, styles, labels, drawn)
+                _pdf_axes(ax, quantity, f"{psd} PSD, dry: {STATE_NAMES[state]}", drawn)
         _figure_legend(fig, axes)
         fig.tight_layout()
         return save_figure(fig, out_dir, FIGURE_NAMES[number])
@@ -225,15 +299,25 @@ def figure_dry_pdf(data: ReportData, out_dir: Path, quantity: str) -> list[Path]
 # ------------------------------------------------------------------------- Fig 8 (unique + eq 17)
 
 
-def _k_eq18(data: ReportData, conds: Sequence[Condition], psd: str) -> float:
-    values = [c.mean_scalar("K_eq18") for c in conds]
-    values = [v for v in values if math.isfinite(v)]
-    if values:
-        return float(np.mean(values))
-    spec = data.config.get("psds", {}).get(psd)
-    if spec:  # nominal PSD: d̄ = 1 in units of the mean diameter
-        return dist.eq18_k(spec["min_ratio"], spec["max_ratio"], 1.0)
-    return math.nan
+def paper_k_eq18(data: ReportData, conds: Sequence[Condition], psd: str) -> tuple[float, float]:
+    """(K of eq 18 with the paper's d̄, K of eq 18 from the sample diameters with the number-mean d̄).
+
+    The paper's d̄ is its stated mean size (0.02 mm; the PSDs span 0.9–1.1 and 0.5–1.5 times it), i.e. the
+    configured mean diameter: analysis.nc's ``K_eq18_nominal``, else the configured PSD ratios. analysis.nc's
+    ``K_eq18`` uses the number mean of the sample, which for the wide PSD (uniform by weight) is 0.75 d̄.
+    """
+    nominal = [c.mean_scalar("K_eq18_nominal") for c in conds]
+    nominal = [v for v in nominal if math.isfinite(v)]
+    paper = float(np.mean(nominal)) if nominal else math.nan
+    if not math.isfinite(paper) and psd in data.config.get("psds", {}):
+        spec = data.config["psds"][psd]
+        paper = dist.eq18_k(spec["min_ratio"], spec["max_ratio"], 1.0)
+    sample = [c.mean_scalar("K_eq18") for c in conds]
+    sample = [v for v in sample if math.isfinite(v)]
+    sample_k = float(np.mean(sample)) if sample else math.nan
+    if not math.isfinite(paper):
+        paper = sample_k
+    return paper, sample_k
 
 
 def figure_critical_eq17(data: ReportData, out_dir: Path) -> list[Path]:
@@ -244,40 +328,63 @@ def figure_critical_eq17(data: ReportData, out_dir: Path) -> list[Path]:
     quantities = [("normal_force", "o", r"$F_n$"), ("tangential_force", "^", r"$F_t$")]
     f = np.linspace(1e-3, 3.0, 400)
     with report_style():
-        fig, axes = plt.subplots(1, len(psds), figsize=(4.2 * len(psds), 4.6), squeeze=False)
+        # plots on top, each panel's legend (one entry per run and force, and the eq 17 curves) below it
+        fig = plt.figure(figsize=(4.6 * len(psds), 6.0))
+        grid = fig.add_gridspec(2, len(psds), height_ratios=[1.0, 0.62])
         for col, psd in enumerate(psds):
-            ax = axes[0, col]
+            ax = fig.add_subplot(grid[0, col])
+            legend_ax = fig.add_subplot(grid[1, col])
+            legend_ax.axis("off")
             conds = _sort_conditions(data.conditions(study="dry", psd=psd))
-            k_gamma, k_printed = [], []
+            k_gamma, k_printed, drawn, missing = [], [], [], []
             for cond in conds:
                 for quantity, marker, symbol in quantities:
                     kg = cond.mean_state_quantity("K_gamma", "critical", quantity)
                     kp = cond.mean_state_quantity("K_eq17", "critical", quantity)
                     k_gamma.append(kg)
                     k_printed.append(kp)
-                    fit = rf" (fitted K$_\gamma$ = {kg:.2f})" if math.isfinite(kg) else ""
-                    label = (f"{MODEL_NAMES.get(cond.desc['contact_model'], cond.desc['contact_model'])}, "
-                             f"{cond.desc['density']}: {symbol}{fit}{_seeds_note(cond)}")
-                    _plot_pdf(ax, cond, "critical", quantity, _dry_style(cond), label, marker=marker)
-            k18 = _k_eq18(data, conds, psd)
+                    fits = [rf"K$_\gamma$ = {kg:.2f}" if math.isfinite(kg) else "",
+                            rf"K$_{{17}}$ = {kp:.2f}" if math.isfinite(kp) else ""]
+                    fit = f" ({', '.join(f for f in fits if f)})" if any(fits) else ""
+                    n = cond.n_samples("critical", quantity)
+                    size = f", N = {n:,}" if n else ""
+                    name = (f"{MODEL_NAMES.get(cond.desc['contact_model'], cond.desc['contact_model'])}, "
+                            f"{cond.desc['density']}")
+                    line = _plot_pdf(ax, cond, "critical", quantity, _dry_style(cond),
+                                     f"{name}: {symbol}{fit}{size}{_seeds_note(cond)}", marker=marker)
+                    drawn.append(line)
+                    if line is None:
+                        missing.append(f"{name}: {symbol}")
+            if missing:
+                ax.text(0.98, 0.97, "no data: " + "; ".join(missing), transform=ax.transAxes, ha="right",
+                        va="top", fontsize=6.2, color="0.45")
+            k18, k18_sample = paper_k_eq18(data, conds, psd)
             if math.isfinite(k18):
                 ax.plot(f, dist.eq17_normalised(f, k18), color="0.1", lw=1.6,
                         label=rf"eq 17 / $\Gamma(K)$ (normalised), K$_{{eq18}}$ = {k18:.3f}")
                 ax.plot(f, dist.eq17_printed(f, k18), color="0.1", lw=1.2, ls=(0, (5, 2)),
                         label=rf"eq 17 as printed, K$_{{eq18}}$ = {k18:.3f} (area $\Gamma(K)$ = "
                               f"{math.gamma(k18):.3f})")
+                if math.isfinite(k18_sample) and abs(k18_sample - k18) > 5e-3:
+                    ax.plot([], [], " ", label=rf"(d̄ of eq 18: the paper's mean size; with the sample's "
+                                               rf"number-mean d̄, K$_{{eq18}}$ = {k18_sample:.3f})")
             kg_mean = np.nanmean(k_gamma) if np.isfinite(k_gamma).any() else math.nan
             kp_mean = np.nanmean(k_printed) if np.isfinite(k_printed).any() else math.nan
             if math.isfinite(kg_mean):
                 ax.plot(f, dist.eq17_normalised(f, kg_mean), color="0.55", lw=1.2, ls=":",
-                        label=f"normalised eq 17, mean fitted K = {kg_mean:.3f}")
+                        label=rf"eq 17 / $\Gamma(K)$, mean fitted K$_\gamma$ = {kg_mean:.3f} "
+                              r"(max. likelihood; F$_n$ and F$_t$ of all runs)")
             if math.isfinite(kp_mean):
                 ax.plot(f, dist.eq17_printed(f, kp_mean), color="0.55", lw=1.0, ls="-.",
-                        label=f"printed eq 17, mean fitted K = {kp_mean:.3f}")
+                        label=rf"eq 17 as printed, mean fitted K$_{{17}}$ = {kp_mean:.3f} "
+                              r"(least squares; F$_n$ and F$_t$ of all runs)")
+            if not any(line is not None for line in drawn):
+                _no_data(ax, "no critical-state PDFs")
             title = f"({chr(97 + col)}) {psd} PSD, dry, critical state"
             _pdf_axes(ax, "normal_force", title)
             ax.set_xlabel(r"normalised contact force $F/\bar{F}$ (–)")
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.21), ncol=1, fontsize=6.5)
+            legend_ax.legend(*ax.get_legend_handles_labels(), loc="upper center", ncol=1, fontsize=6.5,
+                             borderaxespad=0.0)
         fig.tight_layout()
         return save_figure(fig, out_dir, FIGURE_NAMES[8])
 
@@ -286,29 +393,32 @@ def figure_critical_eq17(data: ReportData, out_dir: Path) -> list[Path]:
 
 
 def figure_wet_stress_strain(data: ReportData, out_dir: Path) -> list[Path]:
-    """Fig 9: dry vs wet q/p, ε_v, e against ε_a in the wet (10 kPa) study; one colour per suction."""
+    """Fig 9: dry vs wet q/p, ε_v, e against ε_a in the wet (10 kPa) study; one colour per suction.
+
+    Panels (a)–(c) side by side as in the paper, one row per PSD of the wet study."""
     psds = _study_psds(data, "wet")
     if not psds:
         return []
     colours = suction_colours(data.suctions())
     with report_style():
-        fig, axes = plt.subplots(3, len(psds), figsize=(3.6 * len(psds), 7.2), squeeze=False, sharex=True)
-        for col, psd in enumerate(psds):
+        fig, axes = plt.subplots(len(psds), 3, figsize=(10.2, 3.3 * len(psds) + 0.3), squeeze=False,
+                                 sharex=True)
+        for row, psd in enumerate(psds):
             conds = _sort_conditions(data.conditions(study="wet", psd=psd))
-            for row, (variable, ylabel, scale) in enumerate(MACRO_PANELS):
+            model = MODEL_NAMES.get(conds[0].desc["contact_model"], conds[0].desc["contact_model"])
+            for col, (variable, ylabel, scale) in enumerate(MACRO_PANELS):
                 ax = axes[row, col]
+                labels, drawn = [], []
                 for cond in conds:
                     label = condition_label(cond.desc, omit=("psd", "contact_model")) + _seeds_note(cond)
-                    _plot_curve(ax, cond, variable, scale, _wet_style(cond, colours), label,
-                                marker="o" if suction_of(cond.desc) is None else "D")
+                    labels.append(label)
+                    drawn.append(_plot_curve(ax, cond, variable, scale, _wet_style(cond, colours), label,
+                                             marker="o" if suction_of(cond.desc) is None else "D"))
+                _note_missing_curves(ax, labels, drawn)
                 ax.set_ylabel(ylabel)
-                if row == 0:
-                    model = MODEL_NAMES.get(conds[0].desc["contact_model"], conds[0].desc["contact_model"])
-                    ax.set_title(f"({'abc'[row]}) {model}, {psd} PSD, {_stress_text(conds[0])}")
-                else:
-                    ax.set_title(f"({'abc'[row]})")
-            axes[-1, col].set_xlabel(AXIAL_STRAIN_LABEL)
-        _figure_legend(fig, axes, ncol=3)
+                ax.set_title(f"({'abc'[col]}) {model}, {psd} PSD, {_stress_text(conds[0])}")
+                axes[-1, col].set_xlabel(AXIAL_STRAIN_LABEL)
+        _figure_legend(fig, axes, ncol=4)
         fig.tight_layout()
         return save_figure(fig, out_dir, FIGURE_NAMES[9])
 
@@ -330,13 +440,14 @@ def _wet_pdf_figure(data: ReportData, out_dir: Path, quantities: Sequence[str], 
                 ax = axes[row, col]
                 styles = [_wet_style(cond, colours) for cond in conds]
                 labels = [condition_label(c.desc, omit=("psd", "contact_model")) + _seeds_note(c) for c in conds]
-                for cond, style, label in zip(conds, styles, labels):
-                    _plot_pdf(ax, cond, state, quantity, style, label,
-                              marker="o" if suction_of(cond.desc) is None else "D")
-                _note_below_range(ax, conds, state, quantity, styles, labels)
+                drawn = [_plot_pdf(ax, cond, state, quantity, style, label,
+                                   marker="o" if suction_of(cond.desc) is None else "D")
+                         for cond, style, label in zip(conds, styles, labels)]
+                _note_counts(ax, conds, state, quantity, styles, labels, drawn)
                 model = MODEL_NAMES.get(conds[0].desc["contact_model"], conds[0].desc["contact_model"])
-                _pdf_axes(ax, quantity, f"{model}, {psd}, {_stress_text(conds[0])}: {STATE_NAMES[state]}")
-        _figure_legend(fig, axes, ncol=3)
+                _pdf_axes(ax, quantity, f"{model}, {psd}, {_stress_text(conds[0])}: {STATE_NAMES[state]}",
+                          drawn)
+        _figure_legend(fig, axes, ncol=4)
         fig.tight_layout()
         return save_figure(fig, out_dir, FIGURE_NAMES[number])
 
@@ -374,8 +485,21 @@ def pick_direction_strains(available: Sequence[float], peak_strain: float = 0.02
     return list(dict.fromkeys(wanted))
 
 
+def p_theta_sigma(p_theta, theta, n_particles: float):
+    """Poisson σ of each P(θ) band: P counts N_k = P Ω_k N directions (N = 2 × particles; ±v of a particle
+    fall in mirror bands), so σ_k = sqrt(N_k)/(N Ω_k) = sqrt(P/(N Ω_k)). None when the count is unknown."""
+    if not (np.isfinite(n_particles) and n_particles > 0):
+        return None
+    theta = np.asarray(theta, dtype=float)
+    half_bin = 0.5 * np.pi / theta.size
+    omega = 2 * np.pi * (np.cos(theta - half_bin) - np.cos(theta + half_bin))
+    values = np.nan_to_num(np.asarray(p_theta, dtype=float))
+    return np.sqrt(values / (2 * n_particles * omega))
+
+
 def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
-    """Fig 13: polar P(θ) of compressive and tensile major principal directions (θ from the z axis)."""
+    """Fig 13: polar P(θ) of compressive and tensile major principal directions (θ from the z axis), with
+    a ±1σ Poisson band per direction band."""
     conds = direction_conditions(data)
     if not conds:
         return []
@@ -404,6 +528,14 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
                     radii = np.concatenate([values, values[::-1]])
                     ax.plot(np.append(angles, angles[0]), np.append(radii, radii[0]),
                             label=f"{sign} principal directions", **SIGN_STYLE.get(sign, {}))
+                    sigma = p_theta_sigma(values, theta, count)
+                    if sigma is not None:  # ±1σ Poisson band: few particles per band make P(θ) noisy
+                        band = np.concatenate([sigma, sigma[::-1]])
+                        ax.fill_between(np.append(angles, angles[0]),
+                                        np.append(np.maximum(radii - band, 0), max(radii[0] - band[0], 0)),
+                                        np.append(radii + band, radii[0] + band[0]),
+                                        color=SIGN_STYLE.get(sign, {}).get("color", "0.5"), alpha=0.15, lw=0,
+                                        label=r"$\pm 1\sigma$ (Poisson counts)" if j == 0 else None)
                     r_max = max(r_max, float(np.nanmax(values)))
                     body = values[1:-1] if values.size > 2 else values
                     if np.isfinite(body).any():
@@ -429,7 +561,8 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
         r_body = max(r_body_max, 1.5 / (4 * np.pi))
         r_top = 1.1 * min(r_max, r_body) if r_max > 0 else 1.1 * r_body
         if r_max > r_top:
-            fig.text(0.5, -0.035, f"radius axis capped at {r_top:.3g}; pole bins up to {r_max:.3g} are clipped",
+            fig.text(0.5, -0.035, f"radius axis capped at {r_top:.3g}; P(θ) up to {r_max:.3g} (bands near the "
+                     "poles, which cover little solid angle) is clipped",
                      ha="center", fontsize=7, color="0.35")
         for ax in axes.ravel():
             ax.set_rmax(r_top)

@@ -20,6 +20,15 @@ wording and figures support — never adjusted to make a row pass:
   to exceed it.
 - ``ISOTROPY_RATIO`` 0.8–1.25: axial/horizontal P(θ) ratio at ε_a = 0 that counts as "almost isotropic".
 - Qualitative claims (more, higher, larger) are sign tests: the difference must have the paper's sign.
+
+Noise. A small RVE (a few hundred particles) makes sampling noise comparable to the effects the paper
+reports, so where a standard error σ can be estimated a row is decided only beyond ``NOISE_SIGMAS`` = 2σ:
+a sign test passes if Δ > 2σ and fails if Δ < −2σ; an agreement |Δ| ≤ tol is an equivalence test (pass if
+|Δ| + 2σ ≤ tol, fail if |Δ| − 2σ > tol); in between the row is ``inconclusive``. The σ: binomial errors of
+fractions (N interactions from analysis.nc), the maximum-likelihood standard error of K, Poisson errors of
+the direction counts behind P(θ), AR(1) errors of macro window means, and for "same curve" claims the 5 %
+KS sampling floor of the two sample sizes. Where no σ is known (one sample, one seed) the plain comparison
+decides. Critical-state q/p and e of runs flagged not stationary are ``inconclusive: not stationary``.
 """
 
 from __future__ import annotations
@@ -36,7 +45,7 @@ import pandas as pd
 
 from . import distributions as dist
 from .data import Condition, ReportData, RunData, summary_value
-from .figures import pick_direction_strains
+from .figures import paper_k_eq18, pick_direction_strains
 from .style import MODEL_NAMES, suction_of
 
 log = logging.getLogger("ftmodes.report")
@@ -55,6 +64,9 @@ K_REL = 0.25
 KS_COLLAPSE = 0.10
 WEAK_FORCE = 0.5  # "weak" = below half the mean (paper 4.2)
 ISOTROPY_RATIO = (0.8, 1.25)
+#: a claim holds only beyond this many standard errors of sampling noise (where one can be estimated);
+#: closer than that the row is "inconclusive" (see the module docstring)
+NOISE_SIGMAS = 2.0
 
 #: paper section 2.5: void ratio after radius expansion (both contact models)
 PAPER_PREP_VOID_RATIO = {("narrow", "dense"): 0.63, ("narrow", "loose"): 0.73,
@@ -93,34 +105,93 @@ def _missing(row: Row, what: str) -> Row:
     return row
 
 
-def check_within(row: Row, ours: float, paper: float, tol: float) -> Row:
-    """pass when |ours − paper| ≤ tol."""
-    row.ours, row.tolerance = _fmt(ours), f"±{tol:g}"
+def _sigma_text(sigma: float, fmt: Callable = None) -> str:
+    fmt = fmt or _fmt
+    return f"; σ = {fmt(sigma)}" if sigma is not None and math.isfinite(sigma) and sigma > 0 else ""
+
+
+def _has_noise(sigma: float | None) -> bool:
+    return sigma is not None and math.isfinite(sigma) and sigma > 0
+
+
+def verdict_greater(delta: float, sigma: float | None = None) -> str:
+    """The paper's sign (Δ > 0): pass/fail beyond NOISE_SIGMAS·σ, else inconclusive (no σ: the plain sign)."""
+    if not _has_noise(sigma):
+        return "pass" if delta > 0 else "fail"
+    if delta - NOISE_SIGMAS * sigma > 0:
+        return "pass"
+    if delta + NOISE_SIGMAS * sigma < 0:
+        return "fail"
+    return f"inconclusive: |Δ| < {NOISE_SIGMAS:g}σ"
+
+
+def verdict_within(distance: float, tol: float, sigma: float | None = None) -> str:
+    """|Δ| ≤ tol as an equivalence test: pass when |Δ| + NOISE_SIGMAS·σ ≤ tol, fail when |Δ| − NOISE_SIGMAS·σ
+    > tol, inconclusive in between (the noise cannot tell). Without σ: the plain comparison."""
+    distance = abs(distance)
+    if not _has_noise(sigma):
+        return "pass" if distance <= tol else "fail"
+    if distance + NOISE_SIGMAS * sigma <= tol:
+        return "pass"
+    if distance - NOISE_SIGMAS * sigma > tol:
+        return "fail"
+    return f"inconclusive: |Δ| ± {NOISE_SIGMAS:g}σ straddles the tolerance"
+
+
+def verdict_range(value: float, low: float, high: float, sigma: float | None = None) -> str:
+    """low ≤ value ≤ high, with the same noise logic as :func:`verdict_within`."""
+    margin = NOISE_SIGMAS * sigma if _has_noise(sigma) else 0.0
+    if low <= value - margin and value + margin <= high:
+        return "pass"
+    if value + margin < low or value - margin > high:
+        return "fail"
+    return f"inconclusive: ± {NOISE_SIGMAS:g}σ straddles the range"
+
+
+def check_within(row: Row, ours: float, paper: float, tol: float, sigma: float | None = None) -> Row:
+    """pass when |ours − paper| ≤ tol (beyond the noise σ when one is known)."""
+    row.ours, row.tolerance = _fmt(ours) + _sigma_text(sigma), f"±{tol:g}"
     if not math.isfinite(ours):
         return _missing(row, "value")
-    row.result = "pass" if abs(ours - paper) <= tol else "fail"
+    row.result = verdict_within(ours - paper, tol, sigma)
     return row
 
 
-def check_agree(row: Row, a: float, b: float, tol: float, names: tuple[str, str]) -> Row:
-    """pass when |a − b| ≤ tol (two conditions agree)."""
-    row.ours = f"{names[0]} {_fmt(a)}, {names[1]} {_fmt(b)} (Δ = {_fmt(a - b, 2)})"
+def check_agree(row: Row, a: float, b: float, tol: float, names: tuple[str, str],
+                sigma: float | None = None) -> Row:
+    """pass when |a − b| ≤ tol (two conditions agree); ``sigma``: noise of a − b."""
+    row.ours = f"{names[0]} {_fmt(a)}, {names[1]} {_fmt(b)} (Δ = {_fmt(a - b, 2)}{_sigma_text(sigma)})"
     row.tolerance = f"|Δ| ≤ {tol:g}"
     if not (math.isfinite(a) and math.isfinite(b)):
         return _missing(row, "value")
-    row.result = "pass" if abs(a - b) <= tol else "fail"
+    row.result = verdict_within(a - b, tol, sigma)
     return row
 
 
-def check_greater(row: Row, a: float, b: float, names: tuple[str, str], fmt: Callable = _fmt) -> Row:
-    """pass when a > b (the paper's sign)."""
+def check_greater(row: Row, a: float, b: float, names: tuple[str, str], fmt: Callable = _fmt,
+                  sigma: float | None = None) -> Row:
+    """pass when a > b (the paper's sign); ``sigma``: noise of a − b."""
     delta = a - b
-    row.ours = f"{names[0]} {fmt(a)}, {names[1]} {fmt(b)} (Δ = {fmt(delta) if fmt is _pct else _fmt(delta, 2)})"
+    shown = fmt(delta) if fmt is _pct else _fmt(delta, 2)
+    row.ours = f"{names[0]} {fmt(a)}, {names[1]} {fmt(b)} (Δ = {shown}{_sigma_text(sigma, fmt)})"
     row.tolerance = "Δ > 0"
     if not (math.isfinite(a) and math.isfinite(b)):
         return _missing(row, "value")
-    row.result = "pass" if delta > 0 else "fail"
+    row.result = verdict_greater(delta, sigma)
     return row
+
+
+def _combine(*sigmas: float) -> float:
+    """σ of a sum/difference of independent terms (NaN when any is unknown)."""
+    values = [float(v) for v in sigmas]
+    if not values or not all(math.isfinite(v) for v in values):
+        return math.nan
+    return math.sqrt(sum(v * v for v in values))
+
+
+def _mean_sigma(sigmas: Sequence[float]) -> float:
+    """σ of the mean of independent estimates with these σ."""
+    return _combine(*sigmas) / len(sigmas) if sigmas else math.nan
 
 
 # ------------------------------------------------------------------------------------ selections
@@ -134,14 +205,28 @@ def _value(data: ReportData, runs: Sequence[RunData], column: str) -> float:
     return summary_value(data, runs, column) if runs else math.nan
 
 
-def _stationarity_note(data: ReportData, runs: Iterable[RunData]) -> str:
-    """Names the runs whose critical state was flagged as not stationary (their values are provisional)."""
+def _not_stationary(data: ReportData, runs: Iterable[RunData]) -> list[str]:
+    """The runs whose critical state was flagged as not stationary (their values are provisional)."""
     flagged = []
     for run in runs:
         flag = summary_value(data, [run], "critical_stationary")
         if math.isfinite(flag) and flag < 0.5:
             flagged.append(run.run_id)
+    return flagged
+
+
+def _stationarity_note(data: ReportData, runs: Iterable[RunData]) -> str:
+    flagged = _not_stationary(data, runs)
     return f"; NOT stationary at the end: {', '.join(flagged)}" if flagged else ""
+
+
+def _require_stationary(row: Row, data: ReportData, runs: Iterable[RunData]) -> Row:
+    """A claim about critical-state values cannot be judged on runs that have not reached it: a pass/fail
+    on such runs becomes 'inconclusive: not stationary', the end-of-shear verdict kept in brackets."""
+    verdict = row.result.split(":")[0]
+    if _not_stationary(data, runs) and verdict in ("pass", "fail", "inconclusive"):
+        row.result = f"inconclusive: not stationary (end of shear: {verdict})"
+    return row
 
 
 def _seeds(runs: Sequence[RunData]) -> str:
@@ -160,6 +245,31 @@ def _weak_fraction(cond: Condition | None, state: str, quantity: str, threshold:
     lower, upper, _, mean, _, _ = pdf
     # tensile (negative) normal forces lie below the histogram range but are weak forces too
     return dist.fraction_below(mean, lower, upper, threshold, cond.below_range(state, quantity))
+
+
+def _weak_sigma(cond: Condition | None, state: str, quantity: str, threshold: float = WEAK_FORCE) -> float:
+    """Binomial σ of :func:`_weak_fraction` (NaN when the sample size is not recorded)."""
+    if cond is None:
+        return math.nan
+    return dist.fraction_sigma(_weak_fraction(cond, state, quantity, threshold), cond.n_samples(state, quantity))
+
+
+def _weak_mean(conds: Sequence[Condition], state: str, quantity: str) -> tuple[float, float]:
+    """Mean weak fraction over conditions and its σ."""
+    values = [_weak_fraction(c, state, quantity) for c in conds]
+    return float(np.mean(values)), _mean_sigma([_weak_sigma(c, state, quantity) for c in conds])
+
+
+def _run_n(run: RunData, state: str, quantity: str) -> float:
+    ds = run.analysis
+    if ds is None or "n_samples" not in ds:
+        return 0.0
+    value = float(ds["n_samples"].sel(state=state, quantity=quantity).values)
+    return value if math.isfinite(value) else 0.0
+
+
+def _ks_floor(run_a: RunData, run_b: RunData, state: str, quantity: str) -> float:
+    return dist.ks_noise_floor(_run_n(run_a, state, quantity), _run_n(run_b, state, quantity))
 
 
 def _ks(data: ReportData, run_a: RunData, run_b: RunData, state: str, quantity: str) -> float:
@@ -186,43 +296,95 @@ def _ks(data: ReportData, run_a: RunData, run_b: RunData, state: str, quantity: 
 
 
 def _max_ks(data: ReportData, runs: Sequence[RunData], state: str, quantity: str,
-            differ: Sequence[str] = ("contact_model", "density")) -> tuple[float, str]:
-    """Largest KS distance over pairs of runs that differ in one of ``differ``."""
-    best, pair = math.nan, ""
+            differ: Sequence[str] = ("contact_model", "density")) -> tuple[float, str, float]:
+    """Largest KS distance over pairs of runs that differ in one of ``differ``: (KS, pair, its noise floor)."""
+    best, pair, floor = math.nan, "", math.nan
     for a, b in itertools.combinations(runs, 2):
         if not any(a.desc.get(k) != b.desc.get(k) for k in differ):
             continue
         value = _ks(data, a, b, state, quantity)
         if math.isfinite(value) and not (value <= best):
-            best, pair = value, f"{a.run_id} vs {b.run_id}"
-    return best, pair
+            best, pair, floor = value, f"{a.run_id} vs {b.run_id}", _ks_floor(a, b, state, quantity)
+    return best, pair, floor
 
 
-def _window_mean(cond: Condition | None, variable: str, window: float) -> float:
-    """Seed-mean of a macro variable over the last ``window`` of axial strain."""
+def _same_curve_row(row: Row, ks: float, pair: str, floor: float) -> Row:
+    """'Same curve' as KS ≤ KS_COLLAPSE. The KS distance of two samples of ONE distribution reaches the
+    sampling floor c(0.05)·sqrt((n+m)/(nm)) 5 % of the time: a floor above the tolerance cannot confirm
+    sameness, and a distance above the tolerance but within the floor cannot refute it."""
+    floor_text = f" (5 % sampling floor at these N: {_fmt(floor)})" if math.isfinite(floor) else ""
+    row.ours, row.tolerance = f"max KS = {_fmt(ks)}{floor_text}", f"KS ≤ {KS_COLLAPSE:g}"
+    row.basis = f"largest pair: {pair}" if pair else ""
+    if not math.isfinite(ks):
+        row.result = "n/a: PDFs missing"
+    elif ks <= KS_COLLAPSE:
+        row.result = ("inconclusive: sampling floor above the tolerance" if math.isfinite(floor)
+                      and floor > KS_COLLAPSE else "pass")
+    else:
+        row.result = ("inconclusive: KS within the sampling floor" if math.isfinite(floor) and ks <= floor
+                      else "fail")
+    return row
+
+
+def _window_mean(cond: Condition | None, variable: str, window: float) -> tuple[float, float]:
+    """Seed-mean of a macro variable over the last ``window`` of axial strain, and its σ (AR(1) standard
+    error of each seed's window mean, combined over seeds)."""
     if cond is None:
-        return math.nan
+        return math.nan, math.nan
     curve = cond.mean_curve(variable)
     if curve is None:
-        return math.nan
+        return math.nan, math.nan
     strain, mean, _, _ = curve
     mask = strain >= strain[-1] - window
-    return float(np.mean(mean[mask]))
+    sigmas = []
+    for macro in cond.macros():
+        if variable in macro and "axial_strain" in macro:
+            s = np.asarray(macro["axial_strain"].values, dtype=float)
+            v = np.asarray(macro[variable].values, dtype=float)
+            sigmas.append(dist.window_mean_sigma(v[s >= np.nanmax(s) - window]))
+    return float(np.mean(mean[mask])), _mean_sigma(sigmas)
 
 
-def _direction_ratio(cond: Condition | None, strain: float, sign: str) -> tuple[float, float, float]:
-    """(axial/horizontal ratio, stored strain used, particle count) of ``sign`` directions nearest ``strain``."""
+def _critical_sigma(data: ReportData, runs: Sequence[RunData], variable: str) -> float:
+    """σ of the seed-mean critical-window value of ``variable`` over ``runs``."""
+    window = float(data.config.get("analysis", {}).get("critical_window_strain", 0.05))
+    sigmas = []
+    for run in runs:
+        if run.macro is None or variable not in run.macro or "axial_strain" not in run.macro:
+            return math.nan
+        s = np.asarray(run.macro["axial_strain"].values, dtype=float)
+        v = np.asarray(run.macro[variable].values, dtype=float)
+        sigmas.append(dist.window_mean_sigma(v[s >= np.nanmax(s) - window]))
+    return _mean_sigma(sigmas)
+
+
+CRITICAL_VARIABLE = {"q_p_critical": "stress_ratio", "e_critical": "void_ratio"}
+
+
+def _peak(data: ReportData, runs: Sequence[RunData]) -> tuple[float, str]:
+    """Peak q/p of ``runs``: the running-mean peak of summary.csv (q_p_peak_smoothed) when there, else q_p_peak."""
+    value = _value(data, runs, "q_p_peak_smoothed")
+    if math.isfinite(value):
+        return value, "q_p_peak_smoothed (running mean over 0.5 % of ε_a)"
+    return _value(data, runs, "q_p_peak"), "q_p_peak"
+
+
+def _direction_ratio(cond: Condition | None, strain: float, sign: str) -> tuple[float, float, float, float]:
+    """(axial/horizontal ratio, stored strain used, particle count, σ of the ratio) of ``sign`` directions
+    nearest ``strain``."""
     if cond is None or cond.directions() is None:
-        return math.nan, math.nan, math.nan
+        return math.nan, math.nan, math.nan, math.nan
     direction_strain, theta, p, n, signs = cond.directions()
     if sign not in signs:
-        return math.nan, math.nan, math.nan
+        return math.nan, math.nan, math.nan, math.nan
     i = int(np.argmin(np.abs(direction_strain - strain)))
     j = signs.index(sign)
     count = float(n[i, j])
     if math.isfinite(count) and count <= 0:
-        return math.nan, float(direction_strain[i]), count
-    return dist.axial_to_horizontal_ratio(p[i, j], theta), float(direction_strain[i]), count
+        return math.nan, float(direction_strain[i]), count, math.nan
+    ratio = dist.axial_to_horizontal_ratio(p[i, j], theta)
+    sigma = dist.axial_to_horizontal_ratio_sigma(p[i, j], theta, count) if math.isfinite(count) else math.nan
+    return ratio, float(direction_strain[i]), count, sigma
 
 
 # ---------------------------------------------------------------------------------- claim groups
@@ -255,6 +417,13 @@ def dry_critical_rows(data: ReportData) -> list[Row]:
     rows = []
     psds = list(dict.fromkeys(["narrow", "wide"] + [r.desc["psd"] for r in _runs(data, study="dry")]))
     section = "3.1 dry critical state"
+
+    def agree(row, runs_a, runs_b, column, tol, names):
+        variable = CRITICAL_VARIABLE[column]
+        sigma = _combine(_critical_sigma(data, runs_a, variable), _critical_sigma(data, runs_b, variable))
+        check_agree(row, _value(data, runs_a, column), _value(data, runs_b, column), tol, names, sigma)
+        return _require_stationary(row, data, runs_a + runs_b)
+
     for psd in psds:
         for model in ["hooke", "hertz"]:
             dense = _runs(data, study="dry", psd=psd, contact_model=model, density="dense")
@@ -265,13 +434,13 @@ def dry_critical_rows(data: ReportData) -> list[Row]:
                                        ("e_critical", "e", CRITICAL_E_ABS)):
                 row = Row(section, f"unique critical {label}: dense = loose ({name})", "Δ ≈ 0", basis=basis)
                 if dense and loose:
-                    check_agree(row, _value(data, dense, column), _value(data, loose, column), tol,
-                                ("dense", "loose"))
+                    agree(row, dense, loose, column, tol, ("dense", "loose"))
                 rows.append(row)
             row = Row(section, f"dense peak q/p above loose ({name})", "dense > loose", basis=basis)
             if dense and loose:
-                check_greater(row, _value(data, dense, "q_p_peak"), _value(data, loose, "q_p_peak"),
-                              ("dense", "loose"))
+                (peak_dense, source), (peak_loose, _) = _peak(data, dense), _peak(data, loose)
+                check_greater(row, peak_dense, peak_loose, ("dense", "loose"))
+                row.basis = f"summary.csv {source}, {_seeds(dense + loose)}"
             rows.append(row)
         for density in ["dense", "loose"]:
             hooke = _runs(data, study="dry", psd=psd, contact_model="hooke", density=density)
@@ -280,21 +449,22 @@ def dry_critical_rows(data: ReportData) -> list[Row]:
             row = Row(section, f"critical q/p independent of contact model ({psd}, {density})", "Δ ≈ 0",
                       basis=basis)
             if hooke and hertz:
-                check_agree(row, _value(data, hooke, "q_p_critical"), _value(data, hertz, "q_p_critical"),
-                            CRITICAL_Q_P_ABS, ("Hooke", "Hertz"))
+                agree(row, hooke, hertz, "q_p_critical", CRITICAL_Q_P_ABS, ("Hooke", "Hertz"))
             rows.append(row)
             if psd == "wide":
                 row = Row(section, f"wide PSD: Hooke critical e above Hertz ({density})", "Hooke > Hertz",
                           basis=basis)
                 if hooke and hertz:
+                    sigma = _combine(_critical_sigma(data, hooke, "void_ratio"),
+                                     _critical_sigma(data, hertz, "void_ratio"))
                     check_greater(row, _value(data, hooke, "e_critical"), _value(data, hertz, "e_critical"),
-                                  ("Hooke", "Hertz"))
+                                  ("Hooke", "Hertz"), sigma=sigma)
+                    _require_stationary(row, data, hooke + hertz)
             else:
                 row = Row(section, f"critical e independent of contact model ({psd}, {density})", "Δ ≈ 0",
                           basis=basis)
                 if hooke and hertz:
-                    check_agree(row, _value(data, hooke, "e_critical"), _value(data, hertz, "e_critical"),
-                                CRITICAL_E_ABS, ("Hooke", "Hertz"))
+                    agree(row, hooke, hertz, "e_critical", CRITICAL_E_ABS, ("Hooke", "Hertz"))
             rows.append(row)
     return rows
 
@@ -309,11 +479,7 @@ def dry_pdf_rows(data: ReportData) -> list[Row]:
             row = Row(section, f"unique critical-state {quantity.replace('_', ' ')} PDF across contact "
                       f"models and densities ({psd})", "same curve")
             if len({(r.desc["contact_model"], r.desc["density"]) for r in runs}) >= 2:
-                ks, pair = _max_ks(data, runs, "critical", quantity)
-                row.ours, row.tolerance = f"max KS = {_fmt(ks)}", f"KS ≤ {KS_COLLAPSE:g}"
-                row.basis = f"largest pair: {pair}" if pair else ""
-                row.result = ("pass" if ks <= KS_COLLAPSE else "fail") if math.isfinite(ks) else \
-                    "n/a: PDFs missing"
+                _same_curve_row(row, *_max_ks(data, runs, "critical", quantity))
             rows.append(row)
         # the collapse is not trivial: initially Hooke and Hertz normal forces differ (Fig 6)
         hooke = data.condition(study="dry", psd=psd, contact_model="hooke", density="dense")
@@ -322,37 +488,51 @@ def dry_pdf_rows(data: ReportData) -> list[Row]:
                   f"critical-state pair ({psd}, dense)", "initial differ, critical same")
         if hooke and hertz:
             ks_initial = _ks(data, hooke.runs[0], hertz.runs[0], "initial", "normal_force")
-            ks_critical, _ = _max_ks(data, runs, "critical", "normal_force")
+            floor = _ks_floor(hooke.runs[0], hertz.runs[0], "initial", "normal_force")
+            ks_critical, _, _ = _max_ks(data, runs, "critical", "normal_force")
             check_greater(row, ks_initial, ks_critical, ("KS initial", "max KS critical"))
             row.basis = "seed of the first run of each condition"
+            if math.isfinite(floor):
+                row.ours += f"; 5 % sampling floor of the initial pair: {_fmt(floor)}"
+                if math.isfinite(ks_initial) and ks_initial <= floor:
+                    row.result = "inconclusive: initial KS within the sampling floor"
         rows.append(row)
         row = Row(section, f"Hertz gives fewer small critical-state overlaps than Hooke, "
                   rf"P(δ/δ̄ < {WEAK_FORCE:g}) ({psd})", "Hertz < Hooke")
         hooke_runs = [c for c in data.conditions(study="dry", psd=psd, contact_model="hooke")]
         hertz_runs = [c for c in data.conditions(study="dry", psd=psd, contact_model="hertz")]
         if hooke_runs and hertz_runs:
-            p_hooke = float(np.mean([_weak_fraction(c, "critical", "overlap") for c in hooke_runs]))
-            p_hertz = float(np.mean([_weak_fraction(c, "critical", "overlap") for c in hertz_runs]))
-            check_greater(row, p_hooke, p_hertz, ("Hooke", "Hertz"), fmt=_pct)
+            (p_hooke, s_hooke), (p_hertz, s_hertz) = (_weak_mean(hooke_runs, "critical", "overlap"),
+                                                      _weak_mean(hertz_runs, "critical", "overlap"))
+            check_greater(row, p_hooke, p_hertz, ("Hooke", "Hertz"), fmt=_pct, sigma=_combine(s_hooke, s_hertz))
             row.basis = "mean over densities"
         rows.append(row)
         row = Row(section, f"Hertz has more weak normal forces than Hooke at the initial state, "
                   f"P(F/F̄ < {WEAK_FORCE:g}) ({psd}, dense)", "Hertz > Hooke (flatter)")
         if hooke and hertz:
             check_greater(row, _weak_fraction(hertz, "initial", "normal_force"),
-                          _weak_fraction(hooke, "initial", "normal_force"), ("Hertz", "Hooke"), fmt=_pct)
+                          _weak_fraction(hooke, "initial", "normal_force"), ("Hertz", "Hooke"), fmt=_pct,
+                          sigma=_combine(_weak_sigma(hertz, "initial", "normal_force"),
+                                         _weak_sigma(hooke, "initial", "normal_force")))
         rows.append(row)
     narrow = data.conditions(study="dry", psd="narrow")
     wide = data.conditions(study="dry", psd="wide")
     row = Row(section, f"wide PSD has more weak critical-state normal forces than narrow, "
               f"P(F/F̄ < {WEAK_FORCE:g})", "wide > narrow")
     if narrow and wide:
-        check_greater(row, float(np.mean([_weak_fraction(c, "critical", "normal_force") for c in wide])),
-                      float(np.mean([_weak_fraction(c, "critical", "normal_force") for c in narrow])),
-                      ("wide", "narrow"), fmt=_pct)
+        (p_wide, s_wide), (p_narrow, s_narrow) = (_weak_mean(wide, "critical", "normal_force"),
+                                                  _weak_mean(narrow, "critical", "normal_force"))
+        check_greater(row, p_wide, p_narrow, ("wide", "narrow"), fmt=_pct, sigma=_combine(s_wide, s_narrow))
         row.basis = "mean over contact models and densities"
     rows.append(row)
     return rows
+
+
+def _k_sigma(cond: Condition, quantity: str) -> float:
+    """Standard error of a condition's seed-mean K_gamma (MLE) from its critical-state sample size."""
+    k = cond.mean_state_quantity("K_gamma", "critical", quantity)
+    n = cond.n_samples("critical", quantity)
+    return dist.gamma_k_stderr(k, n) if n else math.nan
 
 
 def k_rows(data: ReportData) -> list[Row]:
@@ -362,11 +542,7 @@ def k_rows(data: ReportData) -> list[Row]:
     psds = list(dict.fromkeys(["narrow", "wide"] + [r.desc["psd"] for r in _runs(data, study="dry")]))
     for psd in psds:
         conds = data.conditions(study="dry", psd=psd)
-        k18 = [c.mean_scalar("K_eq18") for c in conds]
-        k18 = float(np.nanmean(k18)) if np.isfinite(k18).any() else math.nan
-        if not math.isfinite(k18) and psd in data.config.get("psds", {}):
-            spec = data.config["psds"][psd]
-            k18 = dist.eq18_k(spec["min_ratio"], spec["max_ratio"], 1.0)
+        k18, k18_sample = paper_k_eq18(data, conds, psd)
         for quantity in ("normal_force", "tangential_force"):
             for name, label in (("K_gamma", "normalised eq 17 (gamma)"), ("K_eq17", "eq 17 as printed")):
                 row = Row(section, f"K of eq 18 matches the fitted K, {label}, critical "
@@ -375,11 +551,15 @@ def k_rows(data: ReportData) -> list[Row]:
                 if conds:
                     fits = [c.mean_state_quantity(name, "critical", quantity) for c in conds]
                     fit = float(np.nanmean(fits)) if np.isfinite(fits).any() else math.nan
-                    row.ours = f"fitted K = {_fmt(fit)} (eq 18: {_fmt(k18)})"
+                    # the MLE has a known standard error; the least-squares K of the printed form does not
+                    sigma = _mean_sigma([_k_sigma(c, quantity) for c in conds]) if name == "K_gamma" else math.nan
+                    row.ours = f"fitted K = {_fmt(fit)}{_sigma_text(sigma)} (eq 18: {_fmt(k18)})"
+                    if math.isfinite(k18_sample) and abs(k18_sample - k18) > 5e-3:
+                        row.ours += f"; eq 18 with the sample's number-mean d̄: {_fmt(k18_sample)}"
                     row.tolerance = f"|ΔK|/K ≤ {K_REL:.0%}"
-                    row.basis = f"mean over {len(conds)} dry conditions"
+                    row.basis = f"mean over {len(conds)} dry conditions; d̄ of eq 18 = the configured mean diameter"
                     if math.isfinite(fit) and math.isfinite(k18):
-                        row.result = "pass" if abs(fit - k18) / k18 <= K_REL else "fail"
+                        row.result = verdict_within((fit - k18) / k18, K_REL, sigma / k18)
                     else:
                         row.result = "n/a: K missing"
                 rows.append(row)
@@ -438,32 +618,39 @@ def wet_rows(data: ReportData) -> list[Row]:
                     dq = _value(data, wet, "q_p_critical") - _value(data, dry, "q_p_critical")
                 else:
                     dq = math.nan
+                sigma_qp = _combine(_critical_sigma(data, wet, "stress_ratio"),
+                                    _critical_sigma(data, dry, "stress_ratio")) if wet and dry else math.nan
+                sigma_e = _combine(_critical_sigma(data, wet, "void_ratio"),
+                                   _critical_sigma(data, dry, "void_ratio")) if wet and dry else math.nan
                 if at_paper:
                     row = Row(section, f"critical q/p rises by about 0.5 when wet ({tag})", "+0.5",
                               basis="summary.csv" + note)
                     if wet and dry:
-                        check_within(row, dq, WET_Q_P_INCREASE, WET_Q_P_INCREASE_ABS)
-                        row.ours = f"Δ(q/p) = {_fmt(dq)}"
+                        check_within(row, dq, WET_Q_P_INCREASE, WET_Q_P_INCREASE_ABS, sigma_qp)
+                        row.ours = f"Δ(q/p) = {_fmt(dq)}{_sigma_text(sigma_qp)}"
                         row.tolerance = f"0.5 ± {WET_Q_P_INCREASE_ABS:g}"
+                        _require_stationary(row, data, dry + wet)
                     rows.append(row)
                 row = Row(section, f"critical q/p higher when wet ({tag})", "wet > dry", basis="summary.csv" + note)
                 if wet and dry:
                     check_greater(row, _value(data, wet, "q_p_critical"), _value(data, dry, "q_p_critical"),
-                                  ("wet", "dry"))
+                                  ("wet", "dry"), sigma=sigma_qp)
+                    _require_stationary(row, data, dry + wet)
                 rows.append(row)
 
                 row = Row(section, f"critical e higher when wet ({tag})", "wet > dry", basis="summary.csv" + note)
                 if wet and dry:
                     check_greater(row, _value(data, wet, "e_critical"), _value(data, dry, "e_critical"),
-                                  ("wet", "dry"))
+                                  ("wet", "dry"), sigma=sigma_e)
+                    _require_stationary(row, data, dry + wet)
                 rows.append(row)
 
                 row = Row(section, f"wet dilates more: ε_v over the last {100 * window:g} % of ε_a lower "
                           f"(compression +) ({tag})", "wet < dry")
                 if wet and dry:
-                    ev_wet = _window_mean(wet_cond, "volumetric_strain", window)
-                    ev_dry = _window_mean(dry_cond, "volumetric_strain", window)
-                    check_greater(row, -ev_wet, -ev_dry, ("−ε_v wet", "−ε_v dry"))
+                    ev_wet, s_wet = _window_mean(wet_cond, "volumetric_strain", window)
+                    ev_dry, s_dry = _window_mean(dry_cond, "volumetric_strain", window)
+                    check_greater(row, -ev_wet, -ev_dry, ("−ε_v wet", "−ε_v dry"), sigma=_combine(s_wet, s_dry))
                     row.basis = "macro.nc"
                 rows.append(row)
 
@@ -475,7 +662,9 @@ def wet_rows(data: ReportData) -> list[Row]:
                                   f"wet than dry, {state} state ({tag})", "wet > dry")
                         if wet_cond and dry_cond:
                             check_greater(row, _weak_fraction(wet_cond, state, quantity),
-                                          _weak_fraction(dry_cond, state, quantity), ("wet", "dry"), fmt=_pct)
+                                          _weak_fraction(dry_cond, state, quantity), ("wet", "dry"), fmt=_pct,
+                                          sigma=_combine(_weak_sigma(wet_cond, state, quantity),
+                                                         _weak_sigma(dry_cond, state, quantity)))
                             row.basis = "analysis.nc pdf"
                         rows.append(row)
 
@@ -493,19 +682,19 @@ def wet_rows(data: ReportData) -> list[Row]:
                 row = Row(section, f"unique critical {label} at 10 kPa: dense = loose ({tag})", "Δ ≈ 0",
                           basis="summary.csv" + note)
                 if runs_d and runs_l:
+                    variable = CRITICAL_VARIABLE[column]
+                    sigma = _combine(_critical_sigma(data, runs_d, variable), _critical_sigma(data, runs_l, variable))
                     check_agree(row, _value(data, runs_d, column), _value(data, runs_l, column), tol,
-                                ("dense", "loose"))
+                                ("dense", "loose"), sigma)
+                    _require_stationary(row, data, runs_d + runs_l)
                 rows.append(row)
             if suction is not None:
                 for quantity in ("normal_force", "tangential_force"):
                     row = Row(section, f"unique critical-state {quantity.replace('_', ' ')} PDF when wet: "
                               f"dense = loose ({tag})", "same curve")
                     if runs_d and runs_l:
-                        ks, pair = _max_ks(data, runs_d + runs_l, "critical", quantity, differ=("density",))
-                        row.ours, row.tolerance = f"max KS = {_fmt(ks)}", f"KS ≤ {KS_COLLAPSE:g}"
-                        row.basis = pair
-                        row.result = ("pass" if ks <= KS_COLLAPSE else "fail") if math.isfinite(ks) else \
-                            "n/a: PDFs missing"
+                        _same_curve_row(row, *_max_ks(data, runs_d + runs_l, "critical", quantity,
+                                                      differ=("density",)))
                     rows.append(row)
     return rows
 
@@ -557,21 +746,21 @@ def direction_rows(data: ReportData) -> list[Row]:
 
     for label, cond in [("dry", dry)] + [(f"wet, s = {s:g} kPa", c) for s, c in wets.items()]:
         tag = f"dense {psd}, {label}"
-        ratio, used, _ = _direction_ratio(cond, initial, "compressive")
+        ratio, used, count, sigma = _direction_ratio(cond, initial, "compressive")
         row = Row(section, f"compressive directions almost isotropic at ε_a = 0 ({tag})", "≈ 1/(4π)")
         if cond is not None and cond.directions() is not None:
-            row.ours = f"axial/horizontal P = {_fmt(ratio)} at ε_a = {100 * used:g} %"
+            row.ours = f"axial/horizontal P = {_fmt(ratio)}{_sigma_text(sigma)} at ε_a = {100 * used:g} %"
             row.tolerance = f"{ISOTROPY_RATIO[0]:g}–{ISOTROPY_RATIO[1]:g}"
-            row.result = ("pass" if ISOTROPY_RATIO[0] <= ratio <= ISOTROPY_RATIO[1] else "fail") \
-                if math.isfinite(ratio) else "n/a: P(θ) missing"
-            row.basis = "30° sectors, solid-angle weighted"
+            row.result = verdict_range(ratio, *ISOTROPY_RATIO, sigma) if math.isfinite(ratio) \
+                else "n/a: P(θ) missing"
+            row.basis = _direction_basis(count)
         rows.append(row)
         for strain in (peak_used, final):
             row = Row(section, f"compressive directions mainly axial at ε_a = {100 * strain:g} % ({tag})",
                       "P(θ≈0,π) > P(θ≈π/2)")
             if cond is not None and cond.directions() is not None:
-                ratio, used, _ = _direction_ratio(cond, strain, "compressive")
-                _ratio_row(row, ratio, above=True)
+                ratio, used, count, sigma = _direction_ratio(cond, strain, "compressive")
+                _ratio_row(row, ratio, above=True, sigma=sigma, count=count)
             rows.append(row)
         if cond is None or cond.directions() is None:
             for claim in (["anisotropy larger at the peak than at the critical state",
@@ -585,8 +774,9 @@ def direction_rows(data: ReportData) -> list[Row]:
         if label == "dry":
             row = Row(section, f"compressive anisotropy larger at the peak than at ε_a = {100 * final:g} % "
                       f"({tag})", "peak > critical")
-            check_greater(row, _direction_ratio(cond, peak_used, "compressive")[0],
-                          _direction_ratio(cond, final, "compressive")[0], ("peak", "end"))
+            at_peak, at_end = _direction_ratio(cond, peak_used, "compressive"), \
+                _direction_ratio(cond, final, "compressive")
+            check_greater(row, at_peak[0], at_end[0], ("peak", "end"), sigma=_combine(at_peak[3], at_end[3]))
             rows.append(row)
             row = Row(section, f"no particle in tension ({tag})", "all compressive")
             tensile = float(np.nansum(n[:, signs.index("tensile")])) if "tensile" in signs else 0.0
@@ -604,27 +794,35 @@ def direction_rows(data: ReportData) -> list[Row]:
             for strain in (peak_used, final):
                 row = Row(section, f"tensile directions mainly horizontal at ε_a = {100 * strain:g} % ({tag})",
                           "P(θ≈π/2) > P(θ≈0,π)")
-                ratio, used, count = _direction_ratio(cond, strain, "tensile")
+                ratio, used, count, sigma = _direction_ratio(cond, strain, "tensile")
                 if math.isfinite(count) and count <= 0:
                     row.ours, row.result = "no tensile particle", "fail"
                 else:
-                    _ratio_row(row, ratio, above=False)
+                    _ratio_row(row, ratio, above=False, sigma=sigma, count=count)
                 rows.append(row)
             row = Row(section, f"compressive anisotropy at the peak higher than dry ({tag})", "wet > dry")
             if dry is not None and dry.directions() is not None:
-                check_greater(row, _direction_ratio(cond, peak_used, "compressive")[0],
-                              _direction_ratio(dry, peak_used, "compressive")[0], ("wet", "dry"))
+                wet_peak, dry_peak = _direction_ratio(cond, peak_used, "compressive"), \
+                    _direction_ratio(dry, peak_used, "compressive")
+                check_greater(row, wet_peak[0], dry_peak[0], ("wet", "dry"),
+                              sigma=_combine(wet_peak[3], dry_peak[3]))
             rows.append(row)
     return rows
 
 
-def _ratio_row(row: Row, ratio: float, above: bool) -> Row:
-    row.ours = f"axial/horizontal P = {_fmt(ratio)}"
+def _direction_basis(count: float) -> str:
+    counted = f", {int(count)} particles" if math.isfinite(count) else ""
+    return (f"30° sectors, solid-angle weighted{counted}; σ: Poisson counts in the sectors; every particle "
+            "counts, those touching a wall too")
+
+
+def _ratio_row(row: Row, ratio: float, above: bool, sigma: float = math.nan, count: float = math.nan) -> Row:
+    row.ours = f"axial/horizontal P = {_fmt(ratio)}{_sigma_text(sigma)}"
     row.tolerance = "ratio > 1" if above else "ratio < 1"
-    row.basis = "30° sectors, solid-angle weighted"
+    row.basis = _direction_basis(count)
     if not math.isfinite(ratio):
         return _missing(row, "P(θ)")
-    row.result = "pass" if (ratio > 1 if above else ratio < 1) else "fail"
+    row.result = verdict_greater(ratio - 1 if above else 1 - ratio, sigma)
     return row
 
 
@@ -671,21 +869,90 @@ def _markdown_cell(value: Any) -> str:
     return str(value).replace("|", "\\|").replace("\n", " ")
 
 
-def to_markdown(table: pd.DataFrame, title: str = "Replication of Wang (2017)") -> str:
+def matrix_notes(data: ReportData) -> list[str]:
+    """What the table stands on: runs, RVE size, particles, final strain, stationarity."""
+    notes = []
+    runs = [r for r in data.runs.values() if r.analysis is not None or r.macro is not None]
+    seeds = sorted({r.desc.get("seed") for r in data.runs.values()}, key=str)
+    edge = data.config.get("rve", {}).get("edge_diameters")
+    strain = data.config.get("shear", {}).get("target_axial_strain")
+    particles = []
+    for run in runs:
+        ds = run.analysis
+        if ds is not None and "n_particles_sign" in ds:
+            total = float(np.nansum(ds["n_particles_sign"].isel(direction_strain=0).values))
+            if "n_particles_unloaded" in ds:
+                total += float(ds["n_particles_unloaded"].isel(direction_strain=0).values)
+            particles.append(int(total))
+    size = f", {min(particles)}–{max(particles)} particles" if particles else ""
+    edge_text = f"RVE edge {edge:g} d̄{size}" if edge else f"RVE{size}"
+    strain_text = f", sheared to ε_a = {100 * float(strain):g} %" if strain else ""
+    notes.append(f"Matrix: {len(runs)} of {len(data.runs)} runs with data ({len(seeds)} seed"
+                 f"{'s' if len(seeds) != 1 else ''} each), {edge_text}{strain_text} "
+                 "(paper: 20 d̄, ≈ 9000 particles, 30 %).")
+    flagged = _not_stationary(data, runs)
+    if flagged:
+        window = data.config.get("analysis", {}).get("critical_window_strain")
+        over = f" over the last {100 * float(window):g} % of ε_a" if window else ""
+        notes.append(f"Critical state: {len(flagged)} of {len(runs)} runs are NOT stationary{over}; the "
+                     "critical q/p and e rows of those runs read 'inconclusive: not stationary' with their "
+                     "end-of-shear verdict in brackets. PDF, K and direction rows take the last snapshot as "
+                     "the critical state.")
+    notes.append(f"Noise: where sampling noise can be estimated (KS sampling floors from the interaction "
+                 f"counts, binomial σ of fractions, the standard error of the maximum-likelihood K, Poisson σ "
+                 f"of direction counts, AR(1) σ of window means), a claim passes or fails only beyond "
+                 f"{NOISE_SIGMAS:g}σ; otherwise it is 'inconclusive'. Rows without a σ are plain comparisons "
+                 "(one seed gives no seed-to-seed spread).")
+    return notes
+
+
+def to_markdown(table: pd.DataFrame, title: str = "Replication of Wang (2017)",
+                notes: Sequence[str] = ()) -> str:
     counts = table["result"].str.split(":").str[0].value_counts()
     lines = [f"# {title}", "",
              "Each claim of the paper against this run matrix. Tolerances are fixed in "
              "`ftmodes.report.replication` (module docstring) before any result was seen. "
-             "`n/a: not in this matrix` = the configuration has none of the runs the claim needs.", "",
-             "Summary: " + ", ".join(f"{k}: {v}" for k, v in counts.items()), "",
-             "| " + " | ".join(COLUMNS) + " |", "|" + "|".join("---" for _ in COLUMNS) + "|"]
+             "`n/a: not in this matrix` = the configuration has none of the runs the claim needs.", ""]
+    for note in notes:
+        lines += [f"- {note}"]
+    if notes:
+        lines.append("")
+    lines += ["Summary: " + ", ".join(f"{k}: {v}" for k, v in counts.items()), "",
+              "| " + " | ".join(COLUMNS) + " |", "|" + "|".join("---" for _ in COLUMNS) + "|"]
     for _, row in table.iterrows():
         lines.append("| " + " | ".join(_markdown_cell(row[c]) for c in COLUMNS) + " |")
     return "\n".join(lines) + "\n"
 
 
-def write_replication(table: pd.DataFrame, markdown_path: str | Path, csv_path: str | Path) -> None:
-    Path(markdown_path).parent.mkdir(parents=True, exist_ok=True)
-    Path(csv_path).parent.mkdir(parents=True, exist_ok=True)
-    Path(markdown_path).write_text(to_markdown(table))
+def to_html(table: pd.DataFrame, title: str = "Replication of Wang (2017)", notes: Sequence[str] = ()) -> str:
+    """The same table as a self-contained HTML page (for the Snakemake report, which shows HTML inline)."""
+    import html
+
+    counts = table["result"].str.split(":").str[0].value_counts()
+    colours = {"pass": "#e6f4ea", "fail": "#fce8e6", "inconclusive": "#fef7e0"}
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in COLUMNS)
+    body = []
+    for _, row in table.iterrows():
+        colour = colours.get(str(row["result"]).split(":")[0], "#ffffff")
+        cells = "".join(f"<td>{html.escape(str(row[c]))}</td>" for c in COLUMNS)
+        body.append(f'<tr style="background:{colour}">{cells}</tr>')
+    items = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
+    summary = ", ".join(f"{html.escape(str(k))}: {v}" for k, v in counts.items())
+    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>" + html.escape(title) + "</title>"
+            "<style>body{font-family:sans-serif;font-size:13px;margin:1em}table{border-collapse:collapse}"
+            "td,th{border:1px solid #ccc;padding:3px 6px;vertical-align:top}th{background:#eee}</style>"
+            f"</head><body><h1>{html.escape(title)}</h1><p>Each claim of the paper against this run matrix; "
+            "tolerances fixed in <code>ftmodes.report.replication</code>.</p>"
+            f"<ul>{items}</ul><p>Summary: {summary}</p><table><tr>{head}</tr>{''.join(body)}</table>"
+            "</body></html>\n")
+
+
+def write_replication(table: pd.DataFrame, markdown_path: str | Path, csv_path: str | Path,
+                      notes: Sequence[str] = (), html_path: str | Path | None = None) -> None:
+    for path in (markdown_path, csv_path, html_path):
+        if path is not None:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(markdown_path).write_text(to_markdown(table, notes=notes))
     table.to_csv(csv_path, index=False)
+    if html_path is not None:
+        Path(html_path).write_text(to_html(table, notes=notes))
