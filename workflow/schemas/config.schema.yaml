@@ -180,7 +180,8 @@ properties:
     properties:
       size_classes: {type: integer, minimum: 1, default: 5, description: "particle diameter classes (atom types); Hooke damping is set per class pair"}
       dt_fraction_rayleigh: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.2, description: "Hertz: dt = this x Rayleigh time of the smallest sphere"}
-      dt_fraction_hooke: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: "Hooke: dt = this x sqrt(m_min/k_n)"}
+      dt_fraction_hooke: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.025, description: "Hooke: dt = this x sqrt(m_min/k_n) (0.1 passed the single-pair check but heated dense 20 d̄ samples at 10 MPa)"}
+      hooke_dt_coordination: {type: number, minimum: 1, default: 10, description: "Hooke dt check: contacts of a caged sphere (stiffness and damping add up)"}
       hooke_dt_safety: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "Hooke dt must stay below this x the damped (normal and tangential) stability limit"}
       hooke_tangential_damping: {type: boolean, default: true, description: "paper: gamma_t = damping ratio 0.7 as for the normal direction"}
       skin_diameters: {type: number, exclusiveMinimum: 0, default: 0.1, description: "neighbour skin in d̄"}

@@ -134,13 +134,23 @@ def time_step(params: dict) -> float:
     kn, kt, zeta = contact["kn_n_per_m"], contact["kt_n_per_m"], contact["damping_ratio"]
     dt = num["dt_fraction_hooke"] * math.sqrt(m_min / kn)
     m_pair = 0.5 * m_min  # two smallest spheres
-    limits = {"normal": damped_critical_dt(m_pair, kn, zeta)}
+    # A sphere in a cage of z contacts (z = numerics.hooke_dt_coordination) against static neighbours has
+    # stiffness z k and damping z gamma on its own mass: stiffer AND more damped than one pair. Both raise
+    # the explicit scheme's limit violation; at 20 d̄ and 10 MPa (z ≈ 5–10) the single-pair check passed,
+    # yet the whole assembly vibrated at ≈0.2 m/s with UFR ≈ 1.4 (numerical heating balanced by damping).
+    z = float(num["hooke_dt_coordination"])
+    gamma_n = 2.0 * zeta * math.sqrt(m_pair * kn)  # per pair, as in contact_template_values
+    limits = {"normal": damped_critical_dt(m_pair, kn, zeta),
+              "normal (caged)": damped_critical_dt(m_min, z * kn, z * gamma_n / (2.0 * math.sqrt(z * kn * m_min)))}
+    m_t = 2.0 / 7.0 * m_min  # tangential effective mass of a sphere rolling/sliding on a static neighbour
     if num["hooke_tangential_damping"]:
-        m_t = 2.0 / 7.0 * m_pair
-        zeta_t = 2.0 * zeta * math.sqrt(m_pair * kt) / (2.0 * math.sqrt(m_t * kt))
-        limits["tangential"] = damped_critical_dt(m_t, kt, zeta_t)
+        gamma_t = 2.0 * zeta * math.sqrt(m_pair * kt)
+        limits["tangential"] = damped_critical_dt(2.0 / 7.0 * m_pair, kt,
+                                                  gamma_t / (2.0 * math.sqrt(2.0 / 7.0 * m_pair * kt)))
+        limits["tangential (caged)"] = damped_critical_dt(m_t, z * kt, z * gamma_t / (2.0 * math.sqrt(z * kt * m_t)))
     else:
         limits["tangential"] = damped_critical_dt(2.0 / 7.0 * m_pair, kt, 0.0)
+        limits["tangential (caged)"] = damped_critical_dt(m_t, z * kt, 0.0)
     worst = min(limits.values())
     if dt > num["hooke_dt_safety"] * worst:
         raise NumericsError(
