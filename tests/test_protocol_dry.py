@@ -64,3 +64,28 @@ def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
     assert [s["target_strain"] for s in snaps["snapshots"]] == [0.0, 0.03]
     for s in snaps["snapshots"]:
         assert (out / s["contacts"]).is_file() and (out / s["particles"]).is_file()
+
+
+def test_hooke_dt_accounts_for_caged_spheres():
+    """A sphere caged by z contacts (stiffness z k, damping z γ on its own mass) limits the Hooke step.
+
+    Hand-computed limit for the narrow PSD: m = ρ π d_min³/6, tangential mass (2/7) m, γ_t = 2 ζ sqrt(m/2 k_t)
+    per pair; ω = sqrt(z k_t / m_t), ζ_c = z γ_t / (2 sqrt(z k_t m_t)), velocity-Verlet limit
+    2 (sqrt(1 + ζ_c²) - ζ_c) / ω. The old default fraction 0.1 exceeds half of it (and heated 20 d̄ samples).
+    """
+    import math
+    old = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}, "numerics": {"dt_fraction_hooke": 0.1}})
+    params = ftconfig.sample_parameters(old, ftconfig.Sample("hooke", "narrow", "dense", 1))
+    with pytest.raises(numerics.NumericsError, match="caged"):
+        numerics.time_step(params)
+    cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}})
+    params = ftconfig.sample_parameters(cfg, ftconfig.Sample("hooke", "narrow", "dense", 1))
+    dt = numerics.time_step(params)
+    m = 2500 * math.pi / 6 * (0.9 * 2e-5) ** 3
+    kt, zeta, z = 1e5, 0.7, 10
+    gamma_t = 2 * zeta * math.sqrt(m / 2 * kt)
+    m_t = 2 / 7 * m
+    zeta_c = z * gamma_t / (2 * math.sqrt(z * kt * m_t))
+    limit = 2 * (math.sqrt(1 + zeta_c ** 2) - zeta_c) / math.sqrt(z * kt / m_t)
+    assert dt <= 0.5 * limit
+    assert 0.1 * math.sqrt(m / 1e5) > 0.5 * limit  # the old default really was too large
