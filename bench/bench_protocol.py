@@ -27,13 +27,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
 from ftmodes import config as ftconfig  # noqa: E402
+from ftmodes.io.dumps import read_macro  # noqa: E402
 from ftmodes.protocol import stages  # noqa: E402
 from ftmodes.solver import liggghts_binary  # noqa: E402
 
@@ -84,7 +84,7 @@ def rate_comparison(strain: float, workdir: Path, inertial_cap: float) -> dict:
         stages.shear(params, {"restart": workdir / "c.restart"},
                      {"macro": out / "macro.txt", "snapshots": out / "snapshots.json"}, None,
                      {"checkpoint_dir": out / "ck"})
-        macro = pd.read_csv(out / "macro.txt", sep=r"\s+", comment="#", header=None, names=stages.MACRO_COLUMNS)
+        macro = read_macro(out / "macro.txt")
         macro.attrs["wall_s"] = time.monotonic() - t0
         macro.attrs["ufr_limit"] = float(c["shear"]["ufr_limit"])
         return macro
@@ -109,14 +109,13 @@ def rate_comparison(strain: float, workdir: Path, inertial_cap: float) -> dict:
     return result
 
 
-def _shear_efficiency(results: Path) -> dict[str, float]:
+def _shear_efficiency(results: Path) -> dict[str, dict[str, float]]:
     """Steps actually taken / steps at the inertial cap, per shear of a results folder (pauses, slow starts)."""
     out = {}
     for path in sorted(results.glob("runs/*/shear/snapshots.json")):
         meta = json.loads(path.read_text())
         run_dir = path.parents[1]
-        macro = pd.read_csv(path.parent / "macro.txt", sep=r"\s+", comment="#", header=None)
-        strain = float(macro.iloc[-1, 2])
+        strain = float(read_macro(path.parent / "macro.txt")["axial_strain"].iloc[-1])
         out[run_dir.name] = {"steps": meta["steps"], "dt": meta["timestep_s"], "sigma3": meta["sigma3_target_pa"],
                              "strain": strain}
     return out
@@ -135,7 +134,6 @@ def projection(table: pd.DataFrame, quick_results: Path, capillary_cost_ratio: f
     cfg = ftconfig.load_config(REPO / "config" / "config.yaml")
     runs = ftconfig.run_table(cfg)
     full = table[table["profile"] == "full"] if not table.empty else table
-    quick = table[table["profile"] == "quick"] if not table.empty else table
     measured_cpu = float(full["wall_s"].sum()) if not full.empty else 0.0
     full_shears = full[full["stage"] == "shear"] if not full.empty else full
     if full_shears.empty:

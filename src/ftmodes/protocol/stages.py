@@ -11,7 +11,6 @@ import hashlib
 import json
 import logging
 import math
-import shutil
 import time
 from pathlib import Path
 
@@ -216,7 +215,7 @@ def prepare_sample(params, inputs, outputs, log=None, extra=None):
     restart_tmp = work / "prepared.restart.tmp"
     values.update(data_file=str(data.resolve()), walls=walls, pos=pos, ids=ids,
                   relax_steps=prep["relax_steps"], restart_out=str(restart_tmp.resolve()))
-    wall_time = runner.run_input("settle.in", values, work, "settle", binary, num["timeout_s"])
+    runner.run_input("settle.in", values, work, "settle", binary, num["timeout_s"])
     settled = runner.read_keyvalues(work / "settled.txt")
     total_steps += int(prep["relax_steps"])
     void_ratio = geometry.void_ratio(box, diameters)
@@ -323,7 +322,6 @@ def compress_sample(params, inputs, outputs, log=None, extra=None):
     box, restart = prepared["box"], inputs["restart"]
     kind, value = params["stress_kind"], float(params["stress_value"])
     history = []
-    steps0 = None
     if kind == "absolute":
         target = 1e3 * value
         state = _compress_to(params, restart, box, target, work, binary, "0", logger)
@@ -593,12 +591,13 @@ def _lateral_deviation(macro, sigma3: float) -> float:
 
 
 def _check_macro(path: Path, columns: list[str], target_strain: float, ufr_limit: float):
-    import pandas as pd
-    macro = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=columns)
-    if macro.empty:
-        raise runner.BlowUpError(f"{path}: no macro rows")
-    if not np.all(np.isfinite(macro.to_numpy(dtype=float))):
-        raise runner.BlowUpError(f"{path}: non-finite values in the macro series")
+    from ftmodes.io.dumps import DumpFormatError, read_macro
+    try:  # the shared reader checks the header, the row widths and finiteness, naming file and line
+        macro = read_macro(path)
+    except DumpFormatError as err:
+        raise runner.BlowUpError(f"{path}: unusable macro series: {err}") from err
+    if list(macro.columns) != columns:
+        raise runner.BlowUpError(f"{path}: columns {list(macro.columns)} differ from the expected {columns}")
     if np.any(np.diff(macro["step"].to_numpy()) <= 0):
         raise runner.BlowUpError(f"{path}: steps not strictly increasing (duplicate rows after a resume?)")
     if macro["axial_strain"].iloc[-1] < target_strain - 1e-9:

@@ -17,14 +17,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ftmodes.io.dumps import read_macro
+
 PAPER_PREP_VOID_RATIO = {("narrow", "dense"): 0.63, ("narrow", "loose"): 0.73,
                          ("wide", "dense"): 0.54, ("wide", "loose"): 0.63}
-
-
-def _macro(path: Path, wet: bool) -> pd.DataFrame:
-    from ftmodes.protocol.stages import MACRO_COLUMNS, WET_COLUMNS
-    return pd.read_csv(path, sep=r"\s+", comment="#", header=None,
-                       names=MACRO_COLUMNS + (WET_COLUMNS if wet else []))
 
 
 def samples(results: Path) -> pd.DataFrame:
@@ -57,8 +53,7 @@ def shears(results: Path) -> pd.DataFrame:
     rows = []
     for path in sorted(results.glob("runs/*/shear/snapshots.json")):
         meta = json.loads(path.read_text())
-        wet = meta.get("moisture") == "wet"
-        macro = _macro(path.parent / "macro.txt", wet)
+        macro = read_macro(path.parent / "macro.txt")
         sigma3 = meta["sigma3_target_pa"]
         lateral = macro[["sigma2", "sigma3"]] / sigma3 - 1.0
         smooth = macro[["sigma2", "sigma3"]].rolling(20, min_periods=1).mean() / sigma3 - 1.0
