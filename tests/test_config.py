@@ -109,3 +109,19 @@ def test_quick_profile_is_the_same_matrix():
     assert set(ftconfig.run_table(quick)) == set(ftconfig.run_table(full))
     assert quick["rve"]["edge_diameters"] < full["rve"]["edge_diameters"]
     assert quick["results_dir"] != full["results_dir"]
+
+
+def test_stage_params_ignore_other_stages_numerics():
+    """Tuning the shear servo must not change the params of a preparation (Snakemake would re-run it)."""
+    cfg = ftconfig.load_config(REPO / "config" / "config.yaml")
+    sample = next(iter(ftconfig.sample_table(cfg).values()))
+    base = ftconfig.for_stage(ftconfig.sample_parameters(cfg, sample), "prepare")
+    cfg["numerics"]["shear"]["check_every"] += 1
+    cfg["numerics"]["compress"]["check_every"] += 1
+    tuned = ftconfig.for_stage(ftconfig.sample_parameters(cfg, sample), "prepare")
+    assert tuned == base
+    assert "shear" in ftconfig.for_stage(ftconfig.sample_parameters(cfg, sample), "shear")["numerics"]
+    cfg["numerics"]["dt_fraction_rayleigh"] /= 2  # a shared key (the time step) does change it
+    assert ftconfig.for_stage(ftconfig.sample_parameters(cfg, sample), "prepare") != base
+    with pytest.raises(ftconfig.ConfigError, match="unknown stage"):
+        ftconfig.for_stage(base, "sinter")

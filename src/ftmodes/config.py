@@ -263,6 +263,22 @@ def sample_table(config: dict[str, Any]) -> dict[str, Sample]:
     return {run.state.sample.sample_id: run.state.sample for run in expand_runs(config)}
 
 
+# The numerics sub-sections each stage reads. Workflow params carry only these, so that tuning, e.g., the
+# shear servo does not make Snakemake re-run (and first delete) finished preparations and compressions.
+STAGE_NUMERICS = {"prepare": ("prep",), "compress": ("compress",), "wet": ("compress", "wet"),
+                  "shear": ("shear",)}
+_STAGE_SECTIONS = ("prep", "compress", "wet", "shear")
+
+
+def for_stage(params: dict[str, Any], stage: str) -> dict[str, Any]:
+    """``params`` with its ``numerics`` reduced to the shared keys and the sections ``stage`` reads."""
+    if stage not in STAGE_NUMERICS:
+        raise ConfigError(f"unknown stage '{stage}' (one of {sorted(STAGE_NUMERICS)})")
+    keep = STAGE_NUMERICS[stage]
+    numerics = {k: v for k, v in params["numerics"].items() if k not in _STAGE_SECTIONS or k in keep}
+    return {**params, "numerics": numerics}
+
+
 def sample_parameters(config: dict[str, Any], sample: Sample) -> dict[str, Any]:
     """Everything that determines a prepared sample (and nothing else, so unrelated edits don't rerun it)."""
     psd = config["psds"][sample.psd]

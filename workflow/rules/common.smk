@@ -24,16 +24,16 @@ wildcard_constraints:
 
 
 def sample_params(wildcards):
-    return ftconfig.sample_parameters(config, SAMPLES[wildcards.sample_id])
+    return ftconfig.for_stage(ftconfig.sample_parameters(config, SAMPLES[wildcards.sample_id]), "prepare")
 
 
 def compress_params(wildcards):
     state = COMPRESSED[wildcards.compressed_id]
-    return {
+    return ftconfig.for_stage({
         **ftconfig.sample_parameters(config, state.sample),
         "stress_kind": state.stress_kind,
         "stress_value": state.stress_value,
-    }
+    }, "compress")
 
 
 def wet_state_id(wildcards):
@@ -42,11 +42,13 @@ def wet_state_id(wildcards):
 
 def wet_params(wildcards):
     state = STATES[wet_state_id(wildcards)]
-    return {
-        **compress_params(wildcards),
+    return ftconfig.for_stage({
+        **ftconfig.sample_parameters(config, state.sample),
+        "stress_kind": state.stress_kind,
+        "stress_value": state.stress_value,
         "suction_kpa": state.suction_kpa,
         "capillary": config["capillary"],
-    }
+    }, "wet")
 
 
 def state_restart(run_id):
@@ -65,7 +67,7 @@ def shear_params(wildcards):
               "shear": config["shear"]}
     if state.suction_kpa is not None:
         params.update(suction_kpa=state.suction_kpa, capillary=config["capillary"])
-    return params
+    return ftconfig.for_stage(params, "shear")
 
 
 def run_description(wildcards):
