@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import integrate, special, stats
+from scipy import integrate, optimize, special, stats
 
 from ftmodes.analysis.distributions import bin_edges, density_histogram
-from ftmodes.analysis.fits import (eq17_density, fit_k_eq17, fit_k_gamma_mle, gamma_mean_one_density, k_eq18)
+from ftmodes.analysis.fits import (eq17_density, fit_k_eq17, fit_k_gamma_mle, fit_sample, gamma_mean_one_density,
+                                   k_eq18, k_fits)
 
 EDGES = bin_edges(60, (0.0, 3.0))
 CENTERS = 0.5 * (EDGES[:-1] + EDGES[1:])
@@ -31,10 +32,54 @@ def test_mle_matches_scipy_gamma_fit_on_mean_one_samples():
     assert scale == pytest.approx(1 / shape, rel=1e-4)  # mean-1: the scale is 1/K at the MLE
 
 
-def test_mle_ignores_non_positive_values():
+def test_mle_refuses_non_positive_values_instead_of_dropping_them():
     samples = gamma_sample(2.0, n=50_000, seed=4)
-    with_negatives = np.concatenate([samples, -np.abs(samples[:500]), np.zeros(100)])
-    assert fit_k_gamma_mle(with_negatives) == fit_k_gamma_mle(samples)
+    for bad in (-np.abs(samples[:500]), np.zeros(100), np.array([np.nan])):
+        with pytest.raises(ValueError, match="fit_sample"):
+            fit_k_gamma_mle(np.concatenate([samples, bad]))
+
+
+def test_mle_is_scale_free_and_equals_scipy_shape():
+    """K is a shape: the same for forces in N, normalised forces, or a part normalised by another mean."""
+    samples = gamma_sample(1.383, n=20_000, seed=8)
+    shape, _, _ = stats.gamma.fit(samples * 3.7e-4, floc=0)
+    for scale in (1.0, 3.7e-4, 1 / 0.8):
+        assert fit_k_gamma_mle(samples * scale) == pytest.approx(shape, rel=1e-4)
+
+
+def test_fit_sample_counts_what_it_leaves_out():
+    values = np.array([-2.0, 0.0, 1.0, 3.0, -0.5, 2.0])
+    part = fit_sample(values)
+    np.testing.assert_allclose(part.normalised, [0.5, 1.5, 1.0])  # positive part / its own mean (2)
+    assert (part.mean, part.n_fit, part.n_excluded) == (2.0, 3, 3)
+    assert part.fraction_excluded == 0.5
+    empty = fit_sample(np.array([-1.0]))
+    assert empty.n_fit == 0 and np.isnan(empty.mean) and empty.fraction_excluded == 1.0
+
+
+@pytest.mark.parametrize("k", [1.0, 1.383, 2.5])
+def test_k_fits_on_a_sample_with_a_tensile_block_recover_k_of_the_compressive_part(k):
+    """A block of negative values (and exact zeros) changes neither fit: both see the positive part only."""
+    compressive = gamma_sample(k, seed=9) * 0.02  # newtons
+    rng = np.random.default_rng(10)
+    tensile = -rng.uniform(1e-4, 5e-3, 30_000)
+    mixed = rng.permutation(np.concatenate([compressive, tensile, np.zeros(50)]))
+    fits, pure = k_fits(mixed, 60, (0.0, 3.0)), k_fits(compressive, 60, (0.0, 3.0))
+    assert abs(fits["K_gamma"] / k - 1) < 0.02
+    assert fits["K_gamma"] == pytest.approx(pure["K_gamma"], rel=1e-12)
+    assert fits["K_eq17"] == pytest.approx(pure["K_eq17"], rel=1e-9)
+    assert fits["n_fit"] == compressive.size and fits["n_excluded"] == 30_050
+    assert fits["fraction_excluded"] == pytest.approx(30_050 / mixed.size, rel=1e-15)
+    assert fits["fit_mean"] == pytest.approx(compressive.mean(), rel=1e-12)
+    # the normalisation matters: the positive part / the WHOLE-sample mean (negatives included) has a mean
+    # > 1, and a mean-1 gamma MLE on it (scale tied to 1/K, the score solved here independently) is biased low
+    assert mean_one_gamma_mle(compressive / mixed.mean()) < 0.95 * k
+
+
+def mean_one_gamma_mle(f):
+    """K maximising sum log gamma.pdf(f; K, scale=1/K) without renormalising f (a second implementation)."""
+    mean_log, mean = np.mean(np.log(f)), np.mean(f)
+    return optimize.brentq(lambda k: np.log(k) + 1 - special.digamma(k) + mean_log - mean, 1e-3, 1e3)
 
 
 def test_printed_eq17_integrates_to_gamma_k():

@@ -98,6 +98,20 @@ def test_analysis_numbers_follow_from_the_contacts(study):
     np.testing.assert_allclose(integral, ds["fraction_in_range"], rtol=1e-12)
     assert float(ds["fraction_below_range"].sel(state="critical", quantity="normal_force")) == pytest.approx(
         np.mean(fn < 0))
+    # tensile normal forces: in the pdf (below its range), counted, and out of the K fits, which use the
+    # compressive part / its own mean; tangential forces: solid contacts (overlap > 0) only
+    assert float(ds["tensile_fraction"].sel(state="critical")) == pytest.approx(np.mean(fn < 0))
+    assert float(ds["n_fit_samples"].sel(state="critical", quantity="normal_force")) == np.sum(fn > 0)
+    compressive = fn[fn > 0]
+    shape, _, _ = stats.gamma.fit(compressive, floc=0)
+    assert float(ds["K_gamma"].sel(state="critical", quantity="normal_force")) == pytest.approx(shape, rel=1e-3)
+    assert float(ds["fit_mean_value"].sel(state="critical", quantity="normal_force")) == pytest.approx(
+        compressive.mean())
+    solid = pp["overlap"].values > 0
+    assert (~solid).any()  # the wet synthetic snapshot has capillary-only bridges
+    assert int(ds["n_samples"].sel(state="critical", quantity="tangential_force")) == solid.sum()
+    ft = np.linalg.norm(force - (force * unit).sum(axis=1, keepdims=True) * unit, axis=1)[solid]
+    np.testing.assert_allclose(ds["critical_samples_tangential_force"], ft / ft.mean())
     overlaps = last["overlap"].values[last["kind"].values == 0]
     assert float(ds["mean_value"].sel(state="critical", quantity="overlap")) == pytest.approx(overlaps.mean())
     d = 2 * xr.open_dataset(root / "runs" / runs[1]["run_id"] / "particles.nc")["radius"].values[0]
@@ -115,9 +129,12 @@ def test_summary_tables(study):
     summary = pd.read_csv(out["summary"])
     required = ["run_id", "contact_model", "psd", "density", "moisture", "suction_kpa", "seed", "e_initial",
                 "e_critical", "q_p_peak", "q_p_critical", "degree_of_saturation", "coordination_number", "K_eq17",
-                "K_gamma", "K_eq18", "critical_stationary", "K_eq17_ft", "K_gamma_ft"]
+                "K_gamma", "K_eq18", "critical_stationary", "K_eq17_ft", "K_gamma_ft", "tensile_fraction",
+                "tensile_fraction_initial"]
     assert set(required) <= set(summary.columns)
     assert list(summary["run_id"]) == [r["run_id"] for r in runs]
+    assert (summary.loc[summary["moisture"] == "wet", "tensile_fraction"] > 0).all()
+    assert (summary.loc[summary["moisture"] == "dry", "tensile_fraction"] == 0).all()
     conditions = pd.read_csv(out["conditions"])
     assert len(conditions) == 3
     dry = conditions[(conditions["moisture"] == "dry") & (conditions["psd"] == "narrow")].iloc[0]

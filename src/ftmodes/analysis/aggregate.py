@@ -90,6 +90,9 @@ def summary_row(ds: xr.Dataset, run: dict[str, Any], macro: xr.Dataset | None = 
             row[f"{fit}{suffix}"] = float(ds[fit].sel(state="critical", quantity=quantity).values)
         row[f"K_eq17{suffix}_initial"] = float(ds["K_eq17"].sel(state="initial", quantity=quantity).values)
         row[f"K_gamma{suffix}_initial"] = float(ds["K_gamma"].sel(state="initial", quantity=quantity).values)
+    for state, suffix in (("critical", ""), ("initial", "_initial")):
+        row[f"tensile_fraction{suffix}"] = (float(ds["tensile_fraction"].sel(state=state).values)
+                                            if "tensile_fraction" in ds else math.nan)
     row["critical_stationary"] = int(row["critical_stationary"]) if np.isfinite(row["critical_stationary"]) else 0
     row["K_eq18_nominal"] = float(ds["K_eq18_nominal"].values) if "K_eq18_nominal" in ds else math.nan
     row["q_p_peak_smoothed"], row["strain_at_q_p_peak_smoothed"] = math.nan, math.nan

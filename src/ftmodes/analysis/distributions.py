@@ -1,15 +1,25 @@
 """Contact quantities and their normalised probability densities (paper 3.2, 4.2; Figs 5-8, 10, 11).
 
-Conventions (see docs/analysis.md):
-- only particle-particle interactions enter (wall contacts never do, as in the paper's "inter-particle");
-- overlap: particle-particle contacts with delta > 0 only (capillary-only bridges have no overlap);
+Which interactions enter which sample (named criteria below; see docs/analysis.md):
+- only particle-particle interactions (``particle_pairs``: wall contacts never enter, as the paper's
+  "inter-particle");
+- solid contact (``solid_contacts``) = overlap delta > 0, LIGGGHTS' own test (pair_gran_base.h: the contact
+  model's surfacesIntersect runs for r < r_i + r_j, surfacesClose otherwise). A capillary-only bridge
+  (delta <= 0, a gap) carries the capillary force along the branch and no contact force;
+- overlap: solid contacts only;
 - normal force: the normal component of the TOTAL interaction force (capillary included), compression
-  (repulsion) positive, over every particle-particle interaction incl. capillary-only bridges, so it can be
-  negative; tangential force: magnitude of the tangential part, same interactions (zero on bridges);
+  (repulsion) positive, over every particle-particle interaction (solid contacts AND capillary-only
+  bridges), so it is negative (tensile) on bridges and on contacts whose capillary pull exceeds the
+  Hertz push; ``tensile_fraction`` reports how many;
+- tangential force: magnitude of the tangential part over solid contacts only. On a capillary-only bridge
+  it is no contact force but the round-off of removing the normal part (~1e-20 N); such values would pile
+  up at 0 and wreck a gamma fit (ln f ~ -46), and they are excluded by the contact criterion, not by a
+  magnitude threshold;
 - normalisation by the plain mean over that whole sample (negatives included), as the paper's x / x̄;
-- density = counts / (N_all * bin width) with N_all the WHOLE sample: values outside the range (negative
+- density = counts / (N_all * bin width) with N_all the WHOLE sample: values outside the range (tensile
   normal forces, anything above 3) stay in the denominator, so the density integrates to the fraction of
   the sample inside the range (reported as fraction_in_range).
+The K fits need a positive variable and use only the positive part of a sample (``fits.fit_sample``).
 """
 
 from __future__ import annotations
@@ -31,24 +41,52 @@ def interaction_forces(branch: np.ndarray, force_on_i: np.ndarray) -> tuple[np.n
     return -along, tangential
 
 
+#: ``kind`` flag of contacts.nc: 0 particle-particle contact (overlap > 0), 1 capillary-only bridge, 2 wall
+WALL_KIND = 2
+
+
+def particle_pairs(kind: np.ndarray) -> np.ndarray:
+    """Mask of the particle-particle interactions (solid contacts and capillary-only bridges; no walls)."""
+    return np.asarray(kind) != WALL_KIND
+
+
+def solid_contacts(kind: np.ndarray, overlap: np.ndarray) -> np.ndarray:
+    """Mask of the particle-particle interactions in solid contact: overlap delta > 0 (LIGGGHTS' r < r_i + r_j).
+
+    Decided by the overlap itself, not by ``kind`` (which the converter derives from the same test).
+    """
+    return particle_pairs(kind) & (np.asarray(overlap) > 0)
+
+
 def contact_samples(kind: np.ndarray, overlap: np.ndarray, branch: np.ndarray,
                     force_normal: np.ndarray, force_tangential: np.ndarray) -> dict[str, np.ndarray]:
     """Raw (unnormalised) samples of the three quantities from one snapshot's interactions.
 
-    ``kind``: 0 particle-particle contact, 1 capillary-only bridge, 2 wall contact (excluded).
+    ``overlap``: solid contacts; ``normal_force`` (signed, compression positive): every particle-particle
+    interaction, capillary-only bridges included; ``tangential_force``: solid contacts only.
     """
-    particle_pair = kind != 2
-    total = force_normal[particle_pair] + force_tangential[particle_pair]
-    normal, tangential = interaction_forces(branch[particle_pair], total)
-    touching = particle_pair & (overlap > 0)
-    return {"overlap": overlap[touching], "normal_force": normal, "tangential_force": tangential}
+    pairs = particle_pairs(kind)
+    total = force_normal[pairs] + force_tangential[pairs]
+    normal, tangential = interaction_forces(branch[pairs], total)
+    touching = solid_contacts(kind, overlap)
+    return {"overlap": overlap[touching], "normal_force": normal, "tangential_force": tangential[touching[pairs]]}
+
+
+def tensile_fraction(normal_force: np.ndarray) -> float:
+    """Fraction of a (raw, signed) normal-force sample that is tensile (< 0; NaN for an empty sample)."""
+    normal_force = np.asarray(normal_force, dtype=float)
+    return float(np.mean(normal_force < 0)) if normal_force.size else float("nan")
 
 
 def normalise_by_mean(samples: np.ndarray) -> tuple[np.ndarray, float]:
-    """samples / mean(samples) and the mean (NaN for an empty sample or a zero mean)."""
+    """samples / mean(samples) and the mean (all NaN for an empty sample or a mean <= 0).
+
+    A non-positive mean (possible for a normal-force sample dominated by capillary pull) would flip or
+    blow up the normalised axis, so it yields NaN rather than a meaningless density.
+    """
     samples = np.asarray(samples, dtype=float)
     mean = float(samples.mean()) if samples.size else float("nan")
-    if not np.isfinite(mean) or mean == 0:
+    if not np.isfinite(mean) or mean <= 0:
         return np.full(samples.shape, np.nan), mean
     return samples / mean, mean
 

@@ -10,8 +10,9 @@ import xarray as xr
 
 from ftmodes.analysis.critical import critical_state
 from ftmodes.analysis.distributions import (QUANTITIES, QUANTITY_UNITS, bin_edges, contact_samples,
-                                            density_histogram, normalise_by_mean, range_fractions)
-from ftmodes.analysis.fits import fit_k_eq17, fit_k_gamma_mle, k_eq18
+                                            density_histogram, normalise_by_mean, range_fractions,
+                                            tensile_fraction)
+from ftmodes.analysis.fits import k_eq18, k_fits
 from ftmodes.analysis.particle_stress import (direction_density, major_principal_directions, mean_stress,
                                               particle_stress_tensors)
 from ftmodes.io.netcdf import run_attributes, write_atomic
@@ -59,19 +60,24 @@ def particle_stresses(contact: dict[str, np.ndarray], particle: dict[str, np.nda
 
 
 def state_statistics(contact: dict[str, np.ndarray], bins: int, value_range) -> dict[str, Any]:
-    """PDFs, means, K fits and normalised samples of the three quantities for one snapshot."""
+    """PDFs, means, K fits and normalised samples of the three quantities for one snapshot.
+
+    The pdf is of the whole sample / its mean; the K fits are on the positive part / its own mean
+    (``fits.k_fits``), and ``tensile_fraction`` is the share of negative normal forces.
+    """
     raw = contact_samples(contact["kind"], contact["overlap"], contact["branch"], contact["force_normal"],
                           contact["force_tangential"])
-    edges = bin_edges(bins, value_range)
-    centers = 0.5 * (edges[:-1] + edges[1:])
     out = {name: {} for name in QUANTITIES}
     for name in QUANTITIES:
         normalised, mean = normalise_by_mean(raw[name])
         pdf = density_histogram(normalised, bins, value_range)
         below, above = range_fractions(normalised, value_range)
+        fits = k_fits(raw[name], bins, value_range)
         out[name] = {"pdf": pdf, "mean": mean, "n": normalised.size, "below": below, "above": above,
-                     "K_eq17": fit_k_eq17(centers, pdf), "K_gamma": fit_k_gamma_mle(normalised),
+                     "K_eq17": fits["K_eq17"], "K_gamma": fits["K_gamma"], "fit_mean": fits["fit_mean"],
+                     "n_fit": fits["n_fit"], "fraction_excluded": fits["fraction_excluded"],
                      "samples": normalised}
+    out["tensile_fraction"] = tensile_fraction(raw["normal_force"])
     return out
 
 
@@ -177,14 +183,25 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
         "mean used for the normalisation (whole sample)")
     put("n_samples", ("state", "quantity"), table("n"), "1", "sample size N_all")
     put("fraction_below_range", ("state", "quantity"), table("below"), "1",
-        "fraction of normalised values below pdf_range (tensile normal forces)")
+        "fraction of normalised values below pdf_range (tensile normal forces for the default range from 0)")
     put("fraction_above_range", ("state", "quantity"), table("above"), "1", "fraction above pdf_range")
     put("fraction_in_range", ("state", "quantity"), 1 - table("below") - table("above"), "1",
         "integral of pdf over the range")
+    put("tensile_fraction", ("state",), [per_state[s]["tensile_fraction"] for s in STATES], "1",
+        "fraction of the normal-force sample (particle-particle interactions, capillary-only bridges included) "
+        "with a tensile (negative) normal force")
+    put("n_fit_samples", ("state", "quantity"), table("n_fit"), "1",
+        "positive values used by the K fits")
+    put("fraction_excluded_from_fit", ("state", "quantity"), table("fraction_excluded"), "1",
+        "fraction of the sample left out of the K fits (values <= 0: tensile normal forces, zero forces)")
+    put("fit_mean_value", ("state", "quantity"), table("fit_mean"), "m (overlap), N (forces): see quantity_units",
+        "mean of the positive part of the sample: the normalisation of the K fits")
     put("K_eq17", ("state", "quantity"), table("K_eq17"), "1",
-        "least-squares K of eq 17 as printed, K^K f^(K-1) exp(-K f) (no 1/Gamma(K)), on the pdf")
+        "least-squares K of eq 17 as printed, K^K f^(K-1) exp(-K f) (no 1/Gamma(K)), on the density of the "
+        "positive part of the sample / its own mean")
     put("K_gamma", ("state", "quantity"), table("K_gamma"), "1",
-        "maximum-likelihood shape of the mean-1 gamma density (scale 1/K) on the positive normalised samples")
+        "maximum-likelihood shape of the mean-1 gamma density (scale 1/K) on the positive part of the sample / "
+        "its own mean")
     put("K_eq18", (), k18, "1", "eq 18: 1.5 (2/3)^((d_max - d_min)/d_mean) from the sample's diameters")
     put("K_eq18_nominal", (), k18_nominal, "1", "eq 18 from the configured PSD ratios (max - min)")
     for key in ("d_min", "d_max", "d_mean"):
