@@ -1,10 +1,10 @@
 """Conversion throughput: LIGGGHTS dump text -> contacts.nc, in contacts per second.
 
-    .venv/bin/python bench/bench_convert.py [--contacts 2000000] [--repeat 3] [--workdir DIR]
+    .venv/bin/python bench/bench_convert.py [--contacts 2000000] [--repeat 3] [--workdir DIR] [--profile]
 
 Writes a synthetic run (one snapshot holding N particle-particle contacts in LIGGGHTS' exact `dump local`
 layout, "%g " values, plus its particle and wall dumps and a macro series), then times `convert_run` on it:
-parsing every file, building the three datasets and writing them (zlib) atomically. The dump is cached in
+parsing every file, building the three datasets and writing them atomically (as convert_run does). The dump is cached in
 the work directory between calls (generation is not timed). Target: >= 2e6 contacts/s.
 """
 
@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import sys
 import tempfile
 import time
@@ -62,24 +61,51 @@ def make_input(directory: Path, n_contacts: int) -> None:
     marker.touch()
 
 
-def stages(shear: Path, out: Path) -> None:
-    """Where the time goes: cProfile of one convert_run, the parser, the array filling and the writes."""
-    import cProfile
-    import pstats
+def phases(shear: Path, out: Path, n_contacts: int, zlib_reference: bool) -> None:
+    """Where the time goes: each phase of convert_run alone, wall and CPU of this process (all threads).
 
-    profile = cProfile.Profile()
-    profile.enable()
-    convert_run(shear / "macro.txt", shear / "snapshots.json", {"run_id": "bench", "moisture": "dry"},
-                out / "macro.nc", out / "contacts.nc", out / "particles.nc")
-    profile.disable()
-    stats = pstats.Stats(profile)
-    # (the parser runs in worker threads, which cProfile does not see: it is what convert_run spends
-    # waiting in _stream)
-    wanted = {"_stream": "parse + fill (threads)", "__setitem__": "netCDF writes", "to_netcdf": "to_netcdf total",
-              "convert_run": "convert_run total"}
-    for (filename, _, function), (_, _, _, cumulative, _) in sorted(stats.stats.items(), key=lambda i: -i[1][3]):
-        if function in wanted and ("ftmodes" in filename or function in ("__setitem__", "to_netcdf")):
-            print(f"    {wanted.pop(function):22s} {cumulative:6.2f} s")
+    parse only = Arrow's CSV reader on the contact dump with the rows dropped (the floor of any conversion
+    built on it); parse + fill = the per-contact arrays filled from the parsed blocks; Dataset building is
+    contacts_dataset minus that; then the writes.
+    """
+    from ftmodes.io import dumps
+    from ftmodes.io.convert import (CONTACT_UNCOMPRESSED, PAIR_COLUMNS, contacts_dataset, macro_dataset,
+                                    pair_contacts, particles_dataset, read_snapshot_index, wall_contacts)
+    from ftmodes.io.netcdf import write_atomic
+
+    run = {"run_id": "bench", "moisture": "dry"}
+    index = read_snapshot_index(shear / "snapshots.json")
+    snap = index["snapshots"][0]
+    pair, walls = shear / snap["contacts"], shear / snap["walls"]
+
+    def timed(label, work):
+        start, cpu = time.perf_counter(), time.process_time()
+        result = work()
+        wall, used = time.perf_counter() - start, time.process_time() - cpu
+        print(f"    {label:58s} {wall:6.2f} s wall {used:6.2f} s CPU  {n_contacts / wall:>12,.0f} contacts/s")
+        return result
+
+    threads = dumps.PARSE_THREADS
+    timed(f"parse only ({threads} threads)", lambda: dumps.read_dump(pair, PAIR_COLUMNS, consume=lambda *_: None))
+    dumps.PARSE_THREADS = 1
+    try:
+        timed("parse only (1 thread)", lambda: dumps.read_dump(pair, PAIR_COLUMNS, consume=lambda *_: None))
+    finally:
+        dumps.PARSE_THREADS = threads
+    timed("parse + fill the per-contact arrays (pairs + walls)",
+          lambda: (pair_contacts(pair, index.get("contact_columns")), wall_contacts(walls, index.get("wall_columns"))))
+    contacts = timed("contacts_dataset (parse + fill + Dataset building)",
+                     lambda: contacts_dataset(index, shear, run))
+    others = timed("macro_dataset + particles_dataset",
+                   lambda: (macro_dataset(shear / "macro.txt", run), particles_dataset(index, shear, run)))
+    timed("write contacts.nc (as convert_run)",
+          lambda: write_atomic(contacts, out / "phase.contacts.nc", uncompressed=CONTACT_UNCOMPRESSED))
+    if zlib_reference:
+        timed("write contacts.nc, zlib 1 + shuffle on every array",
+              lambda: write_atomic(contacts, out / "phase.contacts.nc"))
+    timed("write macro.nc + particles.nc", lambda: [write_atomic(ds, out / f"phase.{k}.nc")
+                                                    for k, ds in zip(("macro", "particles"), others)])
+    (out / "phase.contacts.nc").unlink(missing_ok=True)
 
 
 def main(argv=None) -> int:
@@ -87,7 +113,10 @@ def main(argv=None) -> int:
     parser.add_argument("--contacts", type=int, default=2_000_000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--workdir", default=os.path.join(tempfile.gettempdir(), "ftmodes-bench-convert"))
-    parser.add_argument("--profile", action="store_true", help="also print a per-stage breakdown (cProfile)")
+    parser.add_argument("--profile", action="store_true", help="also time each phase alone (parse, fill, "
+                                                                 "Dataset building, writes)")
+    parser.add_argument("--zlib-reference", action="store_true",
+                        help="with --profile: also time contacts.nc with zlib on every array (slow)")
     args = parser.parse_args(argv)
     work = Path(args.workdir)
     shear = work / "shear"
@@ -106,7 +135,8 @@ def main(argv=None) -> int:
         times.append((time.perf_counter() - start, time.process_time() - cpu))
         print(f"  convert_run: {times[-1][0]:.2f} s wall, {times[-1][1]:.2f} s CPU (load average before: {load:.2f})")
     if args.profile:
-        stages(shear, out)
+        print(f"  phases (load average before: {os.getloadavg()[0]:.2f}):")
+        phases(shear, out, args.contacts, args.zlib_reference)
     walls = sorted(t[0] for t in times)
     rate = args.contacts / walls[0]
     print(f"contacts.nc size {os.path.getsize(out / 'contacts.nc') / 1e6:.0f} MB; load average "

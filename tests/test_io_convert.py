@@ -59,9 +59,12 @@ def test_contacts_round_trip(converted):
         np.testing.assert_array_equal(pw["overlap"], wall[:, wcol["delta"]])
     for name in ("branch", "force_normal", "overlap", "id_i", "kind"):
         assert contacts[name].attrs["units"] and contacts[name].attrs["description"]
-        # per-contact arrays: contiguous, no filter (the fast default); per-snapshot ones compressed
+    for name in ("branch", "contact_point", "force_normal", "force_tangential", "overlap", "id_i", "id_j"):
+        # per-contact floats and ids: contiguous, no filter (the fast default)
         assert contacts[name].encoding.get("contiguous") is True and not contacts[name].encoding.get("zlib")
-    assert contacts["contact_count"].encoding.get("zlib") is True
+    for name in ("kind", "periodic", "snapshot_index", "contact_count"):
+        # flags, the snapshot index and the per-snapshot arrays: compressed
+        assert contacts[name].encoding.get("zlib") is True and contacts[name].encoding.get("shuffle"), name
     assert contacts["id_i"].dtype == np.int32 and contacts["kind"].dtype == np.int8
     assert contacts["branch"].dtype == np.float64  # lossless: no float32 rounding of the parsed values
 

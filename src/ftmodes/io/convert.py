@@ -154,6 +154,10 @@ CONTACT_DTYPES = {"snapshot_index": np.int32, "kind": np.int8, "id_i": np.int32,
                   "periodic": np.int8}
 CONTACT_VECTORS = ["branch", "contact_point", "force_normal", "force_tangential"]
 CONTACT_VARIABLES = ["snapshot_index", "kind", "id_i", "id_j", *CONTACT_VECTORS, "overlap", "periodic"]
+# stored contiguous, without zlib, in contacts.nc by default: the float64 arrays (zlib level 1 + shuffle saves
+# ~20 % on values parsed from "%g" text at ~4.8 s CPU per 2e6 contacts, twice the rest of the conversion) and
+# the ids (2.4x smaller, but ~0.2-0.3 s). The flags and the snapshot index compress ~1000x for ~0.01 s: zlib.
+CONTACT_UNCOMPRESSED = ["id_i", "id_j", *CONTACT_VECTORS, "overlap"]
 
 
 def _allocate_contacts(n: int) -> dict[str, np.ndarray]:
@@ -432,9 +436,10 @@ def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_
     Everything is parsed and checked before anything is written, and each file is written to a temporary
     file and moved into place, so a failed conversion never replaces an existing good netCDF.
 
-    The per-contact arrays of contacts.nc are stored uncompressed (contiguous) unless ``compress_contacts``:
-    zlib saves only ~20 % on float64 values parsed from "%g" text and costs ~4x the rest of the conversion
-    (docs/analysis.md, Performance). Everything else is zlib-compressed.
+    The per-contact float64 and id arrays of contacts.nc (``CONTACT_UNCOMPRESSED``) are stored uncompressed
+    (contiguous) unless ``compress_contacts``: zlib saves only ~20 % on float64 values parsed from "%g" text
+    and costs about twice the rest of the conversion (docs/analysis.md, Performance). Everything else,
+    the per-contact flags and snapshot index included, is zlib-compressed.
     """
     run = dict(run or {})
     index = read_snapshot_index(shear_snapshots)
@@ -447,5 +452,5 @@ def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_
         if "box_at_snapshot" in index:
             ds.attrs["box_at_snapshot"] = json.dumps(index["box_at_snapshot"], default=str)
     write_atomic(macro, out_macro)
-    write_atomic(contacts, out_contacts, uncompressed=() if compress_contacts else CONTACT_VARIABLES)
+    write_atomic(contacts, out_contacts, uncompressed=() if compress_contacts else CONTACT_UNCOMPRESSED)
     write_atomic(particles, out_particles)

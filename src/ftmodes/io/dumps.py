@@ -31,7 +31,6 @@ import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -395,14 +394,19 @@ def _stream(block: pa.Buffer, n_columns: int, n_rows: int, deliver: Callable[[in
     if len(parts) == 1:
         return run(block, 0, None)
     with ThreadPoolExecutor(len(parts)) as pool:
-        counts = list(pool.map(_count_newlines, parts[:-1]))
+        # the first part starts at row 0: parse it while another thread counts the line ends that place the rest
+        counting = [pool.submit(_count_newlines, part) for part in parts[:-1]]
+        futures = [pool.submit(run, parts[0], 0, None)]
+        counts = [future.result() for future in counting]
         firsts = np.concatenate([[0], np.cumsum(counts)]).astype(int).tolist()
-        futures = [pool.submit(run, part, first, count)
-                   for part, first, count in zip(parts, firsts, counts + [None])]
+        futures += [pool.submit(run, part, first, count)
+                    for part, first, count in zip(parts[1:], firsts[1:], counts[1:] + [None])]
         wait(futures)
     errors = [future.exception() for future in futures if future.exception() is not None]
     if errors:  # a consumer's own error first: it is the real one
         raise next((e for e in errors if not isinstance(e, _NotFastLayout)), errors[0])
+    if futures[0].result() != counts[0]:  # the first part ran without knowing its line ends: check them now
+        raise _NotFastLayout
     return firsts[-1] + futures[-1].result()
 
 
