@@ -23,4 +23,6 @@ analysis:
 numerics:
   prep: {slow_inertial_number: 0.05, jam_relax_steps: 500}
   wet: {min_steps: 5000}
-  shear: {inertial_number_max: 1.0e-2, checkpoint_every: 5000}
+# The lateral walls of a 6 d̄ RVE carry ~40 contacts each: their stress fluctuates by a few % (p95 2–4 % in
+# shear), so loading pauses only beyond 5 % here (the full study keeps the 2 % of the specification).
+  shear: {inertial_number_max: 1.0e-2, checkpoint_every: 5000, lateral_tolerance: 0.05}

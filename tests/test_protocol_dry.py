@@ -5,13 +5,12 @@ Checks against independent numbers: void ratio in the range of random packings, 
 the UFR is above the limit), strictly increasing steps, Hooke dt limit check.
 """
 import json
-from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from ftmodes import config as ftconfig
+from ftmodes.io.dumps import read_macro
 from ftmodes.protocol import numerics, stages
 
 
@@ -54,12 +53,19 @@ def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
                         {"checkpoint_dir": tmp_path / "run" / "ck"})
     lines = (out / "macro.txt").read_text().splitlines()
     assert lines[0].split()[1:] == stages.MACRO_COLUMNS
-    macro = pd.read_csv(out / "macro.txt", sep=r"\s+", comment="#", header=None, names=stages.MACRO_COLUMNS)
+    macro = read_macro(out / "macro.txt")
     assert macro["axial_strain"].iloc[-1] >= 0.03 - 1e-9
     assert np.all(np.diff(macro["step"]) > 0)
     # UFR bound: a row above the limit is always followed by a paused interval
     above = macro["ufr"].to_numpy()[:-1] > 0.01
     assert np.all(macro["loading"].to_numpy()[1:][above] == 0)
+    # lateral bound: a row whose interval-mean lateral stress is off by more than the tolerance is followed
+    # by a paused interval, and the servo gains come from the wave-crossing design
+    tol = cfg["numerics"]["shear"]["lateral_tolerance"]
+    mean_dev = np.abs(macro[["sigma2_interval_mean", "sigma3_interval_mean"]].to_numpy() / meta["sigma3_target_pa"] - 1)
+    off = mean_dev.max(axis=1)[:-1] > tol
+    assert np.all(macro["loading"].to_numpy()[1:][off] == 0)
+    assert meta["lateral_servo"]["design"] == "acoustic" and meta["lateral_servo"]["local_gain_per_step"] < 0.1
     snaps = json.loads((out / "snapshots.json").read_text())
     assert [s["target_strain"] for s in snaps["snapshots"]] == [0.0, 0.03]
     for s in snaps["snapshots"]:
@@ -89,3 +95,30 @@ def test_hooke_dt_accounts_for_caged_spheres():
     limit = 2 * (math.sqrt(1 + zeta_c ** 2) - zeta_c) / math.sqrt(z * kt / m_t)
     assert dt <= 0.5 * limit
     assert 0.1 * math.sqrt(m / 1e5) > 0.5 * limit  # the old default really was too large
+
+
+def test_acoustic_servo_scales_with_the_wave_crossing_and_respects_its_local_limits():
+    """Gain = σ / (2 κ ρ_b c) does not depend on the RVE size, the crossing time L/c does; the local limits
+    (damping feedback, per-step correction) slow the loop down to exactly their bound when they bind."""
+    cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}})
+    state = {"void_ratio": 0.65, "coordination_number": 4.5, "mean_overlap_m": 2e-8}
+    sp = ftconfig.sample_parameters(cfg, ftconfig.Sample("hertz", "narrow", "dense", 1))
+    dt = numerics.time_step(sp)
+    small = stages.acoustic_servo(sp, state, 2e6, 6 * 2e-5, dt)
+    large = stages.acoustic_servo(sp, state, 2e6, 20 * 2e-5, dt)
+    assert large["velocity_gain_m_s"] == pytest.approx(small["velocity_gain_m_s"], rel=1e-12)
+    assert large["crossing_steps"] / small["crossing_steps"] == pytest.approx(20 / 6, rel=1e-12)
+    assert large["integral_time_s"] / small["integral_time_s"] == pytest.approx(20 / 6, rel=1e-12)
+    # impedance form: σ / (2 κ Z) with Z = ρ φ c, κ = the crossings actually used
+    phi = 1 / 1.65
+    z_ac = 2500 * phi * large["wave_speed_m_s"]
+    assert large["velocity_gain_m_s"] == pytest.approx(2e6 / (2 * large["crossings"] * z_ac), rel=1e-12)
+    # a wave speed of the right order for glass-like spheres at MPa stress (affine: hundreds of m/s to ~2 km/s)
+    assert 200 < large["wave_speed_m_s"] < 3000
+    strict = {**sp, "numerics": {**sp["numerics"], "shear": {**sp["numerics"]["shear"], "servo_damping_gain_max": 0.05}}}
+    limited = stages.acoustic_servo(strict, state, 2e6, 20 * 2e-5, dt)
+    assert limited["damping_gain"] == pytest.approx(0.05, rel=1e-12)
+    assert limited["crossings"] > large["crossings"]
+    tight = {**sp, "numerics": {**sp["numerics"], "shear": {**sp["numerics"]["shear"], "servo_local_gain_max": 1e-4,
+                                                              "servo_damping_gain_max": 100.0}}}
+    assert stages.acoustic_servo(tight, state, 2e6, 20 * 2e-5, dt)["local_gain_per_step"] == pytest.approx(1e-4, rel=1e-12)

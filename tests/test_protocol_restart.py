@@ -22,6 +22,7 @@ import pandas as pd
 import pytest
 
 from ftmodes import config as ftconfig
+from ftmodes.io.dumps import read_macro
 from ftmodes.protocol import runner, stages
 from ftmodes.solver import SolverError
 
@@ -57,7 +58,7 @@ def compressed(tmp_path_factory, liggghts_path):
 
 
 def _read_macro(path: Path) -> pd.DataFrame:
-    return pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=stages.MACRO_COLUMNS)
+    return read_macro(path)
 
 
 DRIVER = """
@@ -112,7 +113,9 @@ def test_killed_shear_resumes_from_checkpoint_and_matches(compressed, tmp_path):
 
 @pytest.mark.timeout(600)
 def test_blow_up_fails_with_a_diagnostic_and_no_output(compressed, tmp_path):
-    params = _shear_params({"servo_loop_gain": 0.5})
+    # the lateral servo with its local limits lifted: its damping feedback (gain x gamma / contact force ~ 3)
+    # exceeds 1, so the walls lose the sample within a few hundred steps (docs/protocol.md)
+    params = _shear_params({"servo_crossings": 0.3, "servo_damping_gain_max": 100.0, "servo_local_gain_max": 1.0})
     out = tmp_path / "blown"
     with pytest.raises((runner.BlowUpError, SolverError)) as info:
         stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},

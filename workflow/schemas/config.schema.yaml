@@ -252,8 +252,14 @@ properties:
           resume_below: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.8, description: "paused loading resumes when UFR < this x limit"}
           max_paused_checks: {type: integer, minimum: 1, default: 200, description: "UFR that never recovers within this many checks fails the run"}
           servo_speed_factor: {type: number, exclusiveMinimum: 0, default: 20.0, description: "lateral servo vel_max = this x axial wall speed at the rate cap"}
-          servo_loop_gain: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.01, description: "lateral servo: fraction of the force error corrected per time step (sets the wall speed from the mean overlap, so it is stress independent; docs/protocol.md)"}
-          servo_ki_steps: {type: number, minimum: 0, default: 2000, description: "integral time of the lateral servo in time steps (0: P only); the integral supplies the dilation speed"}
+          servo_design: {type: string, enum: [acoustic, overlap], default: acoustic, description: "lateral servo gains. acoustic: closed-loop time constant = servo_crossings wave-crossing times of the sample, integral time = servo_integral_crossings crossings; both scale with the RVE; overlap: the older per-step design (servo_loop_gain, servo_ki_steps), unstable at 20 d̄; docs/protocol.md"}
+          servo_crossings: {type: number, exclusiveMinimum: 0, default: 1.0, description: "acoustic design: closed-loop time constant of the lateral servo in compression-wave crossing times L/c (raised where servo_local_gain_max requires)"}
+          servo_integral_crossings: {type: number, exclusiveMinimum: 0, default: 0.5, description: "acoustic design: integral time of the lateral servo in wave-crossing times (the integral supplies the wall speed that dilation or contraction needs)"}
+          servo_local_gain_max: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.08, description: "acoustic design: the loop is slowed down (more crossings) so that it never corrects more than this fraction of a wall-contact force error per time step"}
+          servo_damping_gain_max: {type: number, exclusiveMinimum: 0, default: 0.5, description: "acoustic design: the loop is slowed down so that the damping force a moving wall adds to its contacts, gain x gamma / mean contact force, stays below this (above ~1 the walls lose the sample)"}
+          servo_loop_gain: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.01, description: "overlap design: fraction of the force error corrected per time step (wall speed from the mean overlap)"}
+          servo_ki_steps: {type: number, minimum: 0, default: 2000, description: "overlap design: ki = 1/(this x dt) (LIGGGHTS does not scale ki by kp; 0: P only)"}
+          lateral_tolerance: {type: number, minimum: 0, default: 0.02, description: "loading pauses (like a UFR excess) while a lateral stress, averaged over the last check_every steps, is off its target by more than this fraction; 0 disables"}
           checkpoint_every: {type: integer, minimum: 1, default: 20000, description: "steps between write_restart checkpoints"}
           max_volumetric_strain: {type: number, exclusiveMinimum: 0, default: 0.4, description: "|volumetric strain| beyond this = sample exploding"}
   analysis:

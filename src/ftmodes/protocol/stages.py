@@ -371,7 +371,8 @@ def compress_sample(params, inputs, outputs, log=None, extra=None):
 # --------------------------------------------------------------------------------------------- shear
 
 MACRO_COLUMNS = ["step", "time", "axial_strain", "volumetric_strain", "sigma1", "sigma2", "sigma3", "p", "q",
-                 "stress_ratio", "void_ratio", "ufr", "coordination_number", "loading"]
+                 "stress_ratio", "void_ratio", "ufr", "coordination_number", "loading",
+                 "sigma2_interval_mean", "sigma3_interval_mean"]
 WET_COLUMNS = ["degree_of_saturation", "n_bridges"]
 CONTACT_COLUMNS = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "periodic", "fx", "fy", "fz",
                    "fnx", "fny", "fnz", "ftx", "fty", "ftz", "delta", "cpx", "cpy", "cpz"]
@@ -487,11 +488,18 @@ def shear(params, inputs, outputs, log=None, extra=None):
             f"lateral servo speed limit {vel_max:.3g} m/s >= skin/(2 dt) = {skin / (2 * dt):.3g} m/s: lower "
             f"numerics.shear.servo_speed_factor ({sh['servo_speed_factor']}) or numerics.shear.inertial_number_max "
             f"({sh['inertial_number_max']}), or raise numerics.skin_diameters")
-    servo_kp = _lateral_servo_velocity_gain(params, state0, sigma3, dt) / vel_max
+    if sh["servo_design"] == "acoustic":
+        servo = acoustic_servo(params, state0, sigma3, float(dims0[0]), dt)
+        servo_kp = servo["velocity_gain_m_s"] / vel_max
+        servo_ki = servo_kp / servo["integral_time_s"]
+    else:
+        servo = {"design": "overlap"}
+        servo_kp = _lateral_servo_velocity_gain(params, state0, sigma3, dt) / vel_max
+        servo_ki = 1.0 / (sh["servo_ki_steps"] * dt) if sh["servo_ki_steps"] else 0.0
+    logger.info("lateral servo: %s, kp=%.4g ki=%.4g 1/s, vel_max=%.4g m/s", servo, servo_kp, servo_ki, vel_max)
     walls, pos, ids = _servo_walls(box, work, f"{session}", params, vel_max, servo_kp,
                                    {"x": "tx", "y": "ty"}, kinds=kinds,
-                                   velocity={"zlo": "vzlo", "zhi": "vzhi"},
-                                   ki=(1.0 / (sh["servo_ki_steps"] * dt) if sh["servo_ki_steps"] else 0.0))
+                                   velocity={"zlo": "vzlo", "zhi": "vzhi"}, ki=servo_ki)
     max_len, min_len = _length_limits(box0, params)
     fmt = lambda v: f"{v:.15g}"  # noqa: E731
     values.update(
@@ -509,7 +517,10 @@ def shear(params, inputs, outputs, log=None, extra=None):
         rate_up=fmt(sh["rate_up"]), rate_min_fraction=fmt(sh["rate_min_fraction"]), rate_down=fmt(sh["rate_down"]), adaptive=bool(sh["adaptive"]),
         max_paused=sh["max_paused_checks"], snapdir=str(snapdir.resolve()), snaplog=str(snaplog.resolve()),
         snapshot_strains=[fmt(s) for s in snaps], ckdir=str(ckdir.resolve()),
-        checkpoint_every=sh["checkpoint_every"])
+        checkpoint_every=sh["checkpoint_every"],
+        lateral_tolerance=fmt(sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9),
+        resume_lateral=fmt(sh["resume_below"] * sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9),
+        up_lateral=fmt(sh["rate_up_below"] * sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9))
     (work / "finished.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary, num["timeout_s"])
     if not (work / "finished.txt").is_file():
@@ -529,6 +540,8 @@ def shear(params, inputs, outputs, log=None, extra=None):
             "run": params.get("run", {}), "sigma3_target_pa": sigma3, "timestep_s": dt,
             "steps": int(macro["step"].iloc[-1]), "wall_time_s_last_session": wall_time,
             "sessions": session + 1, "lateral_stress_max_deviation": _lateral_deviation(macro, sigma3),
+            "lateral_stress_max_deviation_interval_mean": _lateral_deviation(macro, sigma3, "_interval_mean"),
+            "lateral_servo": servo,
             "ufr_limit": ufr_limit}
     runner.atomic_copy(macro_part, Path(outputs["macro"]))
     runner.atomic_write_json(Path(outputs["snapshots"]), meta)
@@ -568,6 +581,69 @@ def _lateral_servo_velocity_gain(params: dict, state: dict, sigma_pa: float, dt:
     return params["numerics"]["shear"]["servo_loop_gain"] * overlap / (stiffening * dt)
 
 
+def acoustic_servo(params: dict, state: dict, sigma_pa: float, lateral_edge_m: float, dt: float) -> dict:
+    """Gains of the lateral PI servo from the sample's compression-wave speed (docs/protocol.md).
+
+    A wall's push reaches the bulk of the sample only after a compression wave has crossed it (L/c), so the
+    servo's time scales are set in crossing times, which grow with the RVE (the per-step design of
+    `_lateral_servo_velocity_gain` tuned at 6 d̄ oscillated with growing amplitude at 20 d̄). Whole-sample
+    stiffness: both walls of an axis move, so a wall displacement dx changes σ by 2 M dx / L (M: P-wave
+    modulus). For the closed-loop time constant τ = servo_crossings · L/c the proportional wall speed per unit
+    relative error is σ L / (2 M τ) = σ / (2 · servo_crossings · Z), Z = ρ_bulk c the acoustic impedance. The
+    integral time is servo_integral_crossings · L/c: the integral supplies the wall speed that dilation or
+    contraction needs. M comes from the affine estimate for a random sphere packing (Walton 1987):
+    K = φ z k_n / (6π d̄), G = φ z (2 k_n + 3 k_t) / (30π d̄), M = K + 4G/3, with the tangent contact stiffness
+    at the mean overlap. Two local limits (servo_local_gain_max, servo_damping_gain_max) can slow the loop.
+    """
+    sh = params["numerics"]["shear"]
+    d_mean = params["material"]["mean_diameter_m"]
+    rho = params["material"]["particle_density_kg_m3"]
+    phi = 1.0 / (1.0 + float(state.get("void_ratio") or 0.7))
+    z = max(float(state.get("coordination_number") or 4.0), 1.0)
+    overlap = _mean_overlap_estimate(params, state, sigma_pa)
+    contact = params["contact"]
+    if params["contact_model"] == "hooke":
+        k_n, k_t, stiffening = contact["kn_n_per_m"], contact["kt_n_per_m"], 1.0
+    else:
+        e_star = numerics.effective_youngs_modulus(contact["youngs_modulus_pa"], contact["poisson_ratio"])
+        k_n = 2.0 * e_star * math.sqrt(d_mean / 4.0 * overlap)  # dF/dδ of Hertz, R_eff = d̄/4
+        nu = contact["poisson_ratio"]
+        k_t = k_n * 2.0 * (1.0 - nu) / (2.0 - nu)  # Mindlin: 8 G* a vs 2 E* a
+        stiffening = 1.5
+    # a wall contact's normal damping coefficient (wall mass infinite, R* = d̄/2) and the mean contact force
+    mass = rho * math.pi * d_mean ** 3 / 6.0
+    if params["contact_model"] == "hooke":
+        gamma_wall, force = 2.0 * contact["damping_ratio"] * math.sqrt(mass * k_n), k_n * overlap
+    else:
+        log_e = math.log(contact["restitution"])
+        beta = -log_e / math.sqrt(log_e ** 2 + math.pi ** 2)
+        s_n_wall = 2.0 * e_star * math.sqrt(d_mean / 2.0 * overlap)
+        gamma_wall, force = 2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(s_n_wall * mass), k_n * overlap / 1.5
+    bulk = phi * z * k_n / (6.0 * math.pi * d_mean)
+    shear_mod = phi * z * (2.0 * k_n + 3.0 * k_t) / (30.0 * math.pi * d_mean)
+    p_wave = bulk + 4.0 * shear_mod / 3.0
+    bulk_density = phi * rho
+    wave_speed = math.sqrt(p_wave / bulk_density)
+    crossing = lateral_edge_m / wave_speed
+    crossings = float(sh["servo_crossings"])
+    # The same gain seen by the wall's own contacts (one layer, stiffness ~ stiffening · F / δ̄), per step:
+    # the first particle layer answers a wall step only after its contact period, so this must stay small.
+    # A moving wall also pulls a damping force γ v on each of its contacts: with v = gain·error that is a
+    # same-step feedback of gain·γ/f̄, which must stay well below 1 (0.89 tracked; 1.12 Hooke and 1.27 Hertz
+    # lost the sample). Whichever limit binds slows the loop down.
+    gain = sigma_pa / (2.0 * crossings * bulk_density * wave_speed)
+    slow_down = max(1.0, gain * stiffening * dt / overlap / sh["servo_local_gain_max"],
+                    gain * gamma_wall / force / sh["servo_damping_gain_max"])
+    crossings *= slow_down
+    gain /= slow_down
+    tau = crossings * crossing
+    return {"design": "acoustic", "wave_speed_m_s": wave_speed, "crossing_steps": crossing / dt,
+            "crossings": crossings, "time_constant_s": tau, "integral_time_s": sh["servo_integral_crossings"] * crossing,
+            "velocity_gain_m_s": gain, "local_gain_per_step": gain * stiffening * dt / overlap,
+            "damping_gain": gain * gamma_wall / force,
+            "p_wave_modulus_pa": p_wave}
+
+
 def _checkpoint_key(params: dict, restart: str | Path) -> str:
     digest = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode())
     with open(restart, "rb") as handle:
@@ -585,8 +661,8 @@ def runner_kv(line: str) -> dict:
     return out
 
 
-def _lateral_deviation(macro, sigma3: float) -> float:
-    lateral = macro[["sigma2", "sigma3"]].to_numpy()
+def _lateral_deviation(macro, sigma3: float, suffix: str = "") -> float:
+    lateral = macro[[f"sigma2{suffix}", f"sigma3{suffix}"]].to_numpy()
     return float(np.max(np.abs(lateral / sigma3 - 1.0)))
 
 
