@@ -66,6 +66,8 @@ def shears(results: Path) -> pd.DataFrame:
                      "lat_dev_max": round(float(deviation.max()), 3),
                      "lat_dev_p95": round(float(deviation.quantile(0.95)), 3),
                      "lat_dev_smoothed_max": round(float(smooth.abs().max(axis=1).max()), 3),
+                     "lat_dev_interval_mean_max": (round(float(meta["lateral_stress_max_deviation_interval_mean"]), 3)
+                                                   if "lateral_stress_max_deviation_interval_mean" in meta else None),
                      "ufr_median": float(macro["ufr"].median()), "paused_fraction": round(float((macro["loading"] == 0).mean()), 2),
                      "steps": meta["steps"], "wall_min": round(meta["wall_time_s_last_session"] / 60, 1),
                      "sessions": meta.get("sessions", 1)})
