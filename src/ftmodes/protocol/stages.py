@@ -541,7 +541,7 @@ def shear(params, inputs, outputs, log=None, extra=None):
             "steps": int(macro["step"].iloc[-1]), "wall_time_s_last_session": wall_time,
             "sessions": session + 1, "lateral_stress_max_deviation": _lateral_deviation(macro, sigma3),
             "lateral_stress_max_deviation_interval_mean": _lateral_deviation(macro, sigma3, "_interval_mean"),
-            "lateral_servo": servo,
+            "lateral_servo": servo, "lateral_tolerance": float(sh["lateral_tolerance"]),
             "ufr_limit": ufr_limit}
     runner.atomic_copy(macro_part, Path(outputs["macro"]))
     runner.atomic_write_json(Path(outputs["snapshots"]), meta)
