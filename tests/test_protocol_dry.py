@@ -41,6 +41,9 @@ def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
                                   {"restart": tmp_path / "compressed.restart", "summary": tmp_path / "compressed.json"},
                                   tmp_path / "log", {})
     assert comp["max_stress_deviation"] < 0.01
+    # the servo's integral action was switched on near the target (LIGGGHTS accepted the fix_modify)
+    progress = "".join(p.read_text() for p in tmp_path.rglob("progress.txt"))
+    assert "integral action on" in progress
     # eq 15 recomputed independently from the recorded mean overlap
     e_star = 7e10 / (2 * (1 - 0.25 ** 2))
     r = 1e-5

@@ -224,6 +224,8 @@ properties:
           stable_checks: {type: integer, minimum: 1, default: 3}
           inertial_number: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "servo wall speed cap as an inertial number at the target stress"}
           servo_kp: {type: number, exclusiveMinimum: 0, default: 0.3, description: "proportional gain of the six servo walls (wall speed = vel_max x kp x relative force error); 1.0 limit-cycles at 10 kPa (Hertz overlaps ~1e-10 m)"}
+          servo_integral_steps: {type: number, minimum: 0, default: 5000, description: "integral time of the six servo walls in time steps, switched on once every wall stress is within integral_band of the target (a P-only servo lags a creeping loose sample: full-size Hertz narrow loose at 10 kPa sat 2-5 % below target for 100 000+ steps); 0 = P only"}
+          integral_band: {type: number, exclusiveMinimum: 0, default: 0.1, description: "relative stress error below which the compression servo's integral action starts (no wind-up during the approach)"}
           damping_time_steps: {type: number, minimum: 0, default: 2000, description: "global viscous damping during compression and wetting (fix viscous, time constant in steps for a d̄ sphere; 0 = off); never in shear"}
           sigma_star_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Hertz: |sigma*/target - 1| of eq 15"}
           sigma_star_iterations: {type: integer, minimum: 1, default: 6}

@@ -294,7 +294,10 @@ def _compress_to(params, restart_in, box, target, work, binary, tag, logger, wet
                   stable_checks=comp["stable_checks"], max_steps=comp["max_steps"],
                   restart_out=str(restart_out.resolve()), max_len=f"{max_len:.9e}", min_len=f"{min_len:.9e}",
                   wet=wet, wet_measure=_wet_measure(params) if wet else "", min_steps=int(min_steps),
-                  switch_on_cohesion=False)
+                  switch_on_cohesion=False, servo_kp=comp["servo_kp"], integral_band=comp["integral_band"],
+                  # LIGGGHTS adds ki·∫e dt to kp·e (ki not scaled by kp): integral time T_i = kp / ki
+                  servo_ki=(f"{comp['servo_kp'] / (comp['servo_integral_steps'] * float(values['dt'])):.9e}"
+                            if comp["servo_integral_steps"] else None))
     (work / "progress.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("compress.in", values, work, f"compress_{tag}", binary, num["timeout_s"])
     state = runner.read_keyvalues(work / "compressed.txt")
