@@ -23,6 +23,9 @@ analysis:
 numerics:
   prep: {slow_inertial_number: 0.05, jam_relax_steps: 500}
   wet: {min_steps: 5000}
-# The lateral walls of a 6 d̄ RVE carry ~40 contacts each: their stress fluctuates by a few % (p95 2–4 % in
-# shear), so loading pauses only beyond 5 % here (the full study keeps the 2 % of the specification).
-  shear: {inertial_number_max: 1.0e-2, checkpoint_every: 5000, lateral_tolerance: 0.05}
+# Lateral servo: the older per-step design (`overlap`), tuned on 6 d̄ samples, tracks a 6 d̄ RVE better than
+# the wave-crossing design of the full study (10 kPa, 5 % strain: max 3.2 % against 10.4 %; with the latter
+# the quick 10 kPa runs paused a quarter of the time); it is unstable only on larger RVEs (docs/protocol.md).
+# The lateral walls of a 6 d̄ RVE carry ~40 contacts each and their stress fluctuates by a few %, so loading
+# pauses only beyond 5 % here (the full study keeps the 2 % of the specification).
+  shear: {inertial_number_max: 1.0e-2, checkpoint_every: 5000, servo_design: overlap, lateral_tolerance: 0.05}
