@@ -1,6 +1,6 @@
 """Cost of the capillary/toroidal cohesion model: dry Hertz vs Hertz + capillary on a dense packing.
 
-    .venv/bin/python bench/bench_capillary.py [--steps 1000] [--repeats 3] [--workdir DIR] [--fresh]
+    .venv/bin/python bench/bench_capillary.py [--steps 1000] [--repeats 5] [--workdir DIR] [--fresh]
 
 1. (once, cached in the work dir, keyed by the preparation input) builds a dense periodic packing of
    9261 spheres, d = 20 um with the paper's narrow PSD (0.9-1.1 d, uniform by weight), by isotropic
@@ -12,12 +12,15 @@
      dry       hertz, tangential history (default neighbor cutoff: contact distance factor 1)
      dry-cdf   the same, with `neigh_modify contact_distance_factor` = the wet model's factor
                (isolates the cost of the longer neighbor list from the cost of the bridge law)
-     wet       + cohesion capillary/toroidal (S = 20 kPa, T = 0.073 N/m, theta = 0); its contact distance
-               factor is registered by the model
+     wet       + cohesion capillary/toroidal (S = 20 kPa, T = 0.073 N/m, theta = 0), tabulated bridges (the
+               default, `capillary_table on`); its contact distance factor is registered by the model
+     wet-exact the same with `capillary_table off` (the exact solution every step)
    `--repeats` rounds (each variant after a `clear` + `read_restart` and 100 untimed warm-up steps; the
    initial wetting happens in the setup of the wet warm-up run), and prints the best per-step loop times
-   and the ratios wet/dry and wet/dry-cdf (goal: wet/dry <= 1.15).
-Timings are wall-clock times of a single-core run on a shared machine: use the ratios of one run.
+   and the ratios wet/dry and wet/dry-cdf (goal: wet/dry <= 1.15), and the table's error as the model
+   reports it.
+Timings are wall-clock times of a single-core run on a shared machine: use the ratios of one run (the best
+round of each variant; rounds interleave the variants, so a busy spell of the machine hits all of them).
 """
 
 from __future__ import annotations
@@ -159,18 +162,18 @@ clear
 pair_style      gran model hertz tangential history
 pair_coeff      * *
 run             0
-pair_style      gran model hertz tangential history cohesion capillary/toroidal
+pair_style      gran model hertz tangential history cohesion capillary/toroidal capillary_table {table}
 pair_coeff      * *
 compute         nb all reduce sum f_capillaryBridges
 compute         vw all reduce sum f_capillaryVolume
 thermo_style    custom step atoms ke c_nb c_vw
 thermo          {warmup}
-print           "BENCH-BEGIN wet-warmup"
+print           "BENCH-BEGIN {name}-warmup"
 run             {warmup}
-print           "BENCH-END wet-warmup"
-print           "BENCH-BEGIN wet"
+print           "BENCH-END {name}-warmup"
+print           "BENCH-BEGIN {name}"
 run             {steps}
-print           "BENCH-END wet"
+print           "BENCH-END {name}"
 """
 
 
@@ -243,7 +246,7 @@ def parse_log(log: Path):
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=1000)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     cache = Path(os.environ.get("FTMODES_CACHE", Path.home() / ".cache" / "ftmodes"))
     parser.add_argument("--workdir", type=Path, default=cache / "bench-capillary")
     parser.add_argument("--fresh", action="store_true", help="rebuild the packing")
@@ -264,7 +267,8 @@ def main() -> int:
         text += RUN_DRY.format(setup=setup, name="dry", neigh="", warmup=WARMUP, steps=args.steps)
         text += RUN_DRY.format(setup=setup, name="dry-cdf", neigh=f"neigh_modify contact_distance_factor {cdf!r}",
                                warmup=WARMUP, steps=args.steps)
-        text += RUN_WET.format(setup=setup, warmup=WARMUP, steps=args.steps)
+        text += RUN_WET.format(setup=setup, name="wet", table="on", warmup=WARMUP, steps=args.steps)
+        text += RUN_WET.format(setup=setup, name="wet-exact", table="off", warmup=WARMUP, steps=args.steps)
     inp = workdir / "in.bench"
     inp.write_text(text)
     log = workdir / "log.bench"
@@ -280,7 +284,7 @@ def main() -> int:
           f"{state.get('z', math.nan):.2f} contacts per particle")
     print(f"steps per run: {args.steps}, rounds: {args.repeats}, wall {wall:.0f} s; "
           f"wet contact distance factor {cdf:.5f}")
-    for k in ("dry", "dry-cdf", "wet"):
+    for k in ("dry", "dry-cdf", "wet", "wet-exact"):
         runs = ", ".join(f"{t / n * 1e3:.3f}" for t, n, _, _ in loops[k])
         i_best = min(range(len(loops[k])), key=lambda i: loops[k][i][0] / loops[k][i][1])
         t, n, pair, neigh = loops[k][i_best]
@@ -290,9 +294,12 @@ def main() -> int:
     if "nb" in wet:   # thermo prints c_nb as "nb"
         print(f"wet: {wet['nb'] / 2:.0f} bridges ({wet['nb'] / N_SIDE**3:.2f} per particle) at the end, "
               f"water volume {wet['vw']:.4e} m^3")
+    table = re.search(r"^capillary/toroidal: table .*$", log.read_text(), re.MULTILINE)
+    print(table.group(0) if table else "capillary/toroidal: no table report in the log")
     print(f"ratio wet/dry     = {best['wet'] / best['dry']:.3f} (goal <= 1.15)")
     print(f"ratio wet/dry-cdf = {best['wet'] / best['dry-cdf']:.3f} (same neighbor cutoff)")
     print(f"ratio dry-cdf/dry = {best['dry-cdf'] / best['dry']:.3f} (cost of the longer neighbor list alone)")
+    print(f"ratio wet-exact/dry = {best['wet-exact'] / best['dry']:.3f} (capillary_table off)")
     return 0
 
 

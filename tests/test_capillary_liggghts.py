@@ -4,13 +4,16 @@ Two-particle runs (tests/liggghts_inputs/in.capillary_pair): particle 1 fixed, p
 from a small overlap at constant speed, pushed back to a gap below D_rup and then into contact.
 Forces come from `compute pair/gran/local` dumped with `dump local`; bridge count and water volume
 from `compute reduce` of the model's per-atom outputs and from those of atoms 1 and 2, printed every step
-by thermo. Force and volume tolerance 1e-6 relative with atol = 0 (forces are ~1e-6 N, volumes ~1e-17 m^3);
-measured agreement ~1e-13 (envs/liggghts/README.md).
+by thermo. Force and volume tolerance 1e-6 relative with atol = 0 (forces are ~1e-6 N, volumes ~1e-17 m^3),
+for both the tabulated model (default `capillary_table on`) and the exact per-step solution (`off`);
+measured agreement ~1e-9 (table) and ~1e-13 (exact) (envs/liggghts/README.md). The table's own error
+against the exact solution is tested tighter (TABLE_TOL) on the same runs.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +29,9 @@ INPUT = Path(__file__).parent / "liggghts_inputs" / "in.capillary_pair"
 TENSION = 0.073
 YOUNG, POISSON = 7e10, 0.25
 REL_TOL = 1e-6
+# table vs exact solution in LIGGGHTS (same runs, same gaps): the table's interpolation error is ~1e-9
+# (envs/liggghts/README.md); 2e-8 leaves room for the float-stored higher cubic coefficients
+TABLE_TOL = 2e-8
 
 PGL_COLUMNS = ["x1", "y1", "z1", "x2", "y2", "z2", "id1", "id2", "periodic", "fx", "fy", "fz",
                "fnx", "fny", "fnz", "ftx", "fty", "ftz", "delta", "cpx", "cpy", "cpz"]
@@ -77,7 +83,7 @@ def read_thermo(log: Path) -> pd.DataFrame:
 
 def run_pair(workdir: Path, r1, r2, suction, theta1_deg=0.0, theta2_deg=0.0, vel=1.0, dt=1e-9,
              steps=(0, 0, 0), every=25, overlap=1e-9, model="hertz", initial="on", x2=None,
-             input_text=None):
+             input_text=None, table="on"):
     workdir.mkdir(parents=True, exist_ok=True)
     input_path = INPUT
     if input_text is not None:
@@ -86,7 +92,7 @@ def run_pair(workdir: Path, r1, r2, suction, theta1_deg=0.0, theta2_deg=0.0, vel
     variables = dict(d1=repr(2 * r1), d2=repr(2 * r2), x2=repr(x2 if x2 is not None else r1 + r2 - overlap),
                      suction=repr(suction), theta1=repr(theta1_deg), theta2=repr(theta2_deg), vel=repr(vel),
                      dt=repr(dt), nsteps1=steps[0], nsteps2=steps[1], nsteps3=steps[2], every=every,
-                     skin=repr(0.1 * r1), model=model, initial=initial)
+                     skin=repr(0.1 * r1), model=model, initial=initial, table=table)
     log = workdir / "log.liggghts"
     run_liggghts(input_path, workdir, log, timeout_s=120, variables=variables)
     return read_thermo(log), read_dump_local(workdir / "pairs.dump")
@@ -109,9 +115,11 @@ PULL_CASES = {
 }
 
 
-@pytest.fixture(scope="module", params=sorted(PULL_CASES))
+@pytest.fixture(scope="module", params=[(case, table) for case in sorted(PULL_CASES) for table in ("on", "off")],
+                ids=lambda p: f"{p[0]}-table-{p[1]}")
 def pull_run(request, tmp_path_factory):
-    r1, r2, suction, th1, th2, model = PULL_CASES[request.param]
+    case, table = request.param
+    r1, r2, suction, th1, th2, model = PULL_CASES[case]
     theta = math.radians(0.5 * (th1 + th2))  # the model uses the mean of the two types' angles
     d_rup = toroidal.rupture_distance(r1, r2, suction, TENSION, theta)
     vel, dt, overlap = 1.0, 1e-9, 1e-9
@@ -119,11 +127,11 @@ def pull_run(request, tmp_path_factory):
     n1 = math.ceil((1.15 * d_rup + overlap) / travel)   # out beyond rupture
     n2 = math.ceil(0.65 * d_rup / travel)               # back to 0.5 D_rup: no bridge may form
     n3 = math.ceil(0.5 * d_rup / travel) + 30           # on into contact: bridge re-forms
-    workdir = tmp_path_factory.mktemp(request.param)
+    workdir = tmp_path_factory.mktemp(f"{case}-table-{table}")
     thermo, pairs = run_pair(workdir, r1, r2, suction, th1, th2, vel=vel, dt=dt, steps=(n1, n2, n3),
-                             every=25, overlap=overlap, model=model)
+                             every=25, overlap=overlap, model=model, table=table)
     return dict(r1=r1, r2=r2, suction=suction, theta=theta, d_rup=d_rup, travel=travel,
-                n=(n1, n2, n3), thermo=thermo, pairs=pairs, name=request.param)
+                n=(n1, n2, n3), thermo=thermo, pairs=pairs, name=case, table=table, log=workdir / "log.liggghts")
 
 
 @pytest.mark.timeout(300)
@@ -196,10 +204,12 @@ def _hertz_force(r1, r2, overlap):
 
 
 @pytest.mark.timeout(120)
+@pytest.mark.parametrize("table", ["on", "off"])
 @pytest.mark.parametrize("r1,r2,suction", [(10e-6, 10e-6, 20e3), (10e-6, 13e-6, 5e3)])
-def test_contact_force_is_hertz_plus_bridge_at_zero_gap(tmp_path, r1, r2, suction):
+def test_contact_force_is_hertz_plus_bridge_at_zero_gap(tmp_path, r1, r2, suction, table):
     overlap = 2e-10  # Hertz part comparable to the capillary force, so the difference is well resolved
-    thermo, pairs = run_pair(tmp_path, r1, r2, suction, vel=0.0, steps=(10, 0, 0), every=5, overlap=overlap)
+    thermo, pairs = run_pair(tmp_path, r1, r2, suction, vel=0.0, steps=(10, 0, 0), every=5, overlap=overlap,
+                             table=table)
     assert len(pairs) >= 2 and (pairs.delta > 0).all()
     delta = pairs.delta.to_numpy()
     capillary = attractive_normal_force(pairs) + np.array([_hertz_force(r1, r2, d) for d in delta])
@@ -227,15 +237,17 @@ def test_initial_bridges_option(tmp_path, initial, fraction, bridged):
 
 
 @pytest.mark.timeout(120)
+@pytest.mark.parametrize("table", ["on", "off"])
 @pytest.mark.parametrize("fraction", [0.3, 0.97])
-def test_slow_motion_matches_reference(tmp_path, fraction):
-    """Quasi-static motion (1e-12 m per step): the warm-started per-step Newton takes its shortcut (one
-    step, no re-evaluation) here, which the fast pulls above never do."""
+def test_slow_motion_matches_reference(tmp_path, fraction, table):
+    """Quasi-static motion (1e-12 m per step): the exact solution's warm-started per-step Newton takes its
+    shortcut (one step, no re-evaluation) here, which the fast pulls above never do; the table stays in
+    one cached interval for many steps."""
     r1, r2, suction = 10e-6, 12e-6, 20e3
     d_rup = toroidal.rupture_distance(r1, r2, suction, TENSION, 0.0)
     vel, dt, steps = 1e-3, 1e-9, 2000
     thermo, pairs = run_pair(tmp_path, r1, r2, suction, vel=vel, dt=dt, steps=(steps, 0, 0), every=100,
-                             x2=r1 + r2 + fraction * d_rup)
+                             x2=r1 + r2 + fraction * d_rup, table=table)
     assert len(pairs) == steps // 100 + 1 and (pairs.delta < 0).all() and (thermo.nb == 2).all()
     gaps = -pairs.delta.to_numpy()
     assert gaps.max() - gaps.min() == pytest.approx(vel * dt * steps, rel=1e-6, abs=0)
@@ -274,3 +286,117 @@ def test_bad_input_stops_with_property_name(tmp_path, case):
         run_pair(tmp_path, 10e-6, 10e-6, vel=0.0, steps=(0, 0, 0), input_text=text, **kwargs)
     message = str(err.value)
     assert "ERROR" in message and name in message, message
+
+
+# ---- table against the exact solution, in LIGGGHTS ----------------------------------------------------
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("case", sorted(PULL_CASES))
+def test_table_agrees_with_exact_solution(tmp_path, case):
+    """Same prescribed pull with `capillary_table on` and `off`: identical gaps, so forces and volumes differ
+    only by the table's interpolation error (stated ~1e-9; bound TABLE_TOL). The table's self-check at init
+    (printed to the log) must also be within it."""
+    r1, r2, suction, th1, th2, model = PULL_CASES[case]
+    theta = math.radians(0.5 * (th1 + th2))
+    d_rup = toroidal.rupture_distance(r1, r2, suction, TENSION, theta)
+    n1 = math.ceil((1.05 * d_rup + 1e-9) / 1e-9)
+    runs = {}
+    for table in ("on", "off"):
+        runs[table] = run_pair(tmp_path / table, r1, r2, suction, th1, th2, steps=(n1, 0, 0), every=3,
+                               model=model, table=table)
+    (th_on, p_on), (th_off, p_off) = runs["on"], runs["off"]
+    assert len(p_on) == len(p_off) > 100
+    np.testing.assert_array_equal(p_on.delta.to_numpy(), p_off.delta.to_numpy())   # prescribed motion
+    apart = (p_on.delta < 0).to_numpy()
+    assert apart.sum() > 100 and (~apart).sum() > 0
+    f_on, f_off = attractive_normal_force(p_on), attractive_normal_force(p_off)
+    rel = np.abs(f_on[apart] / f_off[apart] - 1)
+    assert rel.max() < TABLE_TOL, f"table force error {rel.max():.2e}"
+    # in contact the normal force includes the (identical) Hertz part: compare the capillary part
+    hertz = np.array([_hertz_force(r1, r2, d) for d in p_on.delta.to_numpy()[~apart]]) if model == "hertz" else None
+    if hertz is not None:
+        cap_on, cap_off = f_on[~apart] + hertz, f_off[~apart] + hertz
+        assert np.abs(cap_on / cap_off - 1).max() < 1e3 * TABLE_TOL   # Hertz >> capillary here: cancellation
+    wet = (th_on.nb == 2).to_numpy()
+    np.testing.assert_array_equal(wet, (th_off.nb == 2).to_numpy())   # rupture at the same step
+    np.testing.assert_allclose(th_on.vw[wet], th_off.vw[wet], rtol=TABLE_TOL, atol=0)
+    log = (tmp_path / "on" / "log.liggghts").read_text()
+    m = re.search(r"capillary/toroidal: table .*force ([0-9.e+-]+), volume ([0-9.e+-]+)", log)
+    assert m, "no table report in the log"
+    assert float(m.group(1)) < TABLE_TOL and float(m.group(2)) < TABLE_TOL
+
+
+# ---- per-atom outputs of a cluster: account bookkeeping under dynamics --------------------------------
+
+CLUSTER_INPUT = Path(__file__).parent / "liggghts_inputs" / "in.capillary_cluster"
+CLUSTER_ANGLES_DEG = {1: 0.0, 2: 20.0}
+
+
+def _read_dump_frames(path: Path, columns):
+    """{step: DataFrame} of a dump (custom or local) file."""
+    frames, lines, k = {}, path.read_text().splitlines(), 0
+    while k < len(lines):
+        if lines[k].startswith("ITEM: TIMESTEP"):
+            step, n = int(lines[k + 1]), int(lines[k + 3])
+            header = k + 8
+            rows = [list(map(float, line.split())) for line in lines[header + 1: header + 1 + n]]
+            frames[step] = pd.DataFrame(rows, columns=columns)
+            k = header + 1 + n
+        else:
+            k += 1
+    return frames
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("table", ["on", "off"])
+def test_cluster_per_atom_outputs_match_bridges(tmp_path, table):
+    """27 wet spheres that pull together, bounce and settle: bridges enter and leave contact (and break)
+    many times, over two runs. At every dump, each atom's bridge count and water volume must equal the
+    bridges listed by compute pair/gran/local for that atom (Python reference volumes, half per atom)."""
+    variables = dict(table=table, seed=15485863, nsteps=3000, every=100)
+    log = tmp_path / "log.liggghts"
+    run_liggghts(CLUSTER_INPUT, tmp_path, log, timeout_s=240, variables=variables)
+    atoms = _read_dump_frames(tmp_path / "atoms.dump", ["id", "type", "radius", "x", "y", "z", "vol", "nb"])
+    pairs = _read_dump_frames(tmp_path / "pairs.dump", ["id1", "id2", "periodic", "delta"])
+    assert sorted(atoms) == sorted(pairs) and len(atoms) >= 20
+    n_contact = n_apart = 0
+    volumes_cache: dict = {}
+    transitions = {"into contact": 0, "out of contact": 0, "broken": 0, "new": 0}
+    previous = None
+    for step in sorted(pairs):
+        state = {(int(a), int(b)): d > 0 for a, b, d in zip(pairs[step].id1, pairs[step].id2, pairs[step].delta)}
+        if previous is not None:
+            for key, touching in state.items():
+                if key not in previous:
+                    transitions["new"] += 1
+                elif touching != previous[key]:
+                    transitions["into contact" if touching else "out of contact"] += 1
+            transitions["broken"] += sum(key not in state for key in previous)
+        previous = state
+    for step, frame in atoms.items():
+        frame = frame.set_index(frame.id.astype(int))
+        expected_nb = pd.Series(0.0, index=frame.index)
+        expected_vol = pd.Series(0.0, index=frame.index)
+        for row in pairs[step].itertuples():
+            i, j = int(row.id1), int(row.id2)
+            ri, rj = frame.radius[i], frame.radius[j]
+            theta = math.radians(0.5 * (CLUSTER_ANGLES_DEG[int(frame.type[i])] + CLUSTER_ANGLES_DEG[int(frame.type[j])]))
+            gap = max(-row.delta, 0.0)
+            if gap == 0.0:
+                n_contact += 1
+            else:
+                n_apart += 1
+            key = (ri, rj, gap, theta)
+            if key not in volumes_cache:
+                bridge = toroidal.solve_bridge(ri, rj, gap, 20e3, TENSION, theta)
+                assert bridge is not None, f"step {step}: a bridge beyond its rupture distance ({i}-{j}, gap {gap})"
+                volumes_cache[key] = bridge.volume
+            for a in (i, j):
+                expected_nb[a] += 1
+                expected_vol[a] += 0.5 * volumes_cache[key]
+        np.testing.assert_array_equal(frame.nb.to_numpy(), expected_nb.to_numpy(), err_msg=f"step {step}")
+        np.testing.assert_allclose(frame.vol.to_numpy(), expected_vol.to_numpy(), rtol=REL_TOL, atol=0,
+                                   err_msg=f"step {step}")
+    # the run must have exercised both kinds of bridge and every change of state (seen between dumps)
+    assert n_contact > 50 and n_apart > 50, (n_contact, n_apart)
+    assert min(transitions.values()) >= 3 and transitions["into contact"] > 20, transitions

@@ -1,23 +1,24 @@
 /* ----------------------------------------------------------------------
    ftmodes: constant-suction toroidal capillary bridge (pendular state).
 
-   pair_style gran model hertz tangential history cohesion capillary/toroidal [form_initial_bridges on|off]
+   pair_style gran model hertz tangential history cohesion capillary/toroidal
+              [form_initial_bridges on|off] [capillary_table on|off]
 
-   Meridian = circular arc of radius r_ext whose centre is r_int + r_ext from the axis;
-   filling half-angles phi1, phi2 at the sphere centres; contact angle theta; gap D:
-     (a) R1 sin(phi1) + r_ext sin(phi1+theta) = r_int + r_ext
-     (b) R2 sin(phi2) + r_ext sin(phi2+theta) = r_int + r_ext
-     (c) R1 (1-cos phi1) + R2 (1-cos phi2) + D = r_ext [cos(phi1+theta) + cos(phi2+theta)]
-     (d) S = T (1/r_ext - 1/r_int)                                  (Young-Laplace)
-   Gorge force F = S pi r_int^2 + 2 pi T r_int (attractive, along the line of centres).
-   For a given phi1, (a)+(d) give r_ext (a quadratic), (a)=(b) gives phi2 and (c) gives D(phi1).
-   D(phi1) rises from 0 to D_rup (the fold) and falls through 0 at phi1 = phi_0: the stable
-   bridge is the root on [phi_fold, phi_0], where D decreases monotonically. Per bridge the fold,
-   phi_0 and D_rup are computed once (at formation) and stored in the contact history; every step
-   a bracketed Newton iteration warm-started from the last phi1 finds the current root.
+   The bridge geometry (equations, solver, table) is in capillary_toroidal_geometry.h.
+   Per bridge: a bridge forms when two particles touch (or, with form_initial_bridges on, at the first
+   force evaluation after this pair_style for every pair within its rupture distance D_rup), persists
+   while the gap is below D_rup, and breaks beyond it (re-forms only at the next contact).
 
-   Sphere "1" is always the larger sphere of the pair (better conditioned; makes the stored phi1
-   independent of the pair's i/j order). Properties (fix property/global):
+   capillary_table on (default): force and water volume from a table built at a run's init for the
+   radius range present (uniform in ln R, cubic interpolation in R1, R2 and v ~ sqrt(1 - D/D_rup), see the
+   geometry header); its error against the exact solution is checked at init and printed (~1e-9 in the
+   force, ~5e-9 in the volume for the study's radii; above 1e-7 the model uses the exact solution). D_rup is
+   exact per bridge. A bridge caches the two cubics (force, volume) of the v interval it is in, so a step
+   apart costs two cubic evaluations and one square root; in contact, one multiplication.
+   capillary_table off: the exact solution every step (bracketed Newton, warm-started from the bridge's
+   last filling angle).
+
+   Properties (fix property/global):
      matricSuction  scalar      Pa, >= 0
      surfaceTension scalar      N/m
      contactAngle   peratomtype degrees, 0..90; a pair uses the mean of its two types' angles
@@ -43,11 +44,16 @@ COHESION_MODEL(COHESION_CAPILLARY_TOROIDAL,capillary/toroidal,10)
 #include "modify.h"
 #include "comm.h"
 #include "error.h"
+#include "update.h"
+#include "force.h"
+#include "pair_gran.h"
+#include "capillary_toroidal_geometry.h"
 #include <mpi.h>
 #include <cmath>
 #include <cstdio>
 #include <algorithm>
 #include <vector>
+#include <cstring>
 
 namespace MODEL_PARAMS
 {
@@ -60,221 +66,48 @@ namespace MODEL_PARAMS
 namespace LIGGGHTS {
 namespace ContactModels {
 
-  /* ---- the bridge geometry (pure functions, no LIGGGHTS state) ---- */
-  namespace CapillaryToroidal {
-
-    // Geometry for one filling angle phi1. Only products of sines and cosines appear: the angles
-    // phi1 + theta, phi2 and phi2 + theta enter through angle-addition formulas (one sincos per evaluation);
-    // the angle phi2 itself is only needed for the water volume (phi2_of).
-    struct Shape {
-      double D, dD;           // gap for this phi1 and dD/dphi1
-      double r_ext, r_int;
-      double sp, cp, st, ct;  // sin/cos of phi1 and of phi1 + theta
-      double s2, c2, st2, ct2;// sin/cos of phi2 and of phi2 + theta
-      bool ok;
-    };
-
-    struct Params {
-      double R1, R2;          // R1 >= R2
-      double S, T, theta;
-      double cth, sth;        // cos(theta), sin(theta)
-      bool equal;             // R1 == R2: phi2 = phi1 exactly
-    };
-
-    inline void set_angle(Params &p, const double theta)
-    {
-      p.theta = theta;
-      p.cth = cos(theta);
-      p.sth = sin(theta);
-    }
-
-    // Evaluate the geometry for filling angle phi1 on sphere 1 (with the derivative if want_dD).
-    inline void eval(const Params &p, const double phi1, Shape &s, const bool want_dD)
-    {
-      s.ok = false;
-      const double sp = sin(phi1), cp = cos(phi1);
-      const double st = sp * p.cth + cp * p.sth, ct = cp * p.cth - sp * p.sth;   // phi1 + theta
-      const double a = p.R1 * sp;                 // triple-line radius on sphere 1
-      const double c = 1.0 - st;
-      if (!(a > 0.0)) return;
-      const double B = p.S * a + p.T * (1.0 + c);
-      // B^2 - 4 S c T a written as a sum of non-negative terms (no cancellation)
-      const double Bm = p.S * a + p.T * (1.0 - c);
-      const double disc = Bm * Bm + 4.0 * c * p.T * p.T;
-      const double sq = sqrt(disc);
-      const double r_ext = 2.0 * p.T * a / (B + sq);   // smaller root of S c r^2 - B r + T a = 0, cancellation-free
-      const double r_int = a - c * r_ext;
-      if (!(r_ext > 0.0) || !(r_int > 0.0)) return;
-      const double K = a + r_ext * st;                  // = r_int + r_ext
-
-      double s2, c2, dphi2_dr = 0.0, dphi2_dK = 0.0;
-      if (p.equal) {
-        s2 = sp; c2 = cp;
-      } else {
-        // (b): A sin(phi2 + psi) = K with A cos(psi) = R2 + r_ext cos(theta), A sin(psi) = r_ext sin(theta)
-        const double Ac = p.R2 + r_ext * p.cth, As = r_ext * p.sth;
-        const double A = sqrt(Ac * Ac + As * As);
-        const double cpsi = Ac / A, spsi = As / A;
-        const double q = K / A;
-        if (q > 1.0) return;
-        const double sq1 = sqrt(std::max(1.0 - q * q, 0.0));
-        // phi2 on the same side of the maximum of R sin(phi) + r_ext sin(phi + theta) as phi1:
-        // phi1 + psi1 <= pi/2  <=>  R1 cos(phi1) + r_ext cos(phi1 + theta) >= 0
-        const bool branch_up = (p.R1 * cp + r_ext * ct >= 0.0);
-        if (branch_up) { s2 = q * cpsi - sq1 * spsi; c2 = sq1 * cpsi + q * spsi; }   // phi2 = asin(q) - psi
-        else           { s2 = q * cpsi + sq1 * spsi; c2 = q * spsi - sq1 * cpsi; }   // phi2 = pi - asin(q) - psi
-        if (!(s2 > 0.0)) return;
-        if (want_dD) {
-          const double sq1d = std::max(sq1, 1e-150);
-          const double dA_dr = (r_ext + p.R2 * p.cth) / A;
-          const double dpsi_dr = p.R2 * p.sth / (A * A);
-          const double dq_dr = -K * dA_dr / (A * A);
-          const double dq_dK = 1.0 / A;
-          const double sgn = branch_up ? 1.0 : -1.0;
-          dphi2_dr = sgn * dq_dr / sq1d - dpsi_dr;
-          dphi2_dK = sgn * dq_dK / sq1d;
-        }
-      }
-      const double st2 = s2 * p.cth + c2 * p.sth, ct2 = c2 * p.cth - s2 * p.sth;   // phi2 + theta
-      s.D = r_ext * (ct + ct2) - p.R1 * (1.0 - cp) - p.R2 * (1.0 - c2);
-      s.r_ext = r_ext;
-      s.r_int = r_int;
-      s.sp = sp; s.cp = cp; s.st = st; s.ct = ct;
-      s.s2 = s2; s.c2 = c2; s.st2 = st2; s.ct2 = ct2;
-      s.ok = true;
-      if (!want_dD) return;
-
-      const double da = p.R1 * cp;
-      const double dc = -ct;
-      const double dB = p.S * da + p.T * dc;
-      const double ddisc = 2.0 * B * dB - 4.0 * p.S * p.T * (dc * a + c * da);
-      const double dsq = ddisc / (2.0 * sq);
-      const double dr = 2.0 * p.T * (da * (B + sq) - a * (dB + dsq)) / ((B + sq) * (B + sq));
-      const double dK = da + dr * st + r_ext * ct;
-      const double dphi2 = p.equal ? 1.0 : dphi2_dr * dr + dphi2_dK * dK;
-      s.dD = dr * (ct + ct2) - r_ext * (st + st2 * dphi2) - p.R1 * sp - p.R2 * s2 * dphi2;
-    }
-
-    inline double force(const Params &p, const double r_int)
-    {
-      return p.S * M_PI * r_int * r_int + 2.0 * M_PI * p.T * r_int;
-    }
-
-    // Water volume: solid of revolution under the meridian arc between the triple lines, minus the two caps.
-    // Axial coordinate u from the neck: u1 = -r cos(phi1 + theta), u2 = r cos(phi2 + theta);
-    // sqrt(r^2 - u_i^2) = r sin(phi_i + theta), asin(u1/r) + ... = pi - phi1 - phi2 - 2 theta.
-    inline double volume(const Params &p, const double phi1, const Shape &s)
-    {
-      const double r = s.r_ext, rc = s.r_int + s.r_ext;
-      const double phi2 = p.equal ? phi1 : atan2(s.s2, s.c2);
-      const double u1 = -r * s.ct, u2 = r * s.ct2;
-      const double L = u2 - u1;
-      const double G21 = 0.5 * (u2 * r * s.st2 - u1 * r * s.st + r * r * (M_PI - phi1 - phi2 - 2.0 * p.theta));
-      const double inner = rc * rc * L - 2.0 * rc * G21 + r * r * L - (u2 * u2 * u2 - u1 * u1 * u1) / 3.0;
-      const double h1 = p.R1 * (1.0 - s.cp), h2 = p.R2 * (1.0 - s.c2);
-      const double caps = M_PI * h1 * h1 * (3.0 * p.R1 - h1) / 3.0 + M_PI * h2 * h2 * (3.0 * p.R2 - h2) / 3.0;
-      return M_PI * inner - caps;
-    }
-
-    // Bracketed Newton for D(phi) = target on [lo, hi] with D decreasing; starts at x0.
-    // accept > 0 (per-step solves, phi_fold = the fold): a Newton step smaller than accept x (distance of x
-    // from the fold) is taken without a further evaluation of its residual; its truncation error is
-    // ~ step^2 / (2 (x - phi_fold)) <= accept^2/2 (x - phi_fold). In quasi-static motion the stored phi moves
-    // by ~1e-6 x per step, so a warm start then costs one evaluation with derivative and one without.
-    // accept = 0: iterate to |D - target| <= 1e-15 (R1 + R2) (or a step below 1e-15 x).
-    inline bool solve_stable(const Params &p, double lo, double hi, double x0, const double target,
-                             const double phi_fold, const double accept, double &phi, Shape &s)
-    {
-      double x = (x0 > lo && x0 < hi) ? x0 : 0.5 * (lo + hi);
-      const double dtol = 1e-15 * (p.R1 + p.R2);
-      for (int it = 0; it < 100; ++it) {
-        eval(p, x, s, true);
-        if (!s.ok) {            // should not happen inside the bracket; shrink towards the fold
-          hi = x; x = 0.5 * (lo + hi); continue;
-        }
-        const double f = s.D - target;
-        if (f > 0.0) lo = x; else hi = x;
-        if (fabs(f) <= dtol) { phi = x; return true; }
-        double xn = (s.dD < 0.0) ? x - f / s.dD : 0.5 * (lo + hi);
-        if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
-        const double step = fabs(xn - x);
-        if (step <= 1e-15 * x || step <= accept * (x - phi_fold)) {
-          phi = xn; eval(p, xn, s, false); return s.ok;
-        }
-        x = xn;
-      }
-      phi = x;
-      eval(p, x, s, false);
-      return s.ok;
-    }
-
-    struct Bridge0 {
-      double phi_fold, phi_0, D_rup, F0, V0;
-      bool ok;
-    };
-
-    // Once per bridge: locate the fold (max of D) and the D = 0 root of the stable branch.
-    inline void characterise(const Params &p, Bridge0 &b)
-    {
-      b.ok = false;
-      Shape s;
-      const int n = 96;
-      const double phi_hi = std::min(0.5 * M_PI + 0.45, M_PI - p.theta) - 1e-9;
-      double best = -1e300; int ibest = -1;
-      double Ds[n + 1];
-      bool oks[n + 1];
-      for (int k = 1; k <= n; ++k) {
-        const double x = phi_hi * k / n;
-        eval(p, x, s, false);
-        oks[k] = s.ok; Ds[k] = s.ok ? s.D : -1e300;
-        if (s.ok && s.D > best) { best = s.D; ibest = k; }
-      }
-      if (ibest < 0) return;
-      // golden-section refinement of the maximum of D
-      double a = phi_hi * std::max(ibest - 1, 0) / n, c = phi_hi * std::min(ibest + 1, n) / n;
-      if (a <= 0.0) a = 1e-9 * phi_hi;
-      const double g = 0.5 * (sqrt(5.0) - 1.0);
-      double x1 = c - g * (c - a), x2 = a + g * (c - a), f1, f2;
-      eval(p, x1, s, false); f1 = s.ok ? s.D : -1e300;
-      eval(p, x2, s, false); f2 = s.ok ? s.D : -1e300;
-      for (int it = 0; it < 200 && (c - a) > 1e-14 * c; ++it) {
-        if (f1 > f2) { c = x2; x2 = x1; f2 = f1; x1 = c - g * (c - a); eval(p, x1, s, false); f1 = s.ok ? s.D : -1e300; }
-        else         { a = x1; x1 = x2; f1 = f2; x2 = a + g * (c - a); eval(p, x2, s, false); f2 = s.ok ? s.D : -1e300; }
-      }
-      b.phi_fold = (f1 > f2) ? x1 : x2;
-      b.D_rup = std::max(f1, f2);
-      if (!(b.D_rup > 0.0)) return;
-      // first grid point beyond the fold with D < 0 brackets phi_0
-      int k0 = -1;
-      for (int k = ibest + 1; k <= n; ++k) {
-        if (!oks[k]) break;
-        if (Ds[k] < 0.0) { k0 = k; break; }
-      }
-      if (k0 < 0) return;
-      double lo = std::max(b.phi_fold, phi_hi * (k0 - 1) / n), hi = phi_hi * k0 / n, phi0;
-      if (!solve_stable(p, lo, hi, 0.5 * (lo + hi), 0.0, b.phi_fold, 0.0, phi0, s)) return;  // full precision
-      b.phi_0 = phi0;
-      b.F0 = force(p, s.r_int);
-      b.V0 = volume(p, phi0, s);
-      b.ok = true;
-    }
-  }
-
   template<>
   class CohesionModel<COHESION_CAPILLARY_TOROIDAL> : public CohesionModelBase {
 
+    typedef FtmodesCapillary::Params Params;
+    typedef FtmodesCapillary::Shape Shape;
+    typedef FtmodesCapillary::Table Table;
+
   public:
-    // history layout (per contact, no sign flip on i/j swap)
-    enum { H_STATE = 0, H_R1, H_R2, H_PHIFOLD, H_PHI0, H_DRUP, H_PHI, H_F0, H_V0, H_THETA, H_N };
+    // Contact history of one pair (no sign flip on i/j swap), 8 values:
+    //   H_B     1 / (r_rup^2 - R^2) of the bridge (R = R1 + R2, r_rup = R + D_rup); 0 = no bridge.
+    //           Table variable v^2 = 1 - (r^2 - R^2) H_B: rupture at v^2 <= 0 (see the geometry header)
+    //   H_RSUM  R1 + R2 when the bridge's constants were computed (radius changes make them stale)
+    //   H_KEY   key_base(type pair) + k, the state of the bridge:
+    //           k = 0..NU-1 (apart): table bridge with the cubics of v interval k cached (H_G0, H_V0, H_P);
+    //           k = NU (exact): exact bridge (H_G0 = F0, H_V0 = V0 at contact, H_P..+2 = phi, phi_fold, phi_0);
+    //           k = NU+1 (contact): table bridge in contact, cubics of interval NU-1 cached; its volume and
+    //           count are held in the per-atom account (below).
+    //           Any other value (another generation of properties/table, another contact angle) = stale.
+    //   H_G0    constant term of the cached cubic of G = F / r (the force vector is -G delta apart, no square
+    //           root or division; in contact F = G0 (R1 + R2)), at the upper end of the interval
+    //   H_V0    constant term of the cached cubic of the water volume
+    //   H_P..+2 the other six coefficients (G1 G2 G3 V1 V2 V3) as floats, two per value: they are at most
+    //           ~1/NU of G0, V0, so float rounding adds < 1e-9 relative (less history to stream per pair)
+    enum { H_B = 0, H_RSUM, H_KEY, H_G0, H_V0, H_P, H_N = H_P + 3 };
+    enum { X_PHI = H_P, X_PHIFOLD, X_PHI0 };   // exact bridges
+
+    // Per-atom outputs. A bridge in contact (state k = NU+1) changes neither its force nor its water, so its
+    // share of the atoms' volume and count is kept in a per-atom account (fix property/atom
+    // capillaryAccount, moves with the atoms) when it enters contact and taken out when it leaves; the
+    // account is rebuilt from scratch in every setup force evaluation (each run's start, after the
+    // neighbor lists are rebuilt), so restarts, re-issued pair styles or deleted atoms cannot leave stale
+    // entries. Each pass the outputs are the account plus the bridges apart (and exact bridges) of that pass.
 
     CohesionModel(LAMMPS * lmp, IContactHistorySetup * hsetup, class ContactModelBase * cmb) :
       CohesionModelBase(lmp, hsetup, cmb),
       suction_(0.0), tension_(0.0), contactAngle_(NULL),
-      form_initial_(true), first_pass_done_(false), is_wall_(cmb->is_wall()),
-      fix_volume_(NULL), fix_count_(NULL), history_offset_(0), required_cdf_(1.0), ntypes_(0)
+      form_initial_(true), use_table_(true), first_pass_done_(false), is_wall_(cmb->is_wall()),
+      fix_volume_(NULL), fix_count_(NULL), history_offset_(0), required_cdf_(1.0), ntypes_(0),
+      generation_(0), nkeys_(1)
     {
-      static const char *names[H_N] = {"capBridgeState", "capR1", "capR2", "capPhiFold", "capPhi0",
-                                       "capDrup", "capPhi", "capF0", "capV0", "capTheta"};
+      static const char *names[H_N] = {"capInvSpan", "capRsum", "capKey", "capG0", "capV0", "capP0", "capP1",
+                                       "capP2"};
       for (int k = 0; k < H_N; ++k) {
         const int off = hsetup->add_history_value(names[k], "0");   // "0": no sign flip when i/j swap
         if (k == 0) history_offset_ = off;
@@ -291,6 +124,8 @@ namespace ContactModels {
     {
       // on: at the first force evaluation after this pair_style, every pair within D_rup gets a bridge
       settings.registerOnOff("form_initial_bridges", form_initial_, true);
+      // on: force and volume from the table; off: exact solution every step
+      settings.registerOnOff("capillary_table", use_table_, true);
     }
 
     inline void postSettings(IContactHistorySetup *, ContactModelBase *) {}
@@ -321,19 +156,22 @@ namespace ContactModels {
           error->all(FLERR, msg);
         }
       }
-      // mean contact angle of each type pair with its cosine and sine (no trigonometry per pair and step)
-      ntypes_ = nt;
-      theta_tab_.assign((nt + 1) * (nt + 1), 0.0);
-      cth_tab_.assign((nt + 1) * (nt + 1), 1.0);
-      sth_tab_.assign((nt + 1) * (nt + 1), 0.0);
+      if (force->cg_active())
+        error->cg(FLERR, "cohesion model capillary/toroidal");
+
+      // mean contact angle of each type pair, and the distinct angles (one table each)
+      std::vector<double> theta_pair((nt + 1) * (nt + 1), 0.0), angles;
+      std::vector<int> angle_of_pair((nt + 1) * (nt + 1), 0);
       for (int ti = 1; ti <= nt; ++ti)
         for (int tj = 1; tj <= nt; ++tj) {
           const double th = 0.5 * (contactAngle_[ti] + contactAngle_[tj]);
           const int k = ti * (nt + 1) + tj;
-          theta_tab_[k] = th; cth_tab_[k] = cos(th); sth_tab_[k] = sin(th);
+          theta_pair[k] = th;
+          size_t a = 0;
+          while (a < angles.size() && angles[a] != th) ++a;
+          if (a == angles.size()) angles.push_back(th);
+          angle_of_pair[k] = (int)a;
         }
-      if (force->cg_active())
-        error->cg(FLERR, "cohesion model capillary/toroidal");
 
       create_output_fixes();
 
@@ -362,6 +200,31 @@ namespace ContactModels {
       }
       required_cdf_ = 1.0 + 1.02 * ratio + 1e-6;
       neighbor->register_contact_dist_factor(required_cdf_);
+
+      // tables: rebuilt (and all bridges' cached constants invalidated) only when something changed
+      const bool same = (suction_ == built_suction_ && tension_ == built_tension_ && angles == angles_ &&
+                         theta_pair == theta_pair_ && use_table_ == built_use_table_ &&
+                         (!use_table_ || rmax <= 0.0 || (rmin >= table_rmin_ && rmax <= table_rmax_)));
+      // stride of the contact history (all models' values) of consecutive pairs, for the prefetch below
+      PairGran * const pg = static_cast<PairGran*>(force->pair_match("gran", 0));
+      history_stride_ = pg ? pg->dnum() : 0;
+      if (is_wall_ || (same && generation_ > 0)) return;
+      ++generation_;
+      built_suction_ = suction_; built_tension_ = tension_; built_use_table_ = use_table_;
+      angles_ = angles; theta_pair_ = theta_pair; angle_of_pair_ = angle_of_pair;
+      ntypes_ = nt;
+      cth_pair_.assign(theta_pair.size(), 1.0);
+      sth_pair_.assign(theta_pair.size(), 0.0);
+      for (size_t k = 0; k < theta_pair.size(); ++k) { cth_pair_[k] = cos(theta_pair[k]); sth_pair_[k] = sin(theta_pair[k]); }
+      nkeys_ = (int)angles.size();
+      key_base_.assign(theta_pair.size(), 0.0);
+      for (size_t k = 0; k < theta_pair.size(); ++k)
+        key_base_[k] = ((double)generation_ * nkeys_ + angle_of_pair_[k]) * (NU + 2);
+      single_angle_ = (nkeys_ == 1);
+      key_base_single_ = (double)generation_ * nkeys_ * (NU + 2);
+      tables_.assign(angles.size(), Table());
+      table_rmin_ = table_rmax_ = 0.0;
+      if (use_table_ && rmax > 0.0) build_tables(rmin, rmax);
     }
 
     void beginPass(SurfacesIntersectData & sidata, ForceData &, ForceData &)
@@ -369,17 +232,33 @@ namespace ContactModels {
       if (is_wall_ || !sidata.computeflag) return;
       // Modify::setup() resets a just-created fix property/atom to its default value after the setup force
       // evaluation of the first run, which would zero these outputs at that run's step 0. They are set
-      // here on every pass, so that reset is not needed.
+      // at the end of every pass, so that reset is not needed.
       fix_volume_->just_created = 0;
       fix_count_->just_created = 0;
-      double *vol = fix_volume_->vector_atom, *cnt = fix_count_->vector_atom;
       const int nlocal = atom->nlocal;
-      for (int i = 0; i < nlocal; ++i) { vol[i] = 0.0; cnt[i] = 0.0; }
+      double ** const account = fix_account_->array_atom;
+      fix_account_->just_created = 0;
+      resync_ = update->setupflag || !first_pass_done_;
+      if (resync_) {                           // rebuilt by this pass (see the per-atom outputs above)
+        for (int i = 0; i < nlocal; ++i) account[i][0] = account[i][1] = 0.0;
+        contact_offset_ = -1e300;              // no bridge takes the contact fast path in this pass
+      }
+      // this pass's outputs, volume and count of atom i interleaved, copied out in endPass
+      acc_.resize(2 * (size_t)nlocal);
+      for (int i = 0; i < nlocal; ++i) { acc_[2 * i] = account[i][0]; acc_[2 * i + 1] = account[i][1]; }
+      acc_ptr_ = acc_.data();
+      nacc_ = nlocal;
     }
 
     void endPass(SurfacesIntersectData & sidata, ForceData &, ForceData &)
     {
-      if (!is_wall_ && sidata.computeflag) first_pass_done_ = true;
+      if (is_wall_ || !sidata.computeflag) return;
+      first_pass_done_ = true;
+      resync_ = false;
+      contact_offset_ = NU + 1;
+      double *vol = fix_volume_->vector_atom, *cnt = fix_count_->vector_atom;
+      const int n = std::min(nacc_, atom->nlocal);
+      for (int i = 0; i < n; ++i) { vol[i] = acc_[2 * i]; cnt[i] = acc_[2 * i + 1]; }
     }
 
     inline void endSurfacesIntersect(SurfacesIntersectData &, ForceData &, ForceData &) {}
@@ -388,68 +267,338 @@ namespace ContactModels {
     {
       if (sidata.is_wall || !sidata.contact_history) return;   // walls are dry
       double * const h = &sidata.contact_history[history_offset_];
-      CapillaryToroidal::Params p;
-      make_params(sidata, p);
-      if (h[H_STATE] != 1.0 || stale(h, p)) {
-        if (!form(h, p, sidata.radsum)) return;
+      prefetch_next(h);
+      if (h[H_KEY] == contact_key(sidata) && h[H_RSUM] == sidata.radsum) {
+        // table bridge in contact (k = NU+1): its force at D = 0 added to the Hertz/Hooke force; its water
+        // is in the per-atom account. (The normal model's contact flag keeps the history of touching pairs;
+        // ours is set while the pair is apart, in surfacesClose.)
+        apply(sidata.en, h[H_G0] * sidata.radsum, i_forces, j_forces);
+        return;
       }
-      // in contact: the D = 0 bridge, added to the Hertz/Hooke force
-      apply(sidata, sidata.en, h[H_F0], i_forces, j_forces);
-      if (sidata.contact_flags) *sidata.contact_flags |= CONTACT_COHESION_MODEL;
-      accumulate(sidata, h[H_V0]);
+      intersect_slow(h, sidata, i_forces, j_forces);
     }
 
     void surfacesClose(SurfacesCloseData & scdata, ForceData & i_forces, ForceData & j_forces)
     {
       if (scdata.is_wall || !scdata.contact_history) return;
       double * const h = &scdata.contact_history[history_offset_];
-      const bool initial = form_initial_ && !first_pass_done_;
-      if (h[H_STATE] != 1.0 && !initial) {
-        if (scdata.contact_flags) *scdata.contact_flags &= ~CONTACT_COHESION_MODEL;
+      prefetch_next(h);
+      const double B = h[H_B];
+      if (!(B > 0.0)) {                        // no bridge: one compare, except for the initial wetting
+        if (form_initial_ && !first_pass_done_) close_slow(h, scdata, i_forces, j_forces);
         return;
       }
-      CapillaryToroidal::Params p;
-      make_params(scdata, p);
-      if (h[H_STATE] != 1.0 || stale(h, p)) {
-        if (!form(h, p, scdata.radsum)) { h[H_STATE] = 0.0; return; }
-      }
-      const double r = sqrt(scdata.rsq);
-      const double gap = r - scdata.radsum;
-      if (gap >= h[H_DRUP]) {                 // rupture; re-forms only at the next contact
-        h[H_STATE] = 0.0;
-        if (scdata.contact_flags) *scdata.contact_flags &= ~CONTACT_COHESION_MODEL;
-        return;
-      }
-      double F, V;
-      if (gap <= 0.0) { F = h[H_F0]; V = h[H_V0]; }
-      else {
-        CapillaryToroidal::Shape s;
-        double phi;
-        // a Newton step below 1e-6 of the distance from the fold is taken without re-evaluating its
-        // residual (truncation error <= 5e-13 of that distance; see solve_stable)
-        const double newton_accept = 1e-6;
-        if (!CapillaryToroidal::solve_stable(p, h[H_PHIFOLD], h[H_PHI0], h[H_PHI], gap, h[H_PHIFOLD], newton_accept,
-                                             phi, s)) {
-          h[H_STATE] = 0.0;                   // no root (within round-off of the fold): rupture
-          if (scdata.contact_flags) *scdata.contact_flags &= ~CONTACT_COHESION_MODEL;
+      const double key = h[H_KEY] - key_base(scdata);
+      const double q = (scdata.rsq - scdata.radsum * scdata.radsum) * B;   // 1 - v^2; rupture at q >= 1
+      if (h[H_RSUM] == scdata.radsum && key >= 0.0 && key < (double)NU && q < 1.0) {
+        int i; double t;
+        locate(sqrt(1.0 - q), i, t);
+        if (key == (double)i) {               // table bridge, cached interval
+          double G, V;
+          cubics(h, t - 1.0, G, V);
+          close_force(scdata, G, V, i_forces, j_forces);
           return;
         }
-        h[H_PHI] = phi;
-        F = CapillaryToroidal::force(p, s.r_int);
-        V = (scdata.computeflag && fix_volume_) ? CapillaryToroidal::volume(p, phi, s) : 0.0;
       }
-      const double rinv = 1.0 / r;
-      const double en[3] = {scdata.delta[0] * rinv, scdata.delta[1] * rinv, scdata.delta[2] * rinv};
-      apply(scdata, en, F, i_forces, j_forces);
-      scdata.has_force_update = true;
-      if (scdata.contact_flags) *scdata.contact_flags |= CONTACT_COHESION_MODEL;
-      accumulate(scdata, V);
+      close_slow(h, scdata, i_forces, j_forces);
     }
 
   private:
+    static const int NU = 128;                  // v intervals of the table
+    // table resolution: ln R node spacing 0.0125 (R1, R2), at most 64 nodes per radius axis
+    static double table_dlr() { return 0.0125; }
+    static const int TABLE_NR_MAX = 64;
+
+    inline void locate(const double v, int &i, double &t) const
+    {
+      const double s = v * NU;
+      i = (int)s;
+      if (i >= NU) i = NU - 1;
+      t = s - i;
+    }
+
+    // The next pair's history (the next row of the neighbor list's history array) is usually read next:
+    // prefetching it hides the cache miss of its first touch (which is ours: the cohesion model runs before
+    // the tangential one).
+    inline void prefetch_next(const double * h) const
+    {
+      __builtin_prefetch(h + history_stride_);
+      __builtin_prefetch(h + history_stride_ + 7);
+    }
+
+    static inline void clear(double * h)
+    {
+      h[H_B] = 0.0;
+      h[H_KEY] = -1.0;                         // no key matches: the contact fast path re-forms
+    }
+
+    void rupture(double * h, SurfacesCloseData & d)
+    {
+      clear(h);
+      if (d.contact_flags) *d.contact_flags &= ~CONTACT_COHESION_MODEL;
+    }
+
+    inline double key_base(const SurfacesCloseData & d) const
+    {
+      return single_angle_ ? key_base_single_ : key_base_[d.itype * (ntypes_ + 1) + d.jtype];
+    }
+
+    inline double contact_key(const SurfacesCloseData & d) const
+    {
+      return (single_angle_ ? key_base_single_ : key_base_[d.itype * (ntypes_ + 1) + d.jtype]) + contact_offset_;
+    }
+
+    // add (sign 1) or take out (sign -1) a bridge's half volume and count for its local atoms
+    void account(const SurfacesCloseData & d, const double half_volume, const double sign)
+    {
+      double ** const a = fix_account_->array_atom;
+      const int nlocal = atom->nlocal;
+      if (d.i < nlocal) { a[d.i][0] += sign * half_volume; a[d.i][1] += sign; }
+      if (d.j < nlocal) { a[d.j][0] += sign * half_volume; a[d.j][1] += sign; }
+      if (d.computeflag) {                     // and to this pass's outputs
+        double * const acc = acc_ptr_;
+        if (d.i < nacc_) { acc[2 * d.i] += sign * half_volume; acc[2 * d.i + 1] += sign; }
+        if (d.j < nacc_) { acc[2 * d.j] += sign * half_volume; acc[2 * d.j + 1] += sign; }
+      }
+    }
+
+    // the cached cubics (H_G0, H_V0, H_P) at s = t - 1
+    static inline void cubics(const double * h, const double s, double & G, double & V)
+    {
+      float c[6];
+      memcpy(c, &h[H_P], sizeof c);
+      G = ((c[2] * s + c[1]) * s + c[0]) * s + h[H_G0];
+      V = ((c[5] * s + c[4]) * s + c[3]) * s + h[H_V0];
+    }
+
+    static inline void store_cubics(double * h, const double * c)
+    {
+      h[H_G0] = c[Table::C_G0];
+      h[H_V0] = c[Table::C_V0];
+      const float f[6] = {(float)c[Table::C_G1], (float)c[Table::C_G1 + 1], (float)c[Table::C_G1 + 2],
+                          (float)c[Table::C_V1], (float)c[Table::C_V1 + 1], (float)c[Table::C_V1 + 2]};
+      memcpy(&h[H_P], f, sizeof f);
+    }
+
+    // the bridge's constants are of the contact state (any generation): its account entry is H_V0
+    inline static bool was_in_contact(const double * h)
+    {
+      return h[H_B] > 0.0 && h[H_KEY] >= 0.0 && fmod(h[H_KEY], (double)(NU + 2)) == (double)(NU + 1);
+    }
+
+    // attractive capillary force G r along the line of centres for a pair that does not touch
+    inline void close_force(SurfacesCloseData & d, const double G, const double V, ForceData & i_forces,
+                            ForceData & j_forces)
+    {
+      const double fx = -G * d.delta[0], fy = -G * d.delta[1], fz = -G * d.delta[2];
+      i_forces.delta_F[0] += fx; i_forces.delta_F[1] += fy; i_forces.delta_F[2] += fz;
+      j_forces.delta_F[0] -= fx; j_forces.delta_F[1] -= fy; j_forces.delta_F[2] -= fz;
+      d.has_force_update = true;
+      if (d.contact_flags) *d.contact_flags |= CONTACT_COHESION_MODEL;   // keeps the history at rebuilds
+      accumulate(d, V);
+    }
+
+    __attribute__((noinline))
+    void intersect_slow(double * h, SurfacesIntersectData & d, ForceData & i_forces, ForceData & j_forces)
+    {
+      double F, V;
+      const int r = bridge_slow(h, d, 0.0, true, F, V);
+      if (r == NO_BRIDGE) return;
+      apply(d.en, F, i_forces, j_forces);
+      if (r == APPLY_AND_COUNT) accumulate(d, V);
+    }
+
+    __attribute__((noinline))
+    void close_slow(double * h, SurfacesCloseData & d, ForceData & i_forces, ForceData & j_forces)
+    {
+      double G, V;
+      if (bridge_slow(h, d, sqrt(d.rsq) - d.radsum, false, G, V) == APPLY_AND_COUNT)
+        close_force(d, G, V, i_forces, j_forces);
+    }
+
+    inline void make_params(const SurfacesCloseData & d, const int tp, Params & p) const
+    {
+      FtmodesCapillary::set_radii(p, d.radi, d.radj);
+      p.S = suction_;
+      p.T = tension_;
+      p.theta = theta_pair_[tp];
+      p.cth = cth_pair_[tp];
+      p.sth = sth_pair_[tp];
+    }
+
+    // Everything but the two fast paths: forming a bridge (at contact, or every pair within D_rup at the
+    // first pass with form_initial_bridges on), stale constants, a table bridge entering another v
+    // interval or entering/leaving contact, exact bridges, rupture. gap <= 0 with contact = true: in
+    // contact. Returns NO_BRIDGE (now), APPLY_AND_COUNT (this pass's volume V, and in contact the force F,
+    // apart G = F / r) or APPLY (contact force F; the bridge is in the per-atom account).
+    enum { NO_BRIDGE = 0, APPLY_AND_COUNT, APPLY };
+    __attribute__((noinline))
+    int bridge_slow(double * h, SurfacesCloseData & d, const double gap, const bool contact,
+                    double & F, double & V)
+    {
+      const int tp = d.itype * (ntypes_ + 1) + d.jtype;
+      const double kb = key_base_[tp];
+      double k = h[H_KEY] - kb;
+      if (!(h[H_B] > 0.0) || h[H_RSUM] != d.radsum || !(k >= 0.0 && k <= (double)(NU + 1))) {
+        if (was_in_contact(h) && !resync_) account(d, 0.5 * h[H_V0], -1.0);   // stale
+        if (!form(h, d, tp, gap)) {
+          if (!contact) rupture(h, d);
+          return NO_BRIDGE;
+        }
+        k = h[H_KEY] - kb;
+      }
+      if (k == (double)(NU + 1)) {
+        if (contact) {                         // the account is being rebuilt (resync): enter it again
+          account(d, 0.5 * h[H_V0], 1.0);
+          F = h[H_G0] * d.radsum;
+          return APPLY;
+        }
+        if (!resync_) account(d, 0.5 * h[H_V0], -1.0);   // leaves contact
+        k = NU - 1;                            // apart; the cubics of interval NU-1 are cached
+        h[H_KEY] = kb + k;
+      }
+      const double v2 = contact ? 1.0 : 1.0 - (d.rsq - d.radsum * d.radsum) * h[H_B];
+      if (!(v2 > 0.0)) { rupture(h, d); return NO_BRIDGE; }
+      Params p;
+      make_params(d, tp, p);
+      if (k < (double)NU) {                    // table bridge: cubics of the current interval
+        int i; double t;
+        locate(sqrt(v2), i, t);
+        if (k != (double)i) {
+          const Table & tab = tables_[angle_of_pair_[tp]];
+          Table::Stencil st;
+          if (!tab.stencil(p.R1, p.R2, st)) {
+            // radii changed with their sum (not seen by the staleness check): exact bridge with new constants
+            clear(h);
+            return bridge_slow(h, d, gap, contact, F, V);
+          }
+          double c[Table::NCOEF];
+          tab.collapse(st, i, d.radsum, c);
+          store_cubics(h, c);
+        }
+        if (contact) {                         // enters contact: into the account
+          h[H_KEY] = kb + (NU + 1);
+          account(d, 0.5 * h[H_V0], 1.0);
+          F = h[H_G0] * d.radsum;
+          return APPLY;
+        }
+        h[H_KEY] = kb + i;
+        cubics(h, t - 1.0, F, V);
+        return APPLY_AND_COUNT;
+      }
+      double * const x = h;                                   // exact bridge
+      if (gap <= 0.0) { F = contact ? x[H_G0] : x[H_G0] / sqrt(d.rsq); V = x[H_V0]; return APPLY_AND_COUNT; }
+      Shape s;
+      double phi;
+      // a Newton step below 1e-6 of the distance from the fold is taken without re-evaluating its
+      // residual (truncation error <= 5e-13 of that distance; see solve_stable)
+      const double newton_accept = 1e-6;
+      if (!FtmodesCapillary::solve_stable(p, x[X_PHIFOLD], x[X_PHI0], x[X_PHI], gap, x[X_PHIFOLD], newton_accept, phi, s)) {
+        rupture(h, d);                         // no root (within round-off of the fold)
+        return NO_BRIDGE;
+      }
+      x[X_PHI] = phi;
+      F = FtmodesCapillary::force(p, s.r_int) / sqrt(d.rsq);   // apart: G = F / r
+      V = d.computeflag ? FtmodesCapillary::volume(p, phi, s) : 0.0;
+      return APPLY_AND_COUNT;
+    }
+
+    // New bridge (or constants recomputed) at gap `gap` (<= 0: contact). Sets H_B, H_RSUM, H_KEY and H_G0..
+    // (the cubics of the interval of the present gap, or the exact constants). Returns false (and no
+    // bridge) if the gap is beyond D_rup (only possible for the initial wetting) or no bridge exists.
+    bool form(double * h, const SurfacesCloseData & d, const int tp, const double gap)
+    {
+      Params p;
+      make_params(d, tp, p);
+      const Table * tab = tables_.empty() ? NULL : &tables_[angle_of_pair_[tp]];
+      Table::Stencil st;
+      const bool tabulated = use_table_ && tab && tab->stencil(p.R1, p.R2, st);
+      double phi_fold = 0.0, D_rup = 0.0;
+      FtmodesCapillary::Bridge0 b;
+      b.ok = false;
+      bool have_fold = false;
+      if (tabulated) {
+        // exact fold from the table's estimate (a few evaluations instead of a full characterisation)
+        double guess, drup_guess;
+        tab->fold_guess(st, guess, drup_guess);
+        for (double w = 1e-2; w < 0.2 && !have_fold; w *= 4.0)
+          have_fold = FtmodesCapillary::refine_fold(p, guess * (1.0 - w), guess * (1.0 + w), phi_fold, D_rup);
+      }
+      if (!have_fold) {
+        FtmodesCapillary::characterise(p, b);
+        if (!b.ok) { clear(h); return false; }
+        phi_fold = b.phi_fold; D_rup = b.D_rup;
+      }
+      if (!(D_rup > 0.0) || gap >= D_rup) { clear(h); return false; }
+      if (D_rup > (neighbor->contactDistanceFactor - 1.0) * d.radsum) {
+        char msg[400];
+        snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: rupture distance %g of a bridge (R1=%g, R2=%g) exceeds the "
+                 "contact distance; use 'neigh_modify contact_distance_factor %.4f' or larger", D_rup, p.R1, p.R2,
+                 1.0 + 1.05 * D_rup / d.radsum);
+        error->one(FLERR, msg);
+      }
+      h[H_B] = FtmodesCapillary::inverse_rupture_span(d.radsum, D_rup);
+      h[H_RSUM] = d.radsum;
+      if (tabulated) {
+        const double v2 = 1.0 - (std::max(d.rsq, d.radsum * d.radsum) - d.radsum * d.radsum) * h[H_B];
+        int i; double t;
+        locate(sqrt(std::max(v2, 0.0)), i, t);
+        double c[Table::NCOEF];
+        tab->collapse(st, i, d.radsum, c);
+        store_cubics(h, c);
+        h[H_KEY] = key_base_[tp] + i;
+      } else {
+        if (!b.ok) {
+          FtmodesCapillary::characterise(p, b);
+          if (!b.ok) { clear(h); return false; }
+        }
+        h[X_PHI] = b.phi_0; h[X_PHIFOLD] = b.phi_fold; h[X_PHI0] = b.phi_0;
+        h[H_G0] = b.F0; h[H_V0] = b.V0;
+        h[H_KEY] = key_base_[tp] + NU;
+      }
+      return true;
+    }
+
+    void build_tables(const double rmin, const double rmax)
+    {
+      for (size_t a = 0; a < angles_.size(); ++a) {
+        Params p0;
+        p0.S = suction_; p0.T = tension_;
+        FtmodesCapillary::set_angle(p0, angles_[a]);
+        Table &tab = tables_[a];
+        char msg[400];
+        if (!tab.build(p0, rmin, rmax, table_dlr(), NU, TABLE_NR_MAX)) {
+          tab = Table();
+          snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: no table for contact angle %g deg (a node bridge "
+                   "could not be solved); using the exact solution", angles_[a] * 180.0 / M_PI);
+          if (comm->me == 0) error->warning(FLERR, msg);
+          continue;
+        }
+        double errF, errV;
+        tab.self_check(p0, errF, errV);
+        const bool good = errF <= 1e-7 && errV <= 1e-7;
+        snprintf(msg, sizeof msg, "capillary/toroidal: table for contact angle %g deg, radii %g..%g m: %d x %d radius nodes, "
+                 "%d v intervals, %.1f MB; max relative error against the exact solution at check points: "
+                 "force %.1e, volume %.1e%s\n", angles_[a] * 180.0 / M_PI, rmin, rmax, tab.nr(), tab.nr(), NU,
+                 tab.bytes() / 1e6, errF, errV, good ? "" : " (too large: using the exact solution)");
+        if (comm->me == 0) {
+          if (screen) fputs(msg, screen);
+          if (logfile) fputs(msg, logfile);
+        }
+        if (!good) { tab = Table(); continue; }
+        table_rmin_ = tab.rmin(); table_rmax_ = tab.rmax();   // the grid's range (>= [rmin, rmax])
+      }
+      if (table_rmax_ <= 0.0) { table_rmin_ = rmin; table_rmax_ = rmax; }   // no usable table: do not retry
+    }
+
     // per-atom outputs: water volume share and bridge count (fix property/atom, IDs = property names)
     void create_output_fixes()
     {
+      fix_account_ = static_cast<FixPropertyAtom*>(modify->find_fix_property("capillaryAccount", "property/atom", "vector", 2, 0, "cohesion model capillary/toroidal", false));
+      if (!fix_account_) {
+        const char *arg[10] = {"capillaryAccount", "all", "property/atom", "capillaryAccount", "vector", "no", "no", "no", "0.", "0."};
+        fix_account_ = static_cast<FixPropertyAtom*>(modify->add_fix_property_atom(10, const_cast<char**>(arg), "cohesion model capillary/toroidal"));
+      }
       const char *names[2] = {"capillaryVolume", "capillaryBridges"};
       FixPropertyAtom **fixes[2] = {&fix_volume_, &fix_count_};
       for (int k = 0; k < 2; ++k) {
@@ -463,56 +612,17 @@ namespace ContactModels {
 
     double rupture_ratio(double Ra, double Rb, double theta, double S = -1.0)
     {
-      CapillaryToroidal::Params p;
-      p.R1 = std::max(Ra, Rb); p.R2 = std::min(Ra, Rb);
+      Params p;
+      FtmodesCapillary::set_radii(p, Ra, Rb);
       p.S = S < 0.0 ? suction_ : S; p.T = tension_;
-      CapillaryToroidal::set_angle(p, theta);
-      p.equal = (p.R1 == p.R2);
-      CapillaryToroidal::Bridge0 b;
-      CapillaryToroidal::characterise(p, b);
+      FtmodesCapillary::set_angle(p, theta);
+      FtmodesCapillary::Bridge0 b;
+      FtmodesCapillary::characterise(p, b);
       return b.ok ? b.D_rup / (p.R1 + p.R2) : 0.0;
     }
 
-    inline void make_params(const SurfacesCloseData & d, CapillaryToroidal::Params & p) const
-    {
-      p.R1 = std::max(d.radi, d.radj);
-      p.R2 = std::min(d.radi, d.radj);
-      p.equal = (p.R1 == p.R2);
-      p.S = suction_;
-      p.T = tension_;
-      const int k = d.itype * (ntypes_ + 1) + d.jtype;
-      p.theta = theta_tab_[k];
-      p.cth = cth_tab_[k];
-      p.sth = sth_tab_[k];
-    }
-
-    // radii changed (e.g. radius growth) since the bridge's constants were computed
-    inline bool stale(const double * h, const CapillaryToroidal::Params & p) const
-    {
-      return h[H_R1] != p.R1 || h[H_R2] != p.R2 || h[H_THETA] != p.theta;
-    }
-
-    bool form(double * h, const CapillaryToroidal::Params & p, const double radsum)
-    {
-      CapillaryToroidal::Bridge0 b;
-      CapillaryToroidal::characterise(p, b);
-      if (!b.ok) { h[H_STATE] = 0.0; return false; }
-      if (b.D_rup > (neighbor->contactDistanceFactor - 1.0) * radsum) {
-        char msg[400];
-        snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: rupture distance %g of a bridge (R1=%g, R2=%g) exceeds the "
-                 "contact distance; use 'neigh_modify contact_distance_factor %.4f' or larger", b.D_rup, p.R1, p.R2,
-                 1.0 + 1.05 * b.D_rup / radsum);
-        error->one(FLERR, msg);
-      }
-      h[H_STATE] = 1.0;
-      h[H_R1] = p.R1; h[H_R2] = p.R2; h[H_THETA] = p.theta;
-      h[H_PHIFOLD] = b.phi_fold; h[H_PHI0] = b.phi_0; h[H_DRUP] = b.D_rup;
-      h[H_PHI] = b.phi_0; h[H_F0] = b.F0; h[H_V0] = b.V0;
-      return true;
-    }
-
     // attractive force F along the line of centres (en points from j to i)
-    inline void apply(const SurfacesCloseData & d, const double * en, const double F, ForceData & i_forces, ForceData & j_forces)
+    inline void apply(const double * en, const double F, ForceData & i_forces, ForceData & j_forces)
     {
       const double fx = -F * en[0], fy = -F * en[1], fz = -F * en[2];
       i_forces.delta_F[0] += fx; i_forces.delta_F[1] += fy; i_forces.delta_F[2] += fz;
@@ -522,20 +632,35 @@ namespace ContactModels {
     inline void accumulate(const SurfacesCloseData & d, const double V)
     {
       if (!d.computeflag) return;      // compute pair/gran/local re-evaluates forces: count once
-      double *vol = fix_volume_->vector_atom, *cnt = fix_count_->vector_atom;
-      const int nlocal = atom->nlocal;
-      if (d.i < nlocal) { vol[d.i] += 0.5 * V; cnt[d.i] += 1.0; }
-      if (d.j < nlocal) { vol[d.j] += 0.5 * V; cnt[d.j] += 1.0; }
+      double * const acc = acc_ptr_;
+      if (d.i < nacc_) { acc[2 * d.i] += 0.5 * V; acc[2 * d.i + 1] += 1.0; }
+      if (d.j < nacc_) { acc[2 * d.j] += 0.5 * V; acc[2 * d.j + 1] += 1.0; }
     }
 
     double suction_, tension_;
     double *contactAngle_;
-    bool form_initial_, first_pass_done_, is_wall_;
+    bool form_initial_, use_table_, first_pass_done_, is_wall_;
     FixPropertyAtom *fix_volume_, *fix_count_;
     int history_offset_;
     double required_cdf_;
     int ntypes_;
-    std::vector<double> theta_tab_, cth_tab_, sth_tab_;   // per type pair (ti * (ntypes + 1) + tj)
+    int generation_, nkeys_;
+    // state the constants and tables were built for
+    double built_suction_ = -1.0, built_tension_ = -1.0, table_rmin_ = 0.0, table_rmax_ = 0.0;
+    bool built_use_table_ = true;
+    std::vector<double> angles_, theta_pair_, cth_pair_, sth_pair_;   // per type pair: ti * (ntypes + 1) + tj
+    std::vector<int> angle_of_pair_;
+    std::vector<Table> tables_;                                       // one per distinct contact angle
+    std::vector<double> key_base_;                                    // per type pair (see H_KEY)
+    bool single_angle_ = true;                                        // one contact angle for all pairs:
+    double key_base_single_ = 0.0;                                    //   its key base
+    std::vector<double> acc_;                                         // per local atom: volume, count
+    double *acc_ptr_ = NULL;
+    int nacc_ = 0;
+    int history_stride_ = 0;
+    FixPropertyAtom *fix_account_ = NULL;                             // per atom: half volume, count in contact
+    bool resync_ = true;                                              // this pass rebuilds the account
+    double contact_offset_ = NU + 1;                                  // key offset of the contact state (see beginPass)
   };
 
 }
