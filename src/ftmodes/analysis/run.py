@@ -118,7 +118,6 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
                   if "degree_of_saturation" in m else float("nan"))
 
     # --- particle stresses and principal directions at 0, peak and critical
-    direction_targets = [0.0, float(cfg["peak_strain"]), float(target[-1])]
     direction_snapshots = [nearest_snapshot(target, 0.0), nearest_snapshot(target, cfg["peak_strain"]),
                            len(target) - 1]
     n_theta = int(cfg["direction_bins"])

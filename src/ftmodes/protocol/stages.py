@@ -505,6 +505,8 @@ def shear(params, inputs, outputs, log=None, extra=None):
                                    velocity={"zlo": "vzlo", "zhi": "vzhi"}, ki=servo_ki)
     max_len, min_len = _length_limits(box0, params)
     fmt = lambda v: f"{v:.15g}"  # noqa: E731
+    # lateral_tolerance 0 switches the lateral pause rule off: a threshold no deviation reaches
+    lateral_tolerance = sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9
     values.update(
         read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids, wet=wet,
         wet_measure=_wet_measure(params) if wet else "",
@@ -521,9 +523,8 @@ def shear(params, inputs, outputs, log=None, extra=None):
         max_paused=sh["max_paused_checks"], snapdir=str(snapdir.resolve()), snaplog=str(snaplog.resolve()),
         snapshot_strains=[fmt(s) for s in snaps], ckdir=str(ckdir.resolve()),
         checkpoint_every=sh["checkpoint_every"],
-        lateral_tolerance=fmt(sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9),
-        resume_lateral=fmt(sh["resume_below"] * sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9),
-        up_lateral=fmt(sh["rate_up_below"] * sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9))
+        lateral_tolerance=fmt(lateral_tolerance), resume_lateral=fmt(sh["resume_below"] * lateral_tolerance),
+        up_lateral=fmt(sh["rate_up_below"] * lateral_tolerance))
     (work / "finished.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary, num["timeout_s"])
     if not (work / "finished.txt").is_file():
@@ -553,6 +554,13 @@ def shear(params, inputs, outputs, log=None, extra=None):
     return meta
 
 
+def _packing_state(state: dict) -> tuple[float, float]:
+    """Solid fraction and coordination number of a compressed state (typical values where a state lacks them)."""
+    phi = 1.0 / (1.0 + float(state.get("void_ratio") or 0.7))
+    z = max(float(state.get("coordination_number") or 4.0), 1.0)
+    return phi, z
+
+
 def _mean_overlap_estimate(params: dict, state: dict, sigma_pa: float) -> float:
     """Mean contact overlap (m) at stress sigma: the measured one of a dry state, else from the contact law.
 
@@ -563,8 +571,7 @@ def _mean_overlap_estimate(params: dict, state: dict, sigma_pa: float) -> float:
     if measured > 0 and params.get("suction_kpa") is None:
         return measured
     d_mean = params["material"]["mean_diameter_m"]
-    z = max(float(state.get("coordination_number") or 4.0), 1.0)
-    phi = 1.0 / (1.0 + float(state.get("void_ratio") or 0.7))
+    phi, z = _packing_state(state)
     force = math.pi * d_mean ** 2 * sigma_pa / (z * phi)
     contact = params["contact"]
     if params["contact_model"] == "hooke":
@@ -601,8 +608,7 @@ def acoustic_servo(params: dict, state: dict, sigma_pa: float, lateral_edge_m: f
     sh = params["numerics"]["shear"]
     d_mean = params["material"]["mean_diameter_m"]
     rho = params["material"]["particle_density_kg_m3"]
-    phi = 1.0 / (1.0 + float(state.get("void_ratio") or 0.7))
-    z = max(float(state.get("coordination_number") or 4.0), 1.0)
+    phi, z = _packing_state(state)
     overlap = _mean_overlap_estimate(params, state, sigma_pa)
     contact = params["contact"]
     if params["contact_model"] == "hooke":

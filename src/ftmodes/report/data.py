@@ -93,12 +93,14 @@ class Condition:
         value = self.mean_state_quantity("fraction_below_range", state, quantity)
         return value if math.isfinite(value) else 0.0
 
-    def n_samples(self, state: str, quantity: str) -> int:
-        """Interactions behind the PDF, summed over seeds (0 when analysis.nc does not record them)."""
+    def n_samples(self, state: str, quantity: str, fit: bool = False) -> int:
+        """Interactions behind the PDF (fit=True: behind the K fit, which drops tensile and zero values of
+        wet runs), summed over seeds (0 when analysis.nc does not record them)."""
         total = 0
         for a in self.analyses():
-            if "n_samples" in a:
-                value = float(a["n_samples"].sel(state=state, quantity=quantity).values)
+            name = "n_fit_samples" if fit and "n_fit_samples" in a else "n_samples"
+            if name in a:
+                value = float(a[name].sel(state=state, quantity=quantity).values)
                 total += int(value) if math.isfinite(value) else 0
         return total
 

@@ -531,7 +531,7 @@ def dry_pdf_rows(data: ReportData) -> list[Row]:
 def _k_sigma(cond: Condition, quantity: str) -> float:
     """Standard error of a condition's seed-mean K_gamma (MLE) from its critical-state sample size."""
     k = cond.mean_state_quantity("K_gamma", "critical", quantity)
-    n = cond.n_samples("critical", quantity)
+    n = cond.n_samples("critical", quantity, fit=True)
     return dist.gamma_k_stderr(k, n) if n else math.nan
 
 
