@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ import xarray as xr
 from scipy import stats
 
 from ftmodes.analysis.aggregate import aggregate, t_interval
+from ftmodes.analysis.packing import interior_void_ratio
 from ftmodes.analysis.run import analyse_run
 from ftmodes.io.convert import convert_run
 from ftmodes.io.synthetic import make_shear_output
@@ -167,3 +169,20 @@ def test_t_interval_known_answer():
     assert (mean, n) == (2.0, 3)
     assert high - mean == pytest.approx(4.302652729911275 / np.sqrt(3))
     assert np.isnan(t_interval(np.array([5.0]))[1])
+
+
+def test_interior_void_ratio_uses_the_snapshot_walls_and_a_two_diameter_margin(study):
+    """Wiring only (the volume itself is tested in test_analysis_packing): the initial and critical
+    snapshots, the walls' box recorded for each, a margin of 2 d_mean."""
+    root, runs, analyses, _ = study
+    ds = xr.open_dataset(analyses[0])
+    particles = xr.open_dataset(root / "runs" / runs[0]["run_id"] / "particles.nc")
+    boxes = json.loads(particles.attrs["box_at_snapshot"])
+    margin = float(ds["interior_margin"])
+    assert margin == pytest.approx(2 * ds["d_mean"].values, rel=1e-12)
+    for state, snapshot in (("initial", 0), ("critical", particles.sizes["snapshot"] - 1)):
+        part = particles.isel(snapshot=snapshot)
+        expected = interior_void_ratio(part["position"].values, part["radius"].values, boxes[snapshot], margin)
+        assert float(ds[f"e_{state}_interior"]) == pytest.approx(expected, rel=1e-12)
+    summary = pd.read_csv(study[3]["summary"])
+    assert {"e_initial_interior", "e_critical_interior"} <= set(summary.columns)

@@ -192,7 +192,9 @@ def _make(tmp_path: Path, config: dict | None, modify, write_netcdf: bool) -> di
         # stage JSON
         sample_dir = results / "samples" / desc["sample_id"]
         sample_dir.mkdir(parents=True, exist_ok=True)
-        (sample_dir / "prepared.json").write_text(json.dumps({"void_ratio": values["e_prep"]}))
+        # the whole cell is looser than its interior by the wall layers (~0.07 at 20 d̄)
+        (sample_dir / "prepared.json").write_text(json.dumps({"void_ratio": values["e_prep"] + 0.07,
+                                                              "void_ratio_interior": values["e_prep"]}))
         comp_dir = results / "states" / desc["compressed_id"]
         comp_dir.mkdir(parents=True, exist_ok=True)
         e_comp = values["e_prep"] - 0.005

@@ -1,6 +1,7 @@
 """Replication rows give pass/fail where the answer is known by construction, and n/a where the matrix
 lacks the runs. The matrices are the invented fixtures of test_report_fixtures.py."""
 
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -167,7 +168,19 @@ def test_missing_stage_json_is_reported_not_guessed(tmp_path):
         path.unlink()
     table = rep.replication_table(data)
     assert row(table, "void ratio after radius expansion, narrow dense, Hooke")["result"] == \
-        "n/a: prepared.json missing"
+        "n/a: void_ratio_interior in prepared.json missing"
+
+
+def test_preparation_is_judged_on_the_interior_void_ratio(tmp_path):
+    cfg = base_config(tmp_path / "results", wet=False)
+    data = build_data(tmp_path, cfg)
+    prep = row(rep.replication_table(data), "void ratio after radius expansion, narrow dense, Hooke")
+    # the fixture's interior e is the paper's; its whole-cell e (0.07 looser) would fail ±0.03
+    assert prep["result"] == "pass" and "whole cell 0.7" in prep["ours"]
+    for path in Path(cfg["results_dir"], "samples").glob("hooke-narrow-dense-*/prepared.json"):
+        path.write_text(json.dumps({"void_ratio": 0.63}))  # an old summary without the interior value
+    prep = row(rep.replication_table(data), "void ratio after radius expansion, narrow dense, Hooke")
+    assert prep["result"] == "n/a: void_ratio_interior in prepared.json missing"
 
 
 def test_not_stationary_runs_are_named(tmp_path):

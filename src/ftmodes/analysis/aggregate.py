@@ -30,7 +30,7 @@ RUN_COLUMNS = ["run_id", "study", "contact_model", "psd", "density", "moisture",
 # what makes a condition: everything in the run description but the seed (and the ids derived from it)
 CONDITION_COLUMNS = ["study", "contact_model", "psd", "density", "moisture", "suction_kpa", "stress_kind",
                      "stress_value"]
-SCALARS = ["e_initial", "e_critical", "q_p_peak", "strain_at_q_p_peak", "q_p_critical", "degree_of_saturation",
+SCALARS = ["e_initial", "e_critical", "e_initial_interior", "e_critical_interior", "q_p_peak", "strain_at_q_p_peak", "q_p_critical", "degree_of_saturation",
            "coordination_number", "coordination_number_contacts", "K_eq18", "d_min", "d_max", "d_mean",
            "critical_stationary", "q_p_slope", "q_p_relative_drift", "e_slope", "e_relative_drift"]
 K_COLUMNS = {"": "normal_force", "_ft": "tangential_force", "_overlap": "overlap"}

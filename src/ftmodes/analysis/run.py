@@ -13,6 +13,7 @@ from ftmodes.analysis.distributions import (QUANTITIES, QUANTITY_UNITS, bin_edge
                                             density_histogram, normalise_by_mean, range_fractions,
                                             tensile_fraction)
 from ftmodes.analysis.fits import k_eq18, k_fits
+from ftmodes.analysis.packing import INTERIOR_MARGIN_DIAMETERS, interior_void_ratio
 from ftmodes.analysis.particle_stress import (direction_density, major_principal_directions, mean_stress,
                                               particle_stress_tensors)
 from ftmodes.io.netcdf import run_attributes, write_atomic
@@ -40,6 +41,22 @@ def snapshot_particles(particles: xr.Dataset, snapshot: int) -> dict[str, np.nda
     present = np.isfinite(part["radius"].values)
     return {"id": particles["particle_id"].values[present], "radius": part["radius"].values[present],
             "position": part["position"].values[present]}
+
+
+def snapshot_interior_void_ratio(particles: xr.Dataset, snapshot: int, margin_m: float) -> float:
+    """Void ratio of a snapshot away from the walls (NaN when the file does not record the wall box)."""
+    boxes = json.loads(particles.attrs.get("box_at_snapshot", "[]"))
+    if snapshot >= len(boxes) or not np.isfinite(margin_m):
+        return float("nan")
+    part = snapshot_particles(particles, snapshot)
+    return interior_void_ratio(part["position"], part["radius"], boxes[snapshot], margin_m)
+
+
+def _configured_mean_diameter(particles: xr.Dataset) -> float:
+    try:
+        return float(json.loads(particles.attrs["config"])["material"]["mean_diameter_m"])
+    except (KeyError, TypeError, ValueError):
+        return float("nan")
 
 
 def diameters(radius: np.ndarray) -> dict[str, float]:
@@ -134,6 +151,11 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
         n_unloaded[k] = int(np.sum(sign == 0))
         mean_particle_stress[k] = float(mean_stress(sigma).mean())
     theta_edges = np.linspace(0, np.pi, n_theta + 1)
+
+    # --- void ratio away from the wall layers (the whole-cell e of the macro series includes them)
+    d_ref = _configured_mean_diameter(p)
+    margin = INTERIOR_MARGIN_DIAMETERS * (d_ref if np.isfinite(d_ref) else size["d_mean"])
+    e_interior = {s: snapshot_interior_void_ratio(p, snapshots[s], margin) for s in STATES}
 
     # --- coordination number of the critical snapshot from the contacts themselves (cross-check)
     crit_contacts = snapshot_contacts(c, snapshots["critical"])
@@ -241,6 +263,12 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
     for key, (units, description) in scalar.items():
         put(key, (), crit[key], units, description)
     put("coordination_number", (), coordination, "1", "mean macro coordination number over the critical window")
+    put("interior_margin", (), margin, "m", "distance from every wall to the interior region of e_*_interior "
+        "(2 x material.mean_diameter_m of the run's config, else 2 x the number-mean diameter)")
+    put("e_initial_interior", (), e_interior["initial"], "1",
+        "void ratio inside the box shrunk by interior_margin, initial snapshot (wall layers excluded)")
+    put("e_critical_interior", (), e_interior["critical"], "1",
+        "void ratio inside the box shrunk by interior_margin, last snapshot (wall layers excluded)")
     put("degree_of_saturation", (), saturation, "1", "mean degree of saturation over the critical window (NaN: dry)")
     put("coordination_number_contacts", (), 2 * touching / max(n_particles_crit, 1), "1",
         "2 x touching particle-particle contacts / particles in the critical snapshot (no walls, no bridges)")

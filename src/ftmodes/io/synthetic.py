@@ -118,7 +118,7 @@ def make_shear_output(shear_dir, strains=(0.0, 0.02, 0.05, 0.1), wet: bool = Fal
 
     shear_dir = Path(shear_dir)
     (shear_dir / "snapshots").mkdir(parents=True, exist_ok=True)
-    snapshots = []
+    snapshots, walls_box = [], []
     for k, strain in enumerate(strains):
         step = 1000 * (k + 1)
         particles, pairs, walls, box = synthetic_packing(
@@ -132,8 +132,10 @@ def make_shear_output(shear_dir, strains=(0.0, 0.02, 0.05, 0.1), wet: bool = Fal
         write_dump(shear_dir / names["particles"], step, particles, ["id", "radius", "x", "y", "z"],
                    kind="ATOMS", box=box, int_columns=("id",))
         snapshots.append({"target_strain": strain, "axial_strain": strain + 1e-5, "step": step, **names})
+        walls_box.append({f"{axis}{end}": float(box[dim, side]) for dim, axis in enumerate("xyz")
+                          for side, end in enumerate(("lo", "hi"))})
     index = {"snapshots": snapshots, "contact_columns": PAIR_COLUMNS, "wall_columns": WALL_COLUMNS,
-             "moisture": "wet" if wet else "dry"}
+             "moisture": "wet" if wet else "dry", "box_at_snapshot": walls_box}
     (shear_dir / "snapshots.json").write_text(json.dumps(index, indent=1))
     rng = np.random.default_rng(seed)
     strain = np.linspace(0, max(strains), macro_rows)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ftmodes.analysis import packing
 from ftmodes.protocol import geometry, numerics, runner
 
 LOG = logging.getLogger("ftmodes.protocol")
@@ -219,9 +220,12 @@ def prepare_sample(params, inputs, outputs, log=None, extra=None):
     settled = runner.read_keyvalues(work / "settled.txt")
     total_steps += int(prep["relax_steps"])
     void_ratio = geometry.void_ratio(box, diameters)
+    margin = packing.INTERIOR_MARGIN_DIAMETERS * params["material"]["mean_diameter_m"]
+    void_ratio_interior = packing.interior_void_ratio(positions, diameters / 2.0, box, margin)
     summary = {
         "stage": "prepare", "sample_id": f"{params['contact_model']}-{params['psd']}-{params['density']}-seed{params['seed']}",
         "void_ratio": void_ratio, "void_ratio_lammps": settled["voidratio"],
+        "void_ratio_interior": void_ratio_interior, "interior_margin_m": margin,
         "solid_fraction": 1.0 / (1.0 + void_ratio), "n_particles": int(len(diameters)), "box": box,
         "edge_m": float(_box_dims(box).mean()), "edge_diameters": float(_box_dims(box).mean() / params["material"]["mean_diameter_m"]),
         "steps": total_steps, "wall_time_s": time.monotonic() - t0, "dt": float(values["dt"]),
@@ -235,8 +239,8 @@ def prepare_sample(params, inputs, outputs, log=None, extra=None):
     runner.atomic_copy(restart_tmp, Path(outputs["restart"]))
     restart_tmp.unlink(missing_ok=True)
     runner.atomic_write_json(Path(outputs["summary"]), summary)
-    logger.info("prepared %s: e=%.4f N=%d edge=%.2f d", summary["sample_id"], void_ratio,
-                summary["n_particles"], summary["edge_diameters"])
+    logger.info("prepared %s: e=%.4f (interior %.4f) N=%d edge=%.2f d", summary["sample_id"], void_ratio,
+                void_ratio_interior, summary["n_particles"], summary["edge_diameters"])
     return summary
 
 

@@ -400,16 +400,21 @@ def preparation_rows(data: ReportData) -> list[Row]:
             if not runs:
                 rows.append(row)
                 continue
-            values = []
+            interior, cell = [], []
             for sample_id in sorted({r.desc.get("sample_id") for r in runs}, key=str):
                 prepared = data.stage_json("prepared", sample_id)
-                if prepared is not None and prepared.get("void_ratio") is not None:
-                    values.append(float(prepared["void_ratio"]))
-            row.basis = f"samples/<sample_id>/prepared.json, {len(values)} sample(s)"
-            if not values:
-                rows.append(_missing(row, "prepared.json"))
+                if prepared is not None and prepared.get("void_ratio_interior") is not None:
+                    interior.append(float(prepared["void_ratio_interior"]))
+                    cell.append(float(prepared["void_ratio"]))
+            row.basis = (f"samples/<sample_id>/prepared.json, {len(interior)} sample(s): void_ratio_interior, "
+                         "the box shrunk by 2 d̄ on every side (the paper does not say where it measures e; "
+                         "the whole cell's e includes the looser wall layers)")
+            if not interior:
+                rows.append(_missing(row, "void_ratio_interior in prepared.json"))
                 continue
-            rows.append(check_within(row, float(np.mean(values)), paper, PREP_VOID_RATIO_ABS))
+            check_within(row, float(np.mean(interior)), paper, PREP_VOID_RATIO_ABS)
+            row.ours += f" (whole cell {_fmt(float(np.mean(cell)))})"
+            rows.append(row)
     return rows
 
 
