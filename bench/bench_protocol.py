@@ -177,8 +177,9 @@ def main() -> int:
     parser.add_argument("--quick-results", type=Path, default=REPO / "results" / "quick")
     parser.add_argument("--no-rate-comparison", action="store_true")
     parser.add_argument("--strain", type=float, default=0.02)
-    parser.add_argument("--capillary-cost-ratio", type=float, default=2.5,
-                        help="wet/dry cost per step (bench/bench_capillary.py measured 2.50-2.85)")
+    parser.add_argument("--capillary-cost-ratio", type=float, default=1.27,
+                        help="wet/dry cost per step (bench/bench_capillary.py: 1.25-1.28 with the tabulated bridge, "
+                             "2.5-2.85 with capillary_table off)")
     parser.add_argument("--inertial-cap", type=float, default=0.05,
                         help="inertial-number cap of both rate schemes in the comparison (the UFR bound, not the "
                              "cap, is then what limits the rate; the study's default cap is 1e-3)")
