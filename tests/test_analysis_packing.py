@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ftmodes.analysis.packing import interior_void_ratio, solid_volume_in_box
+from ftmodes.analysis.packing import interior_void_ratio, solid_volume_in_box, wall_distance_profile
 from ftmodes.protocol import geometry
 
 R = 1.0e-5
@@ -75,3 +75,31 @@ def test_a_margin_that_leaves_no_interior_is_refused():
     box = {"xlo": 0.0, "xhi": 1e-4, "ylo": 0.0, "yhi": 1e-4, "zlo": 0.0, "zhi": 1e-4}
     with pytest.raises(ValueError, match="margin"):
         interior_void_ratio(np.array([[5e-5] * 3]), np.array([R]), box, 6e-5)
+
+
+def test_wall_distance_profile_of_a_lattice_is_flat_and_sees_an_empty_layer():
+    """Simple cubic lattice with a one-period empty layer at every wall: shells of whole periods inside
+    have pi/6, the empty layer 0."""
+    a = 2.0e-5
+    centres = _lattice([[0, 0, 0]], a, 10) + 1.5 * a  # cells [a, 11a) in a box [0, 12a]
+    radii = np.full(len(centres), 0.5 * a)
+    box = {f"{axis}{end}": value for axis in "xyz" for end, value in (("lo", 0.0), ("hi", 12 * a))}
+    distance, phi = wall_distance_profile(centres, radii, box, a, 4 * a)
+    np.testing.assert_allclose(distance, [0.5 * a, 1.5 * a, 2.5 * a, 3.5 * a])
+    assert phi[0] == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(phi[1:], math.pi / 6.0, rtol=3e-3)
+
+
+def test_disk_rectangle_area_against_a_fine_grid():
+    from ftmodes.analysis.packing import _disk_rectangle_area
+    rng = np.random.default_rng(7)
+    n = 1200
+    u = (np.arange(n) + 0.5) / n * 2 - 1  # grid over the disk's bounding square, radius 1
+    gx, gy = np.meshgrid(u, u, indexing="ij")
+    disk = gx ** 2 + gy ** 2 <= 1.0
+    for _ in range(20):
+        x1, x2 = np.sort(rng.uniform(-1.3, 1.3, 2))
+        y1, y2 = np.sort(rng.uniform(-1.3, 1.3, 2))
+        grid = np.count_nonzero(disk & (gx >= x1) & (gx <= x2) & (gy >= y1) & (gy <= y2)) * (2.0 / n) ** 2
+        exact = float(_disk_rectangle_area(np.array(1.0), np.array(x1), np.array(x2), np.array(y1), np.array(y2)))
+        assert exact == pytest.approx(grid, abs=5e-3), (x1, x2, y1, y2)

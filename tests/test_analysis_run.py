@@ -186,3 +186,12 @@ def test_interior_void_ratio_uses_the_snapshot_walls_and_a_two_diameter_margin(s
         assert float(ds[f"e_{state}_interior"]) == pytest.approx(expected, rel=1e-12)
     summary = pd.read_csv(study[3]["summary"])
     assert {"e_initial_interior", "e_critical_interior"} <= set(summary.columns)
+
+
+def test_wall_profile_is_recorded_and_left_empty_when_the_sample_is_too_small(study):
+    _, _, analyses, _ = study
+    ds = xr.open_dataset(analyses[0])
+    profile = ds["solid_fraction_wall_profile"]
+    assert profile.dims == ("state", "wall_distance") and ds.sizes["wall_distance"] == 12
+    np.testing.assert_allclose(ds["wall_distance"].values[:2], [0.125, 0.375])
+    assert np.all(np.isnan(profile.values))  # the 6-sphere-wide synthetic cube is thinner than 2 x 3 d̄

@@ -261,7 +261,7 @@ properties:
           servo_damping_gain_max: {type: number, exclusiveMinimum: 0, default: 0.5, description: "acoustic design: the loop is slowed down so that the damping force a moving wall adds to its contacts, gain x gamma / mean contact force, stays below this (above ~1 the walls lose the sample)"}
           servo_loop_gain: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.01, description: "overlap design: fraction of the force error corrected per time step (wall speed from the mean overlap)"}
           servo_ki_steps: {type: number, minimum: 0, default: 2000, description: "overlap design: ki = 1/(this x dt) (LIGGGHTS does not scale ki by kp; 0: P only)"}
-          lateral_tolerance: {type: number, minimum: 0, default: 0.02, description: "loading pauses (like a UFR excess) while a lateral stress, averaged over the last check_every steps, is off its target by more than this fraction; 0 disables"}
+          lateral_tolerance: {type: number, minimum: 0, default: 0.02, description: "the axial rate is cut (rate_down per check, loading does not pause) while a lateral stress, averaged over the last check_every steps, is off its target by more than this fraction; 0 disables"}
           checkpoint_every: {type: integer, minimum: 1, default: 20000, description: "steps between write_restart checkpoints"}
           max_volumetric_strain: {type: number, exclusiveMinimum: 0, default: 0.4, description: "|volumetric strain| beyond this = sample exploding"}
   analysis:

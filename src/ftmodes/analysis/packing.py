@@ -23,31 +23,61 @@ def _box_bounds(box: dict) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def _corner_area(rho: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Area of the disk X² + Y² ≤ rho² with X ≤ x and Y ≤ y (closed form, vectorised)."""
+    rho = np.maximum(rho, 0.0)
+    x = np.clip(x, -rho, rho)
+    y = np.clip(y, -rho, rho)
+    safe = np.where(rho > 0, rho, 1.0)
+
+    def strip(u):  # ∫_{-rho}^{u} sqrt(rho² - X²) dX, u in [-rho, rho]
+        ratio = np.clip(u / safe, -1.0, 1.0)
+        return 0.5 * (u * np.sqrt(np.maximum(rho ** 2 - u ** 2, 0.0)) + rho ** 2 * np.arcsin(ratio)) \
+            + 0.25 * np.pi * rho ** 2
+
+    # ∫_{-rho}^{x} [clip(y, -s, s) + s] dX with s = sqrt(rho² - X²): the clip is y where s > |y| (|X| < w)
+    w = np.sqrt(np.maximum(rho ** 2 - y ** 2, 0.0))
+    inner = np.clip(x, -w, w) - (-w)                      # length of [-w, w] ∩ [-rho, x]
+    outer = strip(np.minimum(x, -w)) + np.where(x > w, strip(x) - strip(w), 0.0)
+    area = strip(x) + y * inner + np.sign(y) * outer
+    return np.where(rho > 0, area, 0.0)
+
+
+def _disk_rectangle_area(rho, x1, x2, y1, y2):
+    """Area of the disk of radius rho at the origin inside the rectangle [x1, x2] × [y1, y2]."""
+    return (_corner_area(rho, x2, y2) - _corner_area(rho, x1, y2) - _corner_area(rho, x2, y1)
+            + _corner_area(rho, x1, y1))
+
+
 def solid_volume_in_box(centres: np.ndarray, radii: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                        points_per_diameter: int = 48) -> float:
+                        quadrature_nodes: int = 64) -> float:
     """Volume of the union of the spheres inside the axis-aligned box [lo, hi] (m³), spheres not overlapping.
 
-    Spheres wholly inside count their exact volume; those cut by the box faces are integrated with the
-    midpoint rule on a local grid of ``points_per_diameter``³ cells over their bounding cube (the relative
-    error per cut sphere is ~1e-3 and of random sign, so it averages out over a sample's surface layer).
-    Overlaps of touching spheres (δ/d ~ 1e-3 at the study's stresses) are counted twice: negligible."""
+    Spheres wholly inside count their exact volume. Those cut by the box faces are integrated over z
+    (Gauss–Legendre, ``quadrature_nodes`` nodes) of the closed-form area of their slice, a disk, inside the
+    box's x–y rectangle; the relative error per cut sphere is ~1e-4. Overlaps of touching spheres
+    (δ/d ~ 1e-3 at the study's stresses) are counted twice: negligible."""
     centres = np.asarray(centres, dtype=float)
     radii = np.asarray(radii, dtype=float)
+    ok = np.isfinite(radii) & np.all(np.isfinite(centres), axis=1)
+    centres, radii = centres[ok], radii[ok]
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     inside = np.all((centres - radii[:, None] >= lo) & (centres + radii[:, None] <= hi), axis=1)
     outside = np.any((centres + radii[:, None] <= lo) | (centres - radii[:, None] >= hi), axis=1)
     volume = float(np.sum(4.0 / 3.0 * np.pi * radii[inside] ** 3))
-    n = int(points_per_diameter)
-    unit = (np.arange(n) + 0.5) / n * 2.0 - 1.0  # cell midpoints on [-1, 1]
-    gx, gy, gz = np.meshgrid(unit, unit, unit, indexing="ij")
-    in_ball = (gx ** 2 + gy ** 2 + gz ** 2) <= 1.0
-    local = np.stack([gx[in_ball], gy[in_ball], gz[in_ball]], axis=1)  # points of the unit ball
-    cell = (2.0 / n) ** 3
-    for c, r in zip(centres[~inside & ~outside], radii[~inside & ~outside]):
-        points = c + r * local
-        kept = np.all((points >= lo) & (points <= hi), axis=1)
-        volume += float(np.count_nonzero(kept)) * cell * r ** 3
-    return volume
+    cut = ~inside & ~outside
+    if not np.any(cut):
+        return volume
+    c, r = centres[cut], radii[cut]
+    z_lo = np.maximum(lo[2], c[:, 2] - r)
+    z_hi = np.minimum(hi[2], c[:, 2] + r)
+    nodes, weights = np.polynomial.legendre.leggauss(int(quadrature_nodes))
+    half = 0.5 * (z_hi - z_lo)
+    z = 0.5 * (z_hi + z_lo)[:, None] + half[:, None] * nodes[None, :]
+    rho = np.sqrt(np.maximum(r[:, None] ** 2 - (z - c[:, 2:3]) ** 2, 0.0))
+    area = _disk_rectangle_area(rho, (lo[0] - c[:, 0])[:, None], (hi[0] - c[:, 0])[:, None],
+                                (lo[1] - c[:, 1])[:, None], (hi[1] - c[:, 1])[:, None])
+    return volume + float(np.sum(half * (area @ weights)))
 
 
 def interior_void_ratio(centres: np.ndarray, radii: np.ndarray, box: dict, margin_m: float) -> float:
@@ -60,3 +90,18 @@ def interior_void_ratio(centres: np.ndarray, radii: np.ndarray, box: dict, margi
     if solid <= 0:
         raise ValueError("no solid inside the interior region")
     return float(np.prod(hi - lo)) / solid - 1.0
+
+
+def wall_distance_profile(centres: np.ndarray, radii: np.ndarray, box: dict, shell_m: float,
+                          depth_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Solid fraction in nested shells at distance [k·shell, (k+1)·shell) from the nearest wall, k·shell < depth.
+
+    Returns (shell mid-distances in m, solid fraction per shell): differences of the solid volume inside the
+    box shrunk by successive margins, so the shells tile the region within ``depth_m`` of the walls."""
+    lo, hi = _box_bounds(box)
+    margins = np.arange(0.0, depth_m + 0.5 * shell_m, shell_m)
+    if np.any(hi - lo <= 2 * margins[-1]):
+        raise ValueError(f"profile depth {depth_m:g} m reaches the centre of box {box}")
+    solid = np.array([solid_volume_in_box(centres, radii, lo + m, hi - m) for m in margins])
+    volume = np.array([np.prod(hi - lo - 2 * m) for m in margins])
+    return 0.5 * (margins[:-1] + margins[1:]), -np.diff(solid) / -np.diff(volume)

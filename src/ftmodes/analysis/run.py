@@ -13,12 +13,14 @@ from ftmodes.analysis.distributions import (QUANTITIES, QUANTITY_UNITS, bin_edge
                                             density_histogram, normalise_by_mean, range_fractions,
                                             tensile_fraction)
 from ftmodes.analysis.fits import k_eq18, k_fits
-from ftmodes.analysis.packing import INTERIOR_MARGIN_DIAMETERS, interior_void_ratio
+from ftmodes.analysis.packing import INTERIOR_MARGIN_DIAMETERS, interior_void_ratio, wall_distance_profile
 from ftmodes.analysis.particle_stress import (direction_density, major_principal_directions, mean_stress,
                                               particle_stress_tensors)
 from ftmodes.io.netcdf import run_attributes, write_atomic
 
 STATES = ("initial", "critical")
+#: solid-fraction profile near the walls: shells of this width (in d̄) down to this depth
+PROFILE_SHELL_DIAMETERS, PROFILE_DEPTH_DIAMETERS = 0.25, 3.0
 SIGNS = ("compressive", "tensile")
 
 
@@ -156,6 +158,19 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
     d_ref = _configured_mean_diameter(p)
     margin = INTERIOR_MARGIN_DIAMETERS * (d_ref if np.isfinite(d_ref) else size["d_mean"])
     e_interior = {s: snapshot_interior_void_ratio(p, snapshots[s], margin) for s in STATES}
+    d_unit = margin / INTERIOR_MARGIN_DIAMETERS
+    n_shells = int(round(PROFILE_DEPTH_DIAMETERS / PROFILE_SHELL_DIAMETERS))
+    profile = np.full((len(STATES), n_shells), np.nan)
+    boxes = json.loads(p.attrs.get("box_at_snapshot", "[]"))
+    for k, state in enumerate(STATES):
+        snap = snapshots[state]
+        part = snapshot_particles(p, snap)
+        if snap < len(boxes) and np.isfinite(d_unit):
+            try:
+                profile[k] = wall_distance_profile(part["position"], part["radius"], boxes[snap],
+                                                   PROFILE_SHELL_DIAMETERS * d_unit, PROFILE_DEPTH_DIAMETERS * d_unit)[1]
+            except ValueError:  # a sample too small for the profile depth
+                pass
 
     # --- coordination number of the critical snapshot from the contacts themselves (cross-check)
     crit_contacts = snapshot_contacts(c, snapshots["critical"])
@@ -184,6 +199,9 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
                                        {"units": "1", "description": "axial strain when that snapshot was written"}),
             "direction_role": ("direction_strain", ["initial", "peak", "critical"]),
             "sign": ("sign", list(SIGNS), {"description": "compressive: mean particle stress > 0; tensile: < 0"}),
+            "wall_distance": ("wall_distance", (np.arange(n_shells) + 0.5) * PROFILE_SHELL_DIAMETERS,
+                              {"units": "1", "description": "distance from the nearest wall in d̄ "
+                                                            "(material.mean_diameter_m), shell centre"}),
             "theta_bin": ("theta_bin", np.arange(n_theta)),
             "theta_center": ("theta_bin", 0.5 * (theta_edges[:-1] + theta_edges[1:]),
                              {"units": "rad", "description": "angle of the major principal direction to z"}),
@@ -267,6 +285,8 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
         "(2 x material.mean_diameter_m of the run's config, else 2 x the number-mean diameter)")
     put("e_initial_interior", (), e_interior["initial"], "1",
         "void ratio inside the box shrunk by interior_margin, initial snapshot (wall layers excluded)")
+    put("solid_fraction_wall_profile", ("state", "wall_distance"), profile, "1",
+        "solid fraction in shells parallel to the walls (width 0.25 d̄): the wall layer behind e_*_interior")
     put("e_critical_interior", (), e_interior["critical"], "1",
         "void ratio inside the box shrunk by interior_margin, last snapshot (wall layers excluded)")
     put("degree_of_saturation", (), saturation, "1", "mean degree of saturation over the critical window (NaN: dry)")

@@ -56,9 +56,9 @@ MACRO_META = {
     "void_ratio": ("1", "void ratio e = V_voids / V_solids"),
     "ufr": ("1", "unbalanced force ratio (mean unbalanced force / mean contact force)"),
     "coordination_number": ("1", "mean number of interactions per particle"),
-    "loading": ("1", "1 while the axial walls move, 0 while paused (UFR or lateral stress beyond its bound)"),
+    "loading": ("1", "1 while the axial walls move, 0 while paused (UFR beyond its bound)"),
     "sigma2_interval_mean": ("Pa", "lateral (y) wall stress averaged over the last check interval (what the "
-                                   "lateral-stress pause rule judges)"),
+                                   "lateral-stress rate rule judges)"),
     "sigma3_interval_mean": ("Pa", "lateral (x) wall stress averaged over the last check interval"),
     "degree_of_saturation": ("1", "degree of saturation S_r (water volume / void volume)"),
     "n_bridges": ("1", "number of capillary bridges"),

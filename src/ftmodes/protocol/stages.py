@@ -509,7 +509,7 @@ def shear(params, inputs, outputs, log=None, extra=None):
                                    velocity={"zlo": "vzlo", "zhi": "vzhi"}, ki=servo_ki)
     max_len, min_len = _length_limits(box0, params)
     fmt = lambda v: f"{v:.15g}"  # noqa: E731
-    # lateral_tolerance 0 switches the lateral pause rule off: a threshold no deviation reaches
+    # lateral_tolerance 0 switches the lateral rate cut off: a threshold no deviation reaches
     lateral_tolerance = sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9
     values.update(
         read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids, wet=wet,
@@ -527,8 +527,7 @@ def shear(params, inputs, outputs, log=None, extra=None):
         max_paused=sh["max_paused_checks"], snapdir=str(snapdir.resolve()), snaplog=str(snaplog.resolve()),
         snapshot_strains=[fmt(s) for s in snaps], ckdir=str(ckdir.resolve()),
         checkpoint_every=sh["checkpoint_every"],
-        lateral_tolerance=fmt(lateral_tolerance), resume_lateral=fmt(sh["resume_below"] * lateral_tolerance),
-        up_lateral=fmt(sh["rate_up_below"] * lateral_tolerance))
+        lateral_tolerance=fmt(lateral_tolerance), up_lateral=fmt(sh["rate_up_below"] * lateral_tolerance))
     (work / "finished.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary, num["timeout_s"])
     if not (work / "finished.txt").is_file():
@@ -659,6 +658,8 @@ def acoustic_servo(params: dict, state: dict, sigma_pa: float, lateral_edge_m: f
 
 def _checkpoint_key(params: dict, restart: str | Path) -> str:
     digest = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode())
+    # the control law lives in the template: a resumed run must not switch to another one mid-shear
+    digest.update((runner.TEMPLATE_DIR / "shear.in").read_bytes())
     with open(restart, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)

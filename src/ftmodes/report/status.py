@@ -31,6 +31,7 @@ def samples(results: Path) -> pd.DataFrame:
         rows.append({"sample": path.parent.name, "n_particles": s["n_particles"],
                      "edge_d": round(s["edge_diameters"], 2), "prep_friction": s["prep_friction"],
                      "e_prepared": round(s["void_ratio"], 3),
+                     "e_interior": round(s["void_ratio_interior"], 3) if "void_ratio_interior" in s else None,
                      "e_paper": PAPER_PREP_VOID_RATIO.get((psd, density)),
                      "steps": s["steps"], "wall_min": round(s["wall_time_s"] / 60, 1)})
     return pd.DataFrame(rows)
