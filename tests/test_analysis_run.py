@@ -188,10 +188,13 @@ def test_interior_void_ratio_uses_the_snapshot_walls_and_a_two_diameter_margin(s
     assert {"e_initial_interior", "e_critical_interior"} <= set(summary.columns)
 
 
-def test_wall_profile_is_recorded_and_left_empty_when_the_sample_is_too_small(study):
+def test_wall_profile_stops_at_four_tenths_of_a_small_sample(study):
     _, _, analyses, _ = study
     ds = xr.open_dataset(analyses[0])
     profile = ds["solid_fraction_wall_profile"]
     assert profile.dims == ("state", "wall_distance") and ds.sizes["wall_distance"] == 12
     np.testing.assert_allclose(ds["wall_distance"].values[:2], [0.125, 0.375])
-    assert np.all(np.isnan(profile.values))  # the 6-sphere-wide synthetic cube is thinner than 2 x 3 d̄
+    # the synthetic cube is ~6 d wide: shells to 0.4 x 6 d = 2.4 d (9 of 12), a lattice's fraction inside
+    valid = np.isfinite(profile.values)
+    assert valid.sum(axis=1).tolist() == [9, 9]
+    assert np.all((profile.values[valid] > 0.2) & (profile.values[valid] < 0.8))

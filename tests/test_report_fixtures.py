@@ -154,11 +154,15 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
             "q_p_peak": ((), values["q_p_peak"]), "q_p_critical": ((), values["q_p_critical"]),
             "coordination_number": ((), 4.5), "degree_of_saturation": ((), values["sr"]),
             "critical_stationary": ((), int(values["stationary"])),
+            # a looser first layer at the walls, bulk beyond (shape only; values invented)
+            "solid_fraction_wall_profile": (("state", "wall_distance"), np.tile(
+                0.6 - 0.3 * np.exp(-(np.arange(12) + 0.5) * 0.25 / 0.3), (2, 1))),
         },
         coords={"state": ["initial", "critical"], "quantity": quantities,
                 "bin_lower": ("bin", lower), "bin_upper": ("bin", upper), "bin_center": ("bin", centre),
                 "direction_strain": strains, "sign": ["compressive", "tensile"],
-                "theta_center": ("theta_bin", theta)},
+                "theta_center": ("theta_bin", theta),
+                "wall_distance": (np.arange(12) + 0.5) * 0.25},
     )
     if values.get("n_samples"):  # interactions behind each PDF (absent: no sampling-noise estimates)
         ds["n_samples"] = (("state", "quantity"), np.full((2, 3), float(values["n_samples"])))

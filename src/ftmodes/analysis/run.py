@@ -166,11 +166,14 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
         snap = snapshots[state]
         part = snapshot_particles(p, snap)
         if snap < len(boxes) and np.isfinite(d_unit):
-            try:
-                profile[k] = wall_distance_profile(part["position"], part["radius"], boxes[snap],
-                                                   PROFILE_SHELL_DIAMETERS * d_unit, PROFILE_DEPTH_DIAMETERS * d_unit)[1]
-            except ValueError:  # a sample too small for the profile depth
-                pass
+            box = boxes[snap]
+            edge = min(box[f"{a}hi"] - box[f"{a}lo"] for a in "xyz")
+            # small RVEs: the shells stop at 0.4 of the edge (deeper ones stay NaN)
+            shells = min(n_shells, int(0.4 * edge / (PROFILE_SHELL_DIAMETERS * d_unit)))
+            if shells > 0:
+                profile[k, :shells] = wall_distance_profile(
+                    part["position"], part["radius"], box, PROFILE_SHELL_DIAMETERS * d_unit,
+                    shells * PROFILE_SHELL_DIAMETERS * d_unit)[1]
 
     # --- coordination number of the critical snapshot from the contacts themselves (cross-check)
     crit_contacts = snapshot_contacts(c, snapshots["critical"])

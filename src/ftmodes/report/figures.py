@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 from matplotlib.ticker import MaxNLocator
 
 from ftmodes.analysis.aggregate import PEAK_WINDOW_STRAIN, running_mean
+from ftmodes.analysis.packing import INTERIOR_MARGIN_DIAMETERS
 
 from . import distributions as dist
 from .data import Condition, ReportData
@@ -40,6 +41,7 @@ FIGURE_NAMES = {
     10: "fig10_wet_overlap_pdf",
     11: "fig11_wet_force_pdf",
     13: "fig13_principal_directions",
+    14: "fig14_wall_layer_solid_fraction",  # not in the paper: why e is judged away from the walls
 }
 
 MACRO_PANELS = [
@@ -579,6 +581,45 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
 # --------------------------------------------------------------------------------------- all of them
 
 
+# ------------------------------------------------------------- Fig 14 (ours: the walls' looser layer)
+
+
+def figure_wall_layer(data: ReportData, out_dir: Path) -> list[Path]:
+    """Solid fraction against the distance from the nearest wall at the initial state, one panel per PSD
+    (every study), with the region left out of the interior void ratio shaded."""
+    def has_profile(a) -> bool:  # small RVEs (thinner than twice the profile depth) record none
+        return "solid_fraction_wall_profile" in a and bool(np.isfinite(a["solid_fraction_wall_profile"]).any())
+
+    runs_with_profile = [c for c in data.conditions() if any(has_profile(a) for a in c.analyses())]
+    psds = _ordered([c.desc["psd"] for c in runs_with_profile], ["narrow", "wide"])
+    if not psds:
+        return []
+    colours = suction_colours(data.suctions())
+    with report_style():
+        fig, axes = plt.subplots(1, len(psds), figsize=(3.6 * len(psds), 3.4), squeeze=False)
+        for col, psd in enumerate(psds):
+            ax = axes[0, col]
+            for cond in _sort_conditions([c for c in runs_with_profile if c.desc["psd"] == psd]):
+                profiles = [a["solid_fraction_wall_profile"].sel(state="initial")
+                            for a in cond.analyses() if has_profile(a)]
+                distance = profiles[0]["wall_distance"].values
+                mean = np.mean(np.array([p.values for p in profiles]), axis=0)
+                style = _dry_style(cond) if cond.desc["study"] == "dry" else _wet_style(cond, colours)
+                label = condition_label(cond.desc, omit=("psd",)) + _seeds_note(cond)
+                ax.plot(distance, mean, label=label,
+                        **_marker_kwargs(style, cond.desc["density"],
+                                         "o" if cond.desc["contact_model"] == "hooke" else "s"))
+            ax.axvspan(0, INTERIOR_MARGIN_DIAMETERS, color="0.9", zorder=0)
+            ax.text(0.05, 0.04, f"left out of the interior e (< {INTERIOR_MARGIN_DIAMETERS:g}" + r" $\bar d$)",
+                    transform=ax.transAxes, fontsize=7, color="0.35")
+            ax.set_xlabel(r"distance from the nearest wall ($\bar d$)")
+            ax.set_ylabel("solid fraction (–)")
+            ax.set_title(f"{psd} PSD, initial state")
+        _figure_legend(fig, axes, ncol=2)
+        fig.tight_layout()
+        return save_figure(fig, out_dir, FIGURE_NAMES[14])
+
+
 def make_all_figures(data: ReportData, out_dir: str | Path) -> tuple[dict[int, list[Path]], list[str]]:
     """Every figure the matrix supports, and the errors of those that failed (the others are still drawn)."""
     out_dir = Path(out_dir)
@@ -593,6 +634,7 @@ def make_all_figures(data: ReportData, out_dir: str | Path) -> tuple[dict[int, l
         10: figure_wet_overlap_pdf,
         11: figure_wet_force_pdf,
         13: figure_principal_directions,
+        14: figure_wall_layer,
     }
     written: dict[int, list[Path]] = {}
     errors: list[str] = []
