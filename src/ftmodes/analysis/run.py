@@ -45,13 +45,23 @@ def snapshot_particles(particles: xr.Dataset, snapshot: int) -> dict[str, np.nda
             "position": part["position"].values[present]}
 
 
-def snapshot_interior_void_ratio(particles: xr.Dataset, snapshot: int, margin_m: float) -> float:
-    """Void ratio of a snapshot away from the walls (NaN when the file does not record the wall box)."""
-    boxes = json.loads(particles.attrs.get("box_at_snapshot", "[]"))
-    if snapshot >= len(boxes) or not np.isfinite(margin_m):
-        return float("nan")
+def snapshot_wall_layer(particles: xr.Dataset, snapshot: int, boxes: list[dict], d_unit: float,
+                        n_shells: int) -> tuple[float, np.ndarray]:
+    """(void ratio inside the walls' box shrunk by INTERIOR_MARGIN_DIAMETERS d_unit, solid fraction in
+    ``n_shells`` shells of PROFILE_SHELL_DIAMETERS d_unit from the walls) of one snapshot. NaN where the file
+    does not record the wall box; on small RVEs the shells stop at 0.4 of the edge (deeper ones stay NaN)."""
+    profile = np.full(n_shells, np.nan)
+    if snapshot >= len(boxes) or not np.isfinite(d_unit):
+        return float("nan"), profile
+    box = boxes[snapshot]
     part = snapshot_particles(particles, snapshot)
-    return interior_void_ratio(part["position"], part["radius"], boxes[snapshot], margin_m)
+    e_interior = interior_void_ratio(part["position"], part["radius"], box, INTERIOR_MARGIN_DIAMETERS * d_unit)
+    edge = min(box[f"{a}hi"] - box[f"{a}lo"] for a in "xyz")
+    shell = PROFILE_SHELL_DIAMETERS * d_unit
+    shells = min(n_shells, int(0.4 * edge / shell))
+    if shells > 0:
+        profile[:shells] = wall_distance_profile(part["position"], part["radius"], box, shell, shells * shell)[1]
+    return e_interior, profile
 
 
 def _configured_mean_diameter(particles: xr.Dataset) -> float:
@@ -156,24 +166,13 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
 
     # --- void ratio away from the wall layers (the whole-cell e of the macro series includes them)
     d_ref = _configured_mean_diameter(p)
-    margin = INTERIOR_MARGIN_DIAMETERS * (d_ref if np.isfinite(d_ref) else size["d_mean"])
-    e_interior = {s: snapshot_interior_void_ratio(p, snapshots[s], margin) for s in STATES}
-    d_unit = margin / INTERIOR_MARGIN_DIAMETERS
+    d_unit = d_ref if np.isfinite(d_ref) else size["d_mean"]
+    margin = INTERIOR_MARGIN_DIAMETERS * d_unit
     n_shells = int(round(PROFILE_DEPTH_DIAMETERS / PROFILE_SHELL_DIAMETERS))
-    profile = np.full((len(STATES), n_shells), np.nan)
     boxes = json.loads(p.attrs.get("box_at_snapshot", "[]"))
-    for k, state in enumerate(STATES):
-        snap = snapshots[state]
-        part = snapshot_particles(p, snap)
-        if snap < len(boxes) and np.isfinite(d_unit):
-            box = boxes[snap]
-            edge = min(box[f"{a}hi"] - box[f"{a}lo"] for a in "xyz")
-            # small RVEs: the shells stop at 0.4 of the edge (deeper ones stay NaN)
-            shells = min(n_shells, int(0.4 * edge / (PROFILE_SHELL_DIAMETERS * d_unit)))
-            if shells > 0:
-                profile[k, :shells] = wall_distance_profile(
-                    part["position"], part["radius"], box, PROFILE_SHELL_DIAMETERS * d_unit,
-                    shells * PROFILE_SHELL_DIAMETERS * d_unit)[1]
+    wall_layer = {s: snapshot_wall_layer(p, snapshots[s], boxes, d_unit, n_shells) for s in STATES}
+    e_interior = {s: wall_layer[s][0] for s in STATES}
+    profile = np.array([wall_layer[s][1] for s in STATES])
 
     # --- coordination number of the critical snapshot from the contacts themselves (cross-check)
     crit_contacts = snapshot_contacts(c, snapshots["critical"])
@@ -288,10 +287,10 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
         "(2 x material.mean_diameter_m of the run's config, else 2 x the number-mean diameter)")
     put("e_initial_interior", (), e_interior["initial"], "1",
         "void ratio inside the box shrunk by interior_margin, initial snapshot (wall layers excluded)")
-    put("solid_fraction_wall_profile", ("state", "wall_distance"), profile, "1",
-        "solid fraction in shells parallel to the walls (width 0.25 d̄): the wall layer behind e_*_interior")
     put("e_critical_interior", (), e_interior["critical"], "1",
         "void ratio inside the box shrunk by interior_margin, last snapshot (wall layers excluded)")
+    put("solid_fraction_wall_profile", ("state", "wall_distance"), profile, "1",
+        "solid fraction in shells parallel to the walls (width 0.25 d̄): the wall layer behind e_*_interior")
     put("degree_of_saturation", (), saturation, "1", "mean degree of saturation over the critical window (NaN: dry)")
     put("coordination_number_contacts", (), 2 * touching / max(n_particles_crit, 1), "1",
         "2 x touching particle-particle contacts / particles in the critical snapshot (no walls, no bridges)")

@@ -587,7 +587,7 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
 def figure_wall_layer(data: ReportData, out_dir: Path) -> list[Path]:
     """Solid fraction against the distance from the nearest wall at the initial state, one panel per PSD
     (every study), with the region left out of the interior void ratio shaded."""
-    def has_profile(a) -> bool:  # small RVEs (thinner than twice the profile depth) record none
+    def has_profile(a) -> bool:  # runs without the wall box in particles.nc record none
         return "solid_fraction_wall_profile" in a and bool(np.isfinite(a["solid_fraction_wall_profile"]).any())
 
     runs_with_profile = [c for c in data.conditions() if any(has_profile(a) for a in c.analyses())]
