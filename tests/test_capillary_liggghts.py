@@ -351,12 +351,13 @@ def _read_dump_frames(path: Path, columns):
 @pytest.mark.parametrize("table", ["on", "off"])
 def test_cluster_per_atom_outputs_match_bridges(tmp_path, table):
     """27 wet spheres that pull together, bounce and settle: bridges enter and leave contact (and break)
-    many times, over two runs. At every dump, each atom's bridge count and water volume must equal the
-    bridges listed by compute pair/gran/local for that atom (Python reference volumes, half per atom)."""
+    many times, over two runs. At every dump, each atom's bridge count, water volume and capillary virial
+    must equal the bridges listed by compute pair/gran/local for that atom (Python reference volumes and
+    forces, half per atom; virial F r with r = R1 + R2 + gap, and R1 + R2 in contact, as documented)."""
     variables = dict(table=table, seed=15485863, nsteps=3000, every=100)
     log = tmp_path / "log.liggghts"
     run_liggghts(CLUSTER_INPUT, tmp_path, log, timeout_s=240, variables=variables)
-    atoms = _read_dump_frames(tmp_path / "atoms.dump", ["id", "type", "radius", "x", "y", "z", "vol", "nb"])
+    atoms = _read_dump_frames(tmp_path / "atoms.dump", ["id", "type", "radius", "x", "y", "z", "vol", "nb", "vir"])
     pairs = _read_dump_frames(tmp_path / "pairs.dump", ["id1", "id2", "periodic", "delta"])
     assert sorted(atoms) == sorted(pairs) and len(atoms) >= 20
     n_contact = n_apart = 0
@@ -377,6 +378,7 @@ def test_cluster_per_atom_outputs_match_bridges(tmp_path, table):
         frame = frame.set_index(frame.id.astype(int))
         expected_nb = pd.Series(0.0, index=frame.index)
         expected_vol = pd.Series(0.0, index=frame.index)
+        expected_vir = pd.Series(0.0, index=frame.index)
         for row in pairs[step].itertuples():
             i, j = int(row.id1), int(row.id2)
             ri, rj = frame.radius[i], frame.radius[j]
@@ -390,13 +392,17 @@ def test_cluster_per_atom_outputs_match_bridges(tmp_path, table):
             if key not in volumes_cache:
                 bridge = toroidal.solve_bridge(ri, rj, gap, 20e3, TENSION, theta)
                 assert bridge is not None, f"step {step}: a bridge beyond its rupture distance ({i}-{j}, gap {gap})"
-                volumes_cache[key] = bridge.volume
+                volumes_cache[key] = bridge
+            bridge = volumes_cache[key]
             for a in (i, j):
                 expected_nb[a] += 1
-                expected_vol[a] += 0.5 * volumes_cache[key]
+                expected_vol[a] += 0.5 * bridge.volume
+                expected_vir[a] += 0.5 * bridge.force * (ri + rj + gap)
         np.testing.assert_array_equal(frame.nb.to_numpy(), expected_nb.to_numpy(), err_msg=f"step {step}")
         np.testing.assert_allclose(frame.vol.to_numpy(), expected_vol.to_numpy(), rtol=REL_TOL, atol=0,
                                    err_msg=f"step {step}")
+        np.testing.assert_allclose(frame.vir.to_numpy(), expected_vir.to_numpy(), rtol=REL_TOL, atol=0,
+                                   err_msg=f"step {step} (capillary virial)")
     # the run must have exercised both kinds of bridge and every change of state (seen between dumps)
     assert n_contact > 50 and n_apart > 50, (n_contact, n_apart)
     assert min(transitions.values()) >= 3 and transitions["into contact"] > 20, transitions

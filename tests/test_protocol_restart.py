@@ -134,3 +134,30 @@ def test_servo_speed_beyond_the_neighbour_skin_is_rejected_before_liggghts(compr
         stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
                      tmp_path / "log", {"checkpoint_dir": out / "ck"})
     assert not list((out / "work").glob("shear_*.log"))  # LIGGGHTS never started
+
+
+def test_checkpoint_key_follows_the_control_law_not_the_snapshot_format(tmp_path, monkeypatch):
+    """A shear resumes only under the control law it started with: an edit of the loop (or of the UFR's
+    definition in _measure.in) gives a new key, an edit of the snapshot block (dump format) does not."""
+    templates = tmp_path / "templates"
+    templates.mkdir()
+    for name in ("shear.in", "_measure.in"):
+        (templates / name).write_text((runner.TEMPLATE_DIR / name).read_text())
+    monkeypatch.setattr(runner, "TEMPLATE_DIR", templates)
+    restart = tmp_path / "state.restart"
+    restart.write_bytes(b"restart bytes")
+    params = _shear_params()
+    key0 = stages._checkpoint_key(params, restart, wet=False)
+    shear = (templates / "shear.in").read_text()
+    assert "label           snapshot" in shear and "write_dump      all local" in shear
+    (templates / "shear.in").write_text(shear.replace("write_dump      all local", "write_dump      all  local"))
+    assert stages._checkpoint_key(params, restart, wet=False) == key0
+    (templates / "shear.in").write_text(shear.replace("{{ lateral_rate_down }}", "0.5"))
+    assert stages._checkpoint_key(params, restart, wet=False) != key0
+    (templates / "shear.in").write_text(shear)
+    measure = (templates / "_measure.in").read_text()
+    (templates / "_measure.in").write_text(measure.replace("v_fcontact+1e-300", "v_fcontact+1e-30"))
+    assert stages._checkpoint_key(params, restart, wet=False) != key0
+    (templates / "_measure.in").write_text(measure)
+    assert stages._checkpoint_key(params, restart, wet=False) == key0
+    assert stages._checkpoint_key(params, restart, wet=True) != key0

@@ -14,7 +14,9 @@ RUNS = ftconfig.run_table(config)
 STATES = ftconfig.state_table(config)
 COMPRESSED = ftconfig.compressed_table(config)
 SAMPLES = ftconfig.sample_table(config)
-LIGGGHTS_RECIPE = sorted(str(p) for p in Path("envs/liggghts").rglob("*") if p.is_file())
+# what the build's cache key hashes (envs/liggghts/build.sh): a README edit must not re-run the study
+LIGGGHTS_RECIPE = sorted(["envs/liggghts/build.sh"] + [str(p) for d in ("patches", "models")
+                                                        for p in Path("envs/liggghts", d).rglob("*") if p.is_file()])
 
 
 wildcard_constraints:

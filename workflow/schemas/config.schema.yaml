@@ -227,6 +227,7 @@ properties:
           servo_integral_steps: {type: number, minimum: 0, default: 5000, description: "integral time of the six servo walls in time steps, switched on once every wall stress is within integral_band of the target (a P-only servo lags a creeping loose sample: full-size Hertz narrow loose at 10 kPa sat 2-5 % below target for 100 000+ steps); 0 = P only"}
           integral_band: {type: number, exclusiveMinimum: 0, default: 0.1, description: "relative stress error below which the compression servo's integral action starts (no wind-up during the approach)"}
           damping_time_steps: {type: number, minimum: 0, default: 2000, description: "global viscous damping during compression and wetting (fix viscous, time constant in steps for a d̄ sphere; 0 = off); never in shear"}
+          undamped_hold_steps: {type: integer, minimum: 0, default: 10000, description: "after the damped stage has converged, the damping is switched off and the stress and UFR criteria must hold again, for at least this many steps: a particle drifting at its viscous terminal speed has no net force, so under damping a creeping loose packing passes the UFR test (full-size Hertz narrow loose at 10 kPa then crept by de = -0.002 in 40 000 steps of shear at rest, UFR 0.010-0.016); 0 = no undamped hold"}
           sigma_star_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Hertz: |sigma*/target - 1| of eq 15"}
           sigma_star_iterations: {type: integer, minimum: 1, default: 6}
           max_steps: {type: integer, minimum: 1000, default: 3000000}
@@ -261,7 +262,8 @@ properties:
           servo_damping_gain_max: {type: number, exclusiveMinimum: 0, default: 0.5, description: "acoustic design: the loop is slowed down so that the damping force a moving wall adds to its contacts, gain x gamma / mean contact force, stays below this (above ~1 the walls lose the sample)"}
           servo_loop_gain: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.01, description: "overlap design: fraction of the force error corrected per time step (wall speed from the mean overlap)"}
           servo_ki_steps: {type: number, minimum: 0, default: 2000, description: "overlap design: ki = 1/(this x dt) (LIGGGHTS does not scale ki by kp; 0: P only)"}
-          lateral_tolerance: {type: number, minimum: 0, default: 0.02, description: "the axial rate is cut (rate_down per check, loading does not pause) while a lateral stress, averaged over the last check_every steps, is off its target by more than this fraction; 0 disables"}
+          lateral_tolerance: {type: number, minimum: 0, default: 0.02, description: "the axial rate is cut (lateral_rate_down per check, loading does not pause) while a lateral stress, averaged over the last check_every steps, is off its target by more than this fraction; 0 disables"}
+          lateral_rate_down: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.9, description: "rate factor per check while a lateral stress is off by more than lateral_tolerance: about 1/rate_up, because much of that deviation is contact-network noise that a slower rate does not remove (at 10 kPa its interval-mean p90 is ~2 %); halving on it drove the rate to 6 % of the cap (docs/protocol.md)"}
           checkpoint_every: {type: integer, minimum: 1, default: 20000, description: "steps between write_restart checkpoints"}
           max_volumetric_strain: {type: number, exclusiveMinimum: 0, default: 0.4, description: "|volumetric strain| beyond this = sample exploding"}
   analysis:

@@ -25,6 +25,10 @@
    Walls are dry. Per-atom outputs (fix property/atom created by the model, filled every step):
      capillaryVolume   half the water volume of each bridge of the atom (sum over atoms = total)
      capillaryBridges  number of bridges of the atom (sum over atoms = 2 x number of bridges)
+     capillaryVirial   half of F r of each bridge of the atom (F its attractive force, r the centre distance;
+                       in contact r = R1 + R2, ignoring the overlap): sum over atoms = sum over bridges of F r,
+                       the capillary share of the pair virial's trace. Adding it back to the trace leaves the
+                       contact (elastic + damping) forces, the scale of the wet UFR (ftmodes.protocol.wet)
    See envs/liggghts/README.md.
 ------------------------------------------------------------------------- */
 
@@ -103,7 +107,7 @@ namespace ContactModels {
       CohesionModelBase(lmp, hsetup, cmb),
       suction_(0.0), tension_(0.0), contactAngle_(NULL),
       form_initial_(true), use_table_(true), first_pass_done_(false), is_wall_(cmb->is_wall()),
-      fix_volume_(NULL), fix_count_(NULL), history_offset_(0), required_cdf_(1.0), ntypes_(0),
+      fix_volume_(NULL), fix_count_(NULL), fix_virial_(NULL), history_offset_(0), required_cdf_(1.0), ntypes_(0),
       generation_(0), nkeys_(1)
     {
       static const char *names[H_N] = {"capInvSpan", "capRsum", "capKey", "capG0", "capV0", "capP0", "capP1",
@@ -235,17 +239,22 @@ namespace ContactModels {
       // at the end of every pass, so that reset is not needed.
       fix_volume_->just_created = 0;
       fix_count_->just_created = 0;
+      fix_virial_->just_created = 0;
       const int nlocal = atom->nlocal;
       double ** const account = fix_account_->array_atom;
+      double * const account_virial = fix_account_virial_->vector_atom;
       fix_account_->just_created = 0;
+      fix_account_virial_->just_created = 0;
       resync_ = update->setupflag || !first_pass_done_;
       if (resync_) {                           // rebuilt by this pass (see the per-atom outputs above)
-        for (int i = 0; i < nlocal; ++i) account[i][0] = account[i][1] = 0.0;
+        for (int i = 0; i < nlocal; ++i) account[i][0] = account[i][1] = account_virial[i] = 0.0;
         contact_offset_ = -1e300;              // no bridge takes the contact fast path in this pass
       }
-      // this pass's outputs, volume and count of atom i interleaved, copied out in endPass
-      acc_.resize(2 * (size_t)nlocal);
-      for (int i = 0; i < nlocal; ++i) { acc_[2 * i] = account[i][0]; acc_[2 * i + 1] = account[i][1]; }
+      // this pass's outputs, volume, count and virial of atom i interleaved, copied out in endPass
+      acc_.resize(ACC * (size_t)nlocal);
+      for (int i = 0; i < nlocal; ++i) {
+        acc_[ACC * i] = account[i][0]; acc_[ACC * i + 1] = account[i][1]; acc_[ACC * i + 2] = account_virial[i];
+      }
       acc_ptr_ = acc_.data();
       nacc_ = nlocal;
     }
@@ -256,9 +265,9 @@ namespace ContactModels {
       first_pass_done_ = true;
       resync_ = false;
       contact_offset_ = NU + 1;
-      double *vol = fix_volume_->vector_atom, *cnt = fix_count_->vector_atom;
+      double *vol = fix_volume_->vector_atom, *cnt = fix_count_->vector_atom, *vir = fix_virial_->vector_atom;
       const int n = std::min(nacc_, atom->nlocal);
-      for (int i = 0; i < n; ++i) { vol[i] = acc_[2 * i]; cnt[i] = acc_[2 * i + 1]; }
+      for (int i = 0; i < n; ++i) { vol[i] = acc_[ACC * i]; cnt[i] = acc_[ACC * i + 1]; vir[i] = acc_[ACC * i + 2]; }
     }
 
     inline void endSurfacesIntersect(SurfacesIntersectData &, ForceData &, ForceData &) {}
@@ -348,17 +357,20 @@ namespace ContactModels {
       return (single_angle_ ? key_base_single_ : key_base_[d.itype * (ntypes_ + 1) + d.jtype]) + contact_offset_;
     }
 
-    // add (sign 1) or take out (sign -1) a bridge's half volume and count for its local atoms
-    void account(const SurfacesCloseData & d, const double half_volume, const double sign)
+    // add (sign 1) or take out (sign -1) the half volume, count and half virial of a bridge in contact (its
+    // constants in h: force G0 (R1 + R2) at r = R1 + R2 of when it entered, so that taking out matches)
+    void account(const SurfacesCloseData & d, const double * h, const double sign)
     {
+      const double half_volume = 0.5 * h[H_V0], half_virial = 0.5 * h[H_G0] * h[H_RSUM] * h[H_RSUM];
       double ** const a = fix_account_->array_atom;
+      double * const av = fix_account_virial_->vector_atom;
       const int nlocal = atom->nlocal;
-      if (d.i < nlocal) { a[d.i][0] += sign * half_volume; a[d.i][1] += sign; }
-      if (d.j < nlocal) { a[d.j][0] += sign * half_volume; a[d.j][1] += sign; }
+      if (d.i < nlocal) { a[d.i][0] += sign * half_volume; a[d.i][1] += sign; av[d.i] += sign * half_virial; }
+      if (d.j < nlocal) { a[d.j][0] += sign * half_volume; a[d.j][1] += sign; av[d.j] += sign * half_virial; }
       if (d.computeflag) {                     // and to this pass's outputs
         double * const acc = acc_ptr_;
-        if (d.i < nacc_) { acc[2 * d.i] += sign * half_volume; acc[2 * d.i + 1] += sign; }
-        if (d.j < nacc_) { acc[2 * d.j] += sign * half_volume; acc[2 * d.j + 1] += sign; }
+        if (d.i < nacc_) { acc[ACC * d.i] += sign * half_volume; acc[ACC * d.i + 1] += sign; acc[ACC * d.i + 2] += sign * half_virial; }
+        if (d.j < nacc_) { acc[ACC * d.j] += sign * half_volume; acc[ACC * d.j + 1] += sign; acc[ACC * d.j + 2] += sign * half_virial; }
       }
     }
 
@@ -395,7 +407,7 @@ namespace ContactModels {
       j_forces.delta_F[0] -= fx; j_forces.delta_F[1] -= fy; j_forces.delta_F[2] -= fz;
       d.has_force_update = true;
       if (d.contact_flags) *d.contact_flags |= CONTACT_COHESION_MODEL;   // keeps the history at rebuilds
-      accumulate(d, V);
+      accumulate(d, V, G * d.rsq);             // F r = G r^2
     }
 
     __attribute__((noinline))
@@ -405,7 +417,7 @@ namespace ContactModels {
       const int r = bridge_slow(h, d, 0.0, true, F, V);
       if (r == NO_BRIDGE) return;
       apply(d.en, F, i_forces, j_forces);
-      if (r == APPLY_AND_COUNT) accumulate(d, V);
+      if (r == APPLY_AND_COUNT) accumulate(d, V, F * d.radsum);   // in contact: r = R1 + R2, as in the account
     }
 
     __attribute__((noinline))
@@ -440,7 +452,7 @@ namespace ContactModels {
       const double kb = key_base_[tp];
       double k = h[H_KEY] - kb;
       if (!(h[H_B] > 0.0) || h[H_RSUM] != d.radsum || !(k >= 0.0 && k <= (double)(NU + 1))) {
-        if (was_in_contact(h) && !resync_) account(d, 0.5 * h[H_V0], -1.0);   // stale
+        if (was_in_contact(h) && !resync_) account(d, h, -1.0);   // stale
         if (!form(h, d, tp, gap)) {
           if (!contact) rupture(h, d);
           return NO_BRIDGE;
@@ -449,11 +461,11 @@ namespace ContactModels {
       }
       if (k == (double)(NU + 1)) {
         if (contact) {                         // the account is being rebuilt (resync): enter it again
-          account(d, 0.5 * h[H_V0], 1.0);
+          account(d, h, 1.0);
           F = h[H_G0] * d.radsum;
           return APPLY;
         }
-        if (!resync_) account(d, 0.5 * h[H_V0], -1.0);   // leaves contact
+        if (!resync_) account(d, h, -1.0);   // leaves contact
         k = NU - 1;                            // apart; the cubics of interval NU-1 are cached
         h[H_KEY] = kb + k;
       }
@@ -478,7 +490,7 @@ namespace ContactModels {
         }
         if (contact) {                         // enters contact: into the account
           h[H_KEY] = kb + (NU + 1);
-          account(d, 0.5 * h[H_V0], 1.0);
+          account(d, h, 1.0);
           F = h[H_G0] * d.radsum;
           return APPLY;
         }
@@ -599,9 +611,10 @@ namespace ContactModels {
         const char *arg[10] = {"capillaryAccount", "all", "property/atom", "capillaryAccount", "vector", "no", "no", "no", "0.", "0."};
         fix_account_ = static_cast<FixPropertyAtom*>(modify->add_fix_property_atom(10, const_cast<char**>(arg), "cohesion model capillary/toroidal"));
       }
-      const char *names[2] = {"capillaryVolume", "capillaryBridges"};
-      FixPropertyAtom **fixes[2] = {&fix_volume_, &fix_count_};
-      for (int k = 0; k < 2; ++k) {
+      // the account's virial is a fix of its own: restarts written before it existed hold a 2-vector account
+      const char *names[4] = {"capillaryVolume", "capillaryBridges", "capillaryVirial", "capillaryAccountVirial"};
+      FixPropertyAtom **fixes[4] = {&fix_volume_, &fix_count_, &fix_virial_, &fix_account_virial_};
+      for (int k = 0; k < 4; ++k) {
         *fixes[k] = static_cast<FixPropertyAtom*>(modify->find_fix_property(names[k], "property/atom", "scalar", 0, 0, "cohesion model capillary/toroidal", false));
         if (!*fixes[k]) {
           const char *arg[9] = {names[k], "all", "property/atom", names[k], "scalar", "no", "no", "no", "0."};
@@ -629,18 +642,19 @@ namespace ContactModels {
       j_forces.delta_F[0] -= fx; j_forces.delta_F[1] -= fy; j_forces.delta_F[2] -= fz;
     }
 
-    inline void accumulate(const SurfacesCloseData & d, const double V)
+    // this pass's volume V and virial F r of a bridge not in the account
+    inline void accumulate(const SurfacesCloseData & d, const double V, const double virial)
     {
       if (!d.computeflag) return;      // compute pair/gran/local re-evaluates forces: count once
       double * const acc = acc_ptr_;
-      if (d.i < nacc_) { acc[2 * d.i] += 0.5 * V; acc[2 * d.i + 1] += 1.0; }
-      if (d.j < nacc_) { acc[2 * d.j] += 0.5 * V; acc[2 * d.j + 1] += 1.0; }
+      if (d.i < nacc_) { acc[ACC * d.i] += 0.5 * V; acc[ACC * d.i + 1] += 1.0; acc[ACC * d.i + 2] += 0.5 * virial; }
+      if (d.j < nacc_) { acc[ACC * d.j] += 0.5 * V; acc[ACC * d.j + 1] += 1.0; acc[ACC * d.j + 2] += 0.5 * virial; }
     }
 
     double suction_, tension_;
     double *contactAngle_;
     bool form_initial_, use_table_, first_pass_done_, is_wall_;
-    FixPropertyAtom *fix_volume_, *fix_count_;
+    FixPropertyAtom *fix_volume_, *fix_count_, *fix_virial_;
     int history_offset_;
     double required_cdf_;
     int ntypes_;
@@ -654,11 +668,13 @@ namespace ContactModels {
     std::vector<double> key_base_;                                    // per type pair (see H_KEY)
     bool single_angle_ = true;                                        // one contact angle for all pairs:
     double key_base_single_ = 0.0;                                    //   its key base
-    std::vector<double> acc_;                                         // per local atom: volume, count
+    static const int ACC = 3;                                         // acc_ values per atom
+    std::vector<double> acc_;                                         // per local atom: volume, count, virial
     double *acc_ptr_ = NULL;
     int nacc_ = 0;
     int history_stride_ = 0;
     FixPropertyAtom *fix_account_ = NULL;                             // per atom: half volume, count in contact
+    FixPropertyAtom *fix_account_virial_ = NULL;                      // per atom: half virial in contact
     bool resync_ = true;                                              // this pass rebuilds the account
     double contact_offset_ = NU + 1;                                  // key offset of the contact state (see beginPass)
   };

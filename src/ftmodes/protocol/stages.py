@@ -291,7 +291,8 @@ def _compress_to(params, restart_in, box, target, work, binary, tag, logger, wet
     if comp["damping_time_steps"]:
         mass = float(numerics.sphere_mass(params["material"]["mean_diameter_m"], params["material"]["particle_density_kg_m3"]))
         viscous_gamma = mass / (comp["damping_time_steps"] * float(values["dt"]))
-    values.update(viscous_gamma=f"{viscous_gamma:.9e}" if viscous_gamma else None)
+    values.update(viscous_gamma=f"{viscous_gamma:.9e}" if viscous_gamma else None,
+                  undamped_hold_steps=int(comp["undamped_hold_steps"]))
     values.update(read_restart=str(Path(restart_in).resolve()) if restart_in else None, walls=walls, pos=pos, ids=ids,
                   target_stress=f"{target:.9e}", check_every=comp["check_every"],
                   tolerance=comp["stress_tolerance"], ufr_limit=comp["ufr_limit"],
@@ -311,6 +312,14 @@ def _compress_to(params, restart_in, box, target, work, binary, tag, logger, wet
                 target, state["sxx"], state["syy"], state["szz"], state["ufr"], state["voidratio"],
                 state["step"], wall_time)
     return state
+
+
+def _undamped_hold(state: dict) -> dict:
+    """Where the damping went off and how long the undamped criteria then took (None: no damping)."""
+    start = state.get("undamped_from", -1)
+    if start is None or start < 0:
+        return {"undamped_from_step": None, "undamped_steps": None}
+    return {"undamped_from_step": int(start), "undamped_steps": int(state["step"] - start)}
 
 
 def compress_sample(params, inputs, outputs, log=None, extra=None):
@@ -368,6 +377,7 @@ def compress_sample(params, inputs, outputs, log=None, extra=None):
         "ufr": state["ufr"], "coordination_number": state["coord"], "n_particles": prepared["n_particles"],
         "box": state["box"], "steps": int(sum(h["step"] for h in history)) if False else int(state["step"]),
         "wall_time_s": time.monotonic() - t0, "timestep_s": state["dt"], "iterations": history,
+        **_undamped_hold(state),
     }
     runner.atomic_copy(state["restart"], Path(outputs["restart"]))
     runner.atomic_write_json(Path(outputs["summary"]), summary)
@@ -456,7 +466,7 @@ def shear(params, inputs, outputs, log=None, extra=None):
 
     # Checkpoints belong to one set of parameters and one input state: a re-run with other settings (or a
     # recompressed sample) must start afresh, not resume someone else's shear.
-    key = _checkpoint_key(params, inputs["restart"])
+    key = _checkpoint_key(params, inputs["restart"], wet)
     key_file = ckdir / "checkpoint_key.txt"
     if not key_file.is_file() or key_file.read_text().strip() != key:
         for stale in list(ckdir.glob("ckpt.*")) + [macro_part, snaplog]:
@@ -523,7 +533,8 @@ def shear(params, inputs, outputs, log=None, extra=None):
         macro=str(macro_part.resolve()), max_len=fmt(max_len), min_len=fmt(min_len),
         max_evol=fmt(sh["max_volumetric_strain"]), ufr_limit=fmt(ufr_limit),
         resume_ufr=fmt(sh["resume_below"] * ufr_limit), up_ufr=fmt(sh["rate_up_below"] * ufr_limit),
-        rate_up=fmt(sh["rate_up"]), rate_min_fraction=fmt(sh["rate_min_fraction"]), rate_down=fmt(sh["rate_down"]), adaptive=bool(sh["adaptive"]),
+        rate_up=fmt(sh["rate_up"]), rate_min_fraction=fmt(sh["rate_min_fraction"]), rate_down=fmt(sh["rate_down"]),
+        lateral_rate_down=fmt(sh["lateral_rate_down"]), adaptive=bool(sh["adaptive"]),
         max_paused=sh["max_paused_checks"], snapdir=str(snapdir.resolve()), snaplog=str(snaplog.resolve()),
         snapshot_strains=[fmt(s) for s in snaps], ckdir=str(ckdir.resolve()),
         checkpoint_every=sh["checkpoint_every"],
@@ -656,10 +667,29 @@ def acoustic_servo(params: dict, state: dict, sigma_pa: float, lateral_edge_m: f
             "p_wave_modulus_pa": p_wave}
 
 
-def _checkpoint_key(params: dict, restart: str | Path) -> str:
+def _control_text(template: str) -> str:
+    """The shear template without its snapshot block (label snapshot .. jump SELF after_snapshot), which only
+    writes files: a new dump format must not throw away a long shear's checkpoints."""
+    lines, out, inside = template.splitlines(), [], False
+    for line in lines:
+        words = line.split()
+        if words[:2] == ["label", "snapshot"]:
+            inside = True
+        if not inside:
+            out.append(line)
+        if inside and words[:3] == ["jump", "SELF", "after_snapshot"]:
+            inside = False
+    return "\n".join(out)
+
+
+def _checkpoint_key(params: dict, restart: str | Path, wet: bool) -> str:
     digest = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode())
-    # the control law lives in the template: a resumed run must not switch to another one mid-shear
-    digest.update((runner.TEMPLATE_DIR / "shear.in").read_bytes())
+    # the control law lives in the templates (loop, measurements incl. the UFR, wet measurements): a resumed
+    # run must not switch to another one mid-shear
+    digest.update(_control_text((runner.TEMPLATE_DIR / "shear.in").read_text()).encode())
+    digest.update((runner.TEMPLATE_DIR / "_measure.in").read_bytes())
+    if wet:
+        digest.update(_wet_measure(params).encode())
     with open(restart, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
@@ -725,7 +755,7 @@ def wet_sample(params, inputs, outputs, log=None, extra=None):
         "ufr": state["ufr"], "coordination_number": state["coord"], "mean_overlap_m": state["mean_overlap"],
         "n_particles": compressed["n_particles"], "box": state["box"], "steps": int(state["step"]),
         "wall_time_s": time.monotonic() - t0, "timestep_s": state["dt"],
-        "capillary": params["capillary"],
+        "capillary": params["capillary"], **_undamped_hold(state),
     }
     runner.atomic_copy(state["restart"], Path(outputs["restart"]))
     runner.atomic_write_json(Path(outputs["summary"]), summary)
