@@ -60,8 +60,10 @@ def test_contacts_round_trip(converted):
     for name in ("branch", "force_normal", "overlap", "id_i", "kind"):
         assert contacts[name].attrs["units"] and contacts[name].attrs["description"]
     for name in ("branch", "contact_point", "force_normal", "force_tangential", "overlap", "id_i", "id_j"):
-        # per-contact floats and ids: contiguous, no filter (the fast default)
-        assert contacts[name].encoding.get("contiguous") is True and not contacts[name].encoding.get("zlib")
+        # per-contact floats and ids: Blosc LZ4 with its byte shuffle in chunks of whole rows (the fast default)
+        encoding = contacts[name].encoding
+        assert encoding["blosc"] == {"compressor": "blosc_lz4", "shuffle": 1} and not encoding.get("zlib"), name
+        assert encoding["chunksizes"][1:] == contacts[name].shape[1:]
     for name in ("kind", "periodic", "snapshot_index", "contact_count"):
         # flags, the snapshot index and the per-snapshot arrays: compressed
         assert contacts[name].encoding.get("zlib") is True and contacts[name].encoding.get("shuffle"), name
@@ -69,13 +71,20 @@ def test_contacts_round_trip(converted):
     assert contacts["branch"].dtype == np.float64  # lossless: no float32 rounding of the parsed values
 
 
-def test_compressed_contacts_read_back_equal(converted, tmp_path):
+@pytest.mark.parametrize("codec", ["zlib", "none"])
+def test_other_contact_codecs_read_back_equal(converted, tmp_path, codec):
     root, index, ds = converted
-    outs = [tmp_path / f"z.{k}.nc" for k in ("macro", "contacts", "particles")]
-    convert_run(root / "shear/macro.txt", root / "shear/snapshots.json", RUN, *outs, compress_contacts=True)
-    with xr.open_dataset(outs[1]) as zipped:
-        assert zipped["branch"].encoding.get("zlib") is True and zipped["branch"].encoding.get("shuffle")
-        xr.testing.assert_identical(zipped.load(), ds["contacts"].load())
+    outs = [tmp_path / f"{codec}.{k}.nc" for k in ("macro", "contacts", "particles")]
+    convert_run(root / "shear/macro.txt", root / "shear/snapshots.json", RUN, *outs, contact_codec=codec)
+    with xr.open_dataset(outs[1]) as other:
+        encoding = other["branch"].encoding
+        if codec == "zlib":
+            assert encoding.get("zlib") is True and encoding.get("shuffle") and not encoding.get("blosc")
+        else:
+            assert encoding.get("contiguous") is True and not encoding.get("zlib") and not encoding.get("blosc")
+        xr.testing.assert_identical(other.load(), ds["contacts"].load())
+    with pytest.raises(ValueError, match="contact_codec 'lzma'"):
+        convert_run(root / "shear/macro.txt", root / "shear/snapshots.json", RUN, *outs, contact_codec="lzma")
 
 
 def test_particles_and_macro_round_trip(converted):

@@ -157,10 +157,12 @@ CONTACT_DTYPES = {"snapshot_index": np.int32, "kind": np.int8, "id_i": np.int32,
                   "periodic": np.int8}
 CONTACT_VECTORS = ["branch", "contact_point", "force_normal", "force_tangential"]
 CONTACT_VARIABLES = ["snapshot_index", "kind", "id_i", "id_j", *CONTACT_VECTORS, "overlap", "periodic"]
-# stored contiguous, without zlib, in contacts.nc by default: the float64 arrays (zlib level 1 + shuffle saves
-# ~20 % on values parsed from "%g" text at ~4.8 s CPU per 2e6 contacts, twice the rest of the conversion) and
-# the ids (2.4x smaller, but ~0.2-0.3 s). The flags and the snapshot index compress ~1000x for ~0.01 s: zlib.
-CONTACT_UNCOMPRESSED = ["id_i", "id_j", *CONTACT_VECTORS, "overlap"]
+# the large per-contact arrays of contacts.nc: Blosc LZ4 + shuffle by default (netcdf.FAST_COMPRESSION).
+# zlib level 1 + shuffle saves ~20 % on them for ~5 s CPU per 2e6 contacts, several times the rest of a
+# conversion from binary dumps; Blosc LZ4 saves ~10 % (float64 mantissas are noise) for ~0.2 s. The flags
+# and the snapshot index compress ~1000x for ~0.01 s: zlib, like everything else.
+CONTACT_LARGE = ["id_i", "id_j", *CONTACT_VECTORS, "overlap"]
+CONTACT_CODECS = ("blosc_lz4", "zlib", "none")
 
 
 def _allocate_contacts(n: int) -> dict[str, np.ndarray]:
@@ -433,17 +435,19 @@ def particles_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any
 
 
 def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_particles,
-                compress_contacts: bool = False) -> None:
+                contact_codec: str = "blosc_lz4") -> None:
     """Convert one run's LIGGGHTS shear output into its three netCDF files.
 
     Everything is parsed and checked before anything is written, and each file is written to a temporary
     file and moved into place, so a failed conversion never replaces an existing good netCDF.
 
-    The per-contact float64 and id arrays of contacts.nc (``CONTACT_UNCOMPRESSED``) are stored uncompressed
-    (contiguous) unless ``compress_contacts``: zlib saves only ~20 % on float64 values parsed from "%g" text
-    and costs about twice the rest of the conversion (docs/analysis.md, Performance). Everything else,
-    the per-contact flags and snapshot index included, is zlib-compressed.
+    ``contact_codec`` is the filter of contacts.nc's per-contact float64 and id arrays (``CONTACT_LARGE``):
+    "blosc_lz4" (Blosc LZ4 with byte shuffle, the default), "zlib" (level 1 + shuffle, ~15x the CPU for
+    ~10 % smaller files) or "none" (contiguous, unfiltered). Everything else, the per-contact flags and snapshot index
+    included, is zlib-compressed (docs/analysis.md, Performance).
     """
+    if contact_codec not in CONTACT_CODECS:
+        raise ValueError(f"contact_codec {contact_codec!r}: expected one of {', '.join(CONTACT_CODECS)}")
     run = dict(run or {})
     index = read_snapshot_index(shear_snapshots)
     shear_dir = Path(shear_snapshots).parent
@@ -455,5 +459,6 @@ def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_
         if "box_at_snapshot" in index:
             ds.attrs["box_at_snapshot"] = json.dumps(index["box_at_snapshot"], default=str)
     write_atomic(macro, out_macro)
-    write_atomic(contacts, out_contacts, uncompressed=() if compress_contacts else CONTACT_UNCOMPRESSED)
+    write_atomic(contacts, out_contacts, uncompressed=CONTACT_LARGE if contact_codec == "none" else (),
+                 fast=CONTACT_LARGE if contact_codec == "blosc_lz4" else ())
     write_atomic(particles, out_particles)

@@ -1,5 +1,8 @@
 """Readers for LIGGGHTS text outputs: `dump local` / `dump custom` snapshots and the macro series.
 
+``read_dump``/``read_header`` hand a ``.bin`` file to the binary `dump local` reader
+(:mod:`ftmodes.io.binary_dump`); everything below is about the text layout.
+
 Every reader is strict: a truncated or malformed file raises :class:`DumpFormatError` whose message names
 the file and the 1-based line. The data block is parsed by Apache Arrow's CSV reader (no Python loop over
 lines) straight from a memory map of the file, block by block: a caller can take each block of rows as it
@@ -36,6 +39,8 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pa_csv
+
+from ftmodes.io import binary_dump  # (it imports DumpFrame from here lazily: no import cycle)
 
 HEADER_LINES = 9  # a single-frame dump has 9 header lines before its data block
 # a large data block is cut at line ends into this many parts, parsed by as many threads (Arrow releases the
@@ -440,7 +445,12 @@ def _open(path: str, columns: list[str] | None) -> tuple[DumpFrame, pa.Buffer]:
 
 
 def read_header(path: str | os.PathLike, columns: list[str] | None = None) -> DumpFrame:
-    """The header of a dump as a frame without data (``n_rows`` is what the header promises)."""
+    """The header of a dump as a frame without data (``n_rows`` is what the header promises).
+
+    A ``.bin`` file is a binary `dump local` snapshot (ftmodes.io.binary_dump).
+    """
+    if binary_dump.is_binary(path):
+        return binary_dump.read_header(path, columns)
     return _open(str(path), columns)[0]
 
 
@@ -461,7 +471,11 @@ def read_dump(path: str | os.PathLike, columns: list[str] | None = None,
     never for rows beyond those the header promises; the returned frame then holds no data. After a block
     that is not in LIGGGHTS' layout, it is called once more with all rows (``first_row`` 0) from the
     tolerant parser. If read_dump raises, the rows consumed so far are not to be used.
+
+    A ``.bin`` file is read as a binary `dump local` snapshot (ftmodes.io.binary_dump), same contract.
     """
+    if binary_dump.is_binary(path):
+        return binary_dump.read_dump(path, columns, consume)
     path = str(path)
     frame, block = _open(path, columns)
     n_columns, n_rows, first_line = len(frame.names), frame.n_rows, HEADER_LINES + 1

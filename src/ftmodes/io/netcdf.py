@@ -14,6 +14,13 @@ import xarray as xr
 
 # zlib level 1 + shuffle: most of level 4's size gain on DEM data at a fraction of its time.
 COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
+# for the large arrays: Blosc's LZ4 with its own (SIMD) byte shuffle costs ~1/15 of zlib's CPU and ~2/3 of
+# zstd's for half zlib's size gain on full-precision float64 (docs/analysis.md, Performance). netCDF4's wheels
+# ship the HDF5 Blosc filter and point HDF5 at it on import, so xarray.open_dataset / netCDF4 read it with
+# nothing else installed (h5py needs the hdf5plugin package).
+FAST_COMPRESSION = {"compression": "blosc_lz4", "complevel": 1, "blosc_shuffle": 1, "shuffle": False}
+# rows per chunk of a fast-compressed array (whole rows: an (n, 3) vector is chunked (CHUNK_ROWS, 3))
+CHUNK_ROWS = 1 << 18
 
 
 def run_attributes(run: dict[str, Any] | None) -> dict[str, Any]:
@@ -36,26 +43,39 @@ def run_attributes(run: dict[str, Any] | None) -> dict[str, Any]:
     return attrs
 
 
-def encoding_for(dataset: xr.Dataset, uncompressed: Iterable[str] = ()) -> dict[str, dict]:
+def _fast(variable) -> dict:
+    chunks = tuple(min(CHUNK_ROWS, max(variable.shape[0], 1)) if k == 0 else max(n, 1)
+                   for k, n in enumerate(variable.shape))
+    return {**FAST_COMPRESSION, "chunksizes": chunks}
+
+
+def encoding_for(dataset: xr.Dataset, uncompressed: Iterable[str] = (), fast: Iterable[str] = ()) -> dict[str, dict]:
     """zlib on every numeric variable with data (scalars and strings are left alone).
 
-    Variables named in ``uncompressed`` are stored contiguously without a filter (fastest to write and read).
+    Variables named in ``uncompressed`` are stored contiguously without a filter (fastest to write and read),
+    those in ``fast`` with FAST_COMPRESSION (Blosc LZ4) in chunks of whole rows.
     """
-    uncompressed = set(uncompressed)
+    uncompressed, fast = set(uncompressed), set(fast)
     encoding = {}
     for name, variable in dataset.variables.items():
         if variable.ndim and variable.dtype.kind in "fiub":
-            encoding[name] = {"contiguous": True} if name in uncompressed else dict(COMPRESSION)
+            if name in uncompressed:
+                encoding[name] = {"contiguous": True}
+            elif name in fast:
+                encoding[name] = _fast(variable)
+            else:
+                encoding[name] = dict(COMPRESSION)
             if variable.dtype.kind == "f":
                 encoding[name]["_FillValue"] = None if name in dataset.coords else np.nan
     return encoding
 
 
-def write_atomic(dataset: xr.Dataset, path: str | os.PathLike, uncompressed: Iterable[str] = ()) -> None:
+def write_atomic(dataset: xr.Dataset, path: str | os.PathLike, uncompressed: Iterable[str] = (),
+                 fast: Iterable[str] = ()) -> None:
     """Write ``dataset`` to a temporary file in the target's directory, then ``os.replace`` it.
 
     A failure at any point leaves an existing file at ``path`` untouched and removes the temporary file.
-    ``uncompressed``: variables stored without zlib (see :func:`encoding_for`).
+    ``uncompressed``: variables stored without a filter, ``fast``: with Blosc LZ4 (see :func:`encoding_for`).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -63,7 +83,7 @@ def write_atomic(dataset: xr.Dataset, path: str | os.PathLike, uncompressed: Ite
     os.close(handle)
     try:
         dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4",
-                          encoding=encoding_for(dataset, uncompressed))
+                          encoding=encoding_for(dataset, uncompressed, fast))
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)

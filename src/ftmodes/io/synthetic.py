@@ -1,4 +1,5 @@
-"""Writers of LIGGGHTS-format text files (tests, benchmarks, hand-made examples).
+"""Writers of LIGGGHTS-format text files (tests, benchmarks, hand-made examples); binary `dump local`
+snapshots: ftmodes.io.binary_dump.write_binary_dump.
 
 They reproduce LIGGGHTS' exact layout: `dump local` writes every value with "%g " (so each row ends with a
 space), `dump custom` writes integer columns with "%d ", and the 9 header lines of dump_local.cpp /
@@ -111,10 +112,15 @@ def synthetic_packing(n_side: int = 6, mean_radius: float = 1e-5, radius_spread:
 
 
 def make_shear_output(shear_dir, strains=(0.0, 0.02, 0.05, 0.1), wet: bool = False, n_side: int = 6,
-                      seed: int = 0, macro_rows: int = 200) -> dict:
-    """Write a complete fake `runs/<id>/shear/` directory (macro.txt, snapshots.json, dumps)."""
+                      seed: int = 0, macro_rows: int = 200, binary: bool = False) -> dict:
+    """Write a complete fake `runs/<id>/shear/` directory (macro.txt, snapshots.json, dumps).
+
+    ``binary``: the contact and wall snapshots in the `.bin` layout (full float64) instead of "%g" text.
+    """
     import json
     from pathlib import Path
+
+    from ftmodes.io.binary_dump import write_binary_dump
 
     shear_dir = Path(shear_dir)
     (shear_dir / "snapshots").mkdir(parents=True, exist_ok=True)
@@ -124,11 +130,14 @@ def make_shear_output(shear_dir, strains=(0.0, 0.02, 0.05, 0.1), wet: bool = Fal
         particles, pairs, walls, box = synthetic_packing(
             n_side=n_side, seed=seed + k, anisotropy=0.02 * min(strain / 0.02, 1.0),
             bridge_gap=2e-7 if wet else 0.0, capillary_force=5e-4 if wet else 0.0)
-        names = {key: f"snapshots/{key}.{step}.dump" for key in ("contacts", "walls", "particles")}
-        write_dump(shear_dir / names["contacts"], step, pairs,
-                   [f"c_pc[{c}]" for c in range(1, len(PAIR_COLUMNS) + 1)], box=box)
-        write_dump(shear_dir / names["walls"], step, walls,
-                   [f"c_wc[{c}]" for c in range(1, len(WALL_COLUMNS) + 1)], box=box)
+        local = "bin" if binary else "dump"
+        names = {"contacts": f"snapshots/contacts.{step}.{local}", "walls": f"snapshots/walls.{step}.{local}",
+                 "particles": f"snapshots/particles.{step}.dump"}
+        write_local = write_binary_dump if binary else write_dump
+        write_local(shear_dir / names["contacts"], step, pairs,
+                    [f"c_pc[{c}]" for c in range(1, len(PAIR_COLUMNS) + 1)], box=box)
+        write_local(shear_dir / names["walls"], step, walls,
+                    [f"c_wc[{c}]" for c in range(1, len(WALL_COLUMNS) + 1)], box=box)
         write_dump(shear_dir / names["particles"], step, particles, ["id", "radius", "x", "y", "z"],
                    kind="ATOMS", box=box, int_columns=("id",))
         snapshots.append({"target_strain": strain, "axial_strain": strain + 1e-5, "step": step, **names})
