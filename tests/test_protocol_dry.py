@@ -8,9 +8,11 @@ import json
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from ftmodes import config as ftconfig
-from ftmodes.io.dumps import read_macro
+from ftmodes.io.convert import convert_run
+from ftmodes.io.dumps import read_dump, read_macro
 from ftmodes.protocol import numerics, stages
 
 
@@ -73,6 +75,19 @@ def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
     assert [s["target_strain"] for s in snaps["snapshots"]] == [0.0, 0.03]
     for s in snaps["snapshots"]:
         assert (out / s["contacts"]).is_file() and (out / s["particles"]).is_file()
+        # contact and wall snapshots are binary (patch 0005), complete and readable; particles stay text
+        assert s["contacts"].endswith(".bin") and s["walls"].endswith(".bin")
+        contacts, walls = read_dump(out / s["contacts"]), read_dump(out / s["walls"])
+        assert contacts.timestep >= s["step"] and contacts.n_rows > 0 and len(contacts.columns) == 22  # absolute step
+        assert walls.n_rows > 0 and len(walls.columns) == 18
+    # the binary snapshots convert (as rule convert_run does), every row accounted for
+    nc = [tmp_path / "run" / f"{k}.nc" for k in ("macro", "contacts", "particles")]
+    convert_run(out / "macro.txt", out / "snapshots.json", run.describe(), *nc)
+    with xr.open_dataset(nc[1]) as contacts:
+        assert contacts["n_particle_particle"].values.tolist() == [read_dump(out / s["contacts"]).n_rows
+                                                                    for s in snaps["snapshots"]]
+        assert contacts["n_particle_wall"].values.tolist() == [read_dump(out / s["walls"]).n_rows
+                                                                for s in snaps["snapshots"]]
 
 
 def test_hooke_dt_accounts_for_caged_spheres():

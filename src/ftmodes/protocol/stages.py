@@ -538,8 +538,9 @@ def shear(params, inputs, outputs, log=None, extra=None):
         kv = runner_kv(line)
         step = int(kv["step"])
         snapshots.append({"target_strain": snaps[int(kv["index"])], "axial_strain": kv["axial_strain"],
-                          "step": step, "contacts": f"snapshots/contacts.{step}.dump",
-                          "walls": f"snapshots/walls.{step}.dump", "particles": f"snapshots/particles.{step}.dump",
+                          "step": step, "contacts": _local_snapshot(snapdir, "contacts", step),
+                          "walls": _local_snapshot(snapdir, "walls", step),
+                          "particles": f"snapshots/particles.{step}.dump",
                           "box": {w: kv[w] for w in geometry.WALLS}})
     meta = {"snapshots": snapshots, "contact_columns": CONTACT_COLUMNS, "wall_columns": WALL_COLUMNS,
             "particle_columns": ["id", "type", "radius", "x", "y", "z", "fx", "fy", "fz"],
@@ -555,6 +556,15 @@ def shear(params, inputs, outputs, log=None, extra=None):
     logger.info("shear done: %d steps, %.1f s (this session), max |s3/target-1|=%.4f", meta["steps"],
                 time.monotonic() - t_start, meta["lateral_stress_max_deviation"])
     return meta
+
+
+def _local_snapshot(snapdir: Path, kind: str, step: int) -> str:
+    """A `dump local` snapshot's path in snapshots.json: shear.in writes binary (.bin, patch 0005); a
+    session run before that wrote "%g" text (.dump), which the converter still reads."""
+    binary = f"{kind}.{step}.bin"
+    if (snapdir / binary).is_file() or not (snapdir / f"{kind}.{step}.dump").is_file():
+        return f"snapshots/{binary}"
+    return f"snapshots/{kind}.{step}.dump"
 
 
 def _packing_state(state: dict) -> tuple[float, float]:
