@@ -126,6 +126,7 @@ def test_truncated_binary_names_file_and_sizes(tmp_path):
 
 @pytest.mark.parametrize("damage, message", [
     (lambda b: b"\x00" * 8 + b[8:], "not a LIGGGHTS dump local binary file"),
+    (lambda b: b"ITEM: TIMESTEP\n7\n" + b[:20], "holds a text dump (starts with 'ITEM:')"),
     (lambda b: b[:17] + struct.pack(">i", 1) + b[21:], "written in the other byte order"),
     (lambda b: b[:21] + struct.pack("<i", 2) + b[25:], "layout revision 2"),
     (lambda b: b + b"\x00" * 8, "8 bytes after the snapshot's data"),

@@ -76,6 +76,10 @@ def _int32(handle, path, offset: int, what: str) -> int:
 
 def _parse(handle, path: str, size: int):
     """The header as DumpFrame fields and the data layout; checks the whole file's structure and size."""
+    handle.seek(0)
+    if handle.read(5) == b"ITEM:":  # an unpatched LIGGGHTS writes text whatever the file name
+        raise _error(path, "holds a text dump (starts with 'ITEM:'), not the binary layout: written by a LIGGGHTS "
+                           "without patch 0005 (binary dump local); rebuild it with envs/liggghts/build.sh")
     prefix = np.frombuffer(_read_exact(handle, path, 0, PREFIX.itemsize, "the fixed header"), PREFIX)[0]
     if prefix["magic_length"] != -len(MAGIC) or prefix["magic"] != MAGIC:
         raise _error(path, f"not a LIGGGHTS dump local binary file (expected the magic string "
