@@ -103,7 +103,8 @@ def test_binary_and_text_runs_convert_alike(tmp_path):
         make_shear_output(tmp_path / kind / "shear", binary=kind == "bin", n_side=4, strains=(0.0, 0.05))
         convert_run(tmp_path / kind / "shear/macro.txt", tmp_path / kind / "shear/snapshots.json", RUN,
                     *(tmp_path / kind / f"{k}.nc" for k in ("macro", "contacts", "particles")))
-    with xr.open_dataset(tmp_path / "text/contacts.nc") as text, xr.open_dataset(tmp_path / "bin/contacts.nc") as binary:
+    with xr.open_dataset(tmp_path / "text/contacts.nc") as text, \
+            xr.open_dataset(tmp_path / "bin/contacts.nc") as binary:
         for name in ("snapshot_index", "kind", "id_i", "id_j", "contact_count"):
             np.testing.assert_array_equal(text[name], binary[name])
         for name in ("contact_point", "force_normal", "force_tangential", "overlap"):

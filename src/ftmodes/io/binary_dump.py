@@ -65,8 +65,8 @@ def _read_exact(handle, path, offset: int, size: int, what: str) -> bytes:
     handle.seek(offset)
     data = handle.read(size)
     if len(data) < size:
-        raise _error(path, f"truncated header: {what} (bytes {offset}..{offset + size}) goes past the end of the file ("
-                           f"{offset + len(data)} bytes)")
+        raise _error(path, f"truncated header: {what} (bytes {offset}..{offset + size}) goes past the end of the "
+                           f"file ({offset + len(data)} bytes)")
     return data
 
 
@@ -236,7 +236,8 @@ def _snapshot_parts(timestep: int, values: np.ndarray, columns: list[str], box, 
 def dump_bytes(timestep: int, values: np.ndarray, columns: list[str], box=((0.0, 1.0), (0.0, 1.0), (0.0, 1.0)),
                boundary: str = "ff ff ff", tilt=None, chunks: int = 1) -> bytes:
     """One snapshot in the binary layout above (tests); ``chunks`` splits the rows as MPI ranks do."""
-    return b"".join(part.tobytes() if isinstance(part, np.ndarray) else part for part in _snapshot_parts(timestep, values, columns, box, boundary, tilt, chunks))
+    parts = _snapshot_parts(timestep, values, columns, box, boundary, tilt, chunks)
+    return b"".join(part.tobytes() if isinstance(part, np.ndarray) else part for part in parts)
 
 
 def write_binary_dump(path, timestep: int, values: np.ndarray, columns: list[str],
