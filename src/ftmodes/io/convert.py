@@ -15,6 +15,7 @@ force_tangential delta contactPoint``; the names come from ``snapshots.json``):
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -434,6 +435,23 @@ def particles_dataset(index: dict[str, Any], shear_dir: Path, run: dict[str, Any
     return ds
 
 
+@contextlib.contextmanager
+def _normal_pages():
+    """numpy madvises transparent huge pages for large arrays; where THP faults defragment (defrag=madvise,
+    as on the study's VM) the first touch of the fresh per-contact arrays then costs ~0.35 s CPU per 2e6
+    contacts in a new process, more than reading a binary snapshot. Use normal pages while converting."""
+    setter = getattr(getattr(np, "_core", None), "multiarray", None)
+    setter = getattr(setter, "_set_madvise_hugepage", None)  # private numpy API: skip it if it is gone
+    if setter is None:
+        yield
+        return
+    previous = setter(False)
+    try:
+        yield
+    finally:
+        setter(previous)
+
+
 def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_particles,
                 contact_codec: str = "blosc_lz4") -> None:
     """Convert one run's LIGGGHTS shear output into its three netCDF files.
@@ -443,12 +461,17 @@ def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_
 
     ``contact_codec`` is the filter of contacts.nc's per-contact float64 and id arrays (``CONTACT_LARGE``):
     "blosc_lz4" (Blosc LZ4 with byte shuffle, the default), "zlib" (level 1 + shuffle, ~15x the CPU for
-    ~10 % smaller files) or "none" (contiguous, unfiltered). Everything else, the per-contact flags and snapshot index
-    included, is zlib-compressed (docs/analysis.md, Performance).
+    ~10 % smaller files) or "none" (contiguous, unfiltered). Everything else, the per-contact flags and
+    snapshot index included, is zlib-compressed (docs/analysis.md, Performance).
     """
     if contact_codec not in CONTACT_CODECS:
         raise ValueError(f"contact_codec {contact_codec!r}: expected one of {', '.join(CONTACT_CODECS)}")
-    run = dict(run or {})
+    with _normal_pages():
+        _convert(shear_macro, shear_snapshots, dict(run or {}), out_macro, out_contacts, out_particles,
+                 contact_codec)
+
+
+def _convert(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_particles, contact_codec) -> None:
     index = read_snapshot_index(shear_snapshots)
     shear_dir = Path(shear_snapshots).parent
     macro = macro_dataset(shear_macro, run)
