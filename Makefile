@@ -25,11 +25,15 @@ liggghts:
 liggghts-path:
 	@bash envs/liggghts/build.sh --print-path
 
+# The solver path first, in a call of its own: after a recipe change Snakemake 9 runs only the rebuild and
+# leaves the jobs downstream of the ancient() solver input for the next call (snakemake/snakemake#4166).
 reproduce: env liggghts
+	$(BIN)/snakemake --cores 1 results/solver/liggghts.path
 	$(BIN)/snakemake --cores $(CORES)
 	$(BIN)/snakemake --cores $(CORES) --report results/report.html
 
 quick: env liggghts
+	$(BIN)/snakemake --cores 1 --configfile config/quick.yaml -- results/quick/solver/liggghts.path
 	$(BIN)/snakemake --cores $(CORES) --configfile config/quick.yaml
 	$(BIN)/snakemake --cores $(CORES) --configfile config/quick.yaml --report results/quick/report.html
 
