@@ -27,8 +27,11 @@ def test_hooke_dt_check_rejects_unstable_step():
 @pytest.mark.timeout(600)
 def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
     monkeypatch.setenv("FTMODES_LIGGGHTS", str(liggghts_path))
+    # lateral tolerance 0.5 %: a 5 d̄ box stays within the default 2 %, and the lateral rate rule must be
+    # exercised (checked below)
     cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5},
-                                    "shear": {"target_axial_strain": 0.03, "snapshot_strains": [0.0, 0.03]}})
+                                    "shear": {"target_axial_strain": 0.03, "snapshot_strains": [0.0, 0.03]},
+                                    "numerics": {"shear": {"lateral_tolerance": 0.005}}})
     sample = ftconfig.Sample("hertz", "narrow", "dense", 1)
     state = ftconfig.State(sample, "dimensionless", 0.001)
     run = ftconfig.Run(state, "dry")
@@ -43,6 +46,10 @@ def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
                                   {"restart": tmp_path / "compressed.restart", "summary": tmp_path / "compressed.json"},
                                   tmp_path / "log", {})
     assert comp["max_stress_deviation"] < 0.01
+    # the criteria held again without the equilibration damping, for at least the configured hold
+    hold = cfg["numerics"]["compress"]["undamped_hold_steps"]
+    assert comp["undamped_from_step"] is not None and comp["undamped_steps"] >= hold
+    assert comp["ufr"] < cfg["numerics"]["compress"]["ufr_limit"]
     # the servo's integral action was switched on near the target (LIGGGHTS accepted the fix_modify)
     progress = "".join(p.read_text() for p in tmp_path.rglob("progress.txt"))
     assert "integral action on" in progress
@@ -64,12 +71,27 @@ def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
     # UFR bound: a row above the limit is always followed by a paused interval
     above = macro["ufr"].to_numpy()[:-1] > 0.01
     assert np.all(macro["loading"].to_numpy()[1:][above] == 0)
-    # lateral bound: a row whose interval-mean lateral stress is off by more than the tolerance is followed
-    # by a paused interval, and the servo gains come from the wave-crossing design
-    tol = cfg["numerics"]["shear"]["lateral_tolerance"]
+    # lateral rule: after a row whose interval-mean lateral stress is off by more than the tolerance (and
+    # whose UFR is within bound) loading goes on at lateral_rate_down x the rate (or the floor); and the
+    # servo gains come from the wave-crossing design
+    sh = cfg["numerics"]["shear"]
     mean_dev = np.abs(macro[["sigma2_interval_mean", "sigma3_interval_mean"]].to_numpy() / meta["sigma3_target_pa"] - 1)
-    off = mean_dev.max(axis=1)[:-1] > tol
-    assert np.all(macro["loading"].to_numpy()[1:][off] == 0)
+    strain, step, loading = (macro[k].to_numpy() for k in ("axial_strain", "step", "loading"))
+    rate = np.diff(strain) / np.diff(step)            # strain per step of the interval ending at row i + 1
+    # the adaptive rate's floor at row i: rate_min_fraction x the inertial cap at the current p
+    floor = (sh["rate_min_fraction"] * sh["inertial_number_max"] * np.sqrt(macro["p"].to_numpy() / 2500.0) / 2e-5
+             * meta["timestep_s"])
+    cuts = 0
+    for i in range(1, len(macro) - 1):
+        if mean_dev[i].max() > sh["lateral_tolerance"] and macro["ufr"].iloc[i] <= 0.01 and loading[i] == 1 \
+                and loading[i - 1] == 1 and loading[i + 1] == 1 and rate[i - 1] > 0:
+            assert rate[i] <= max(rate[i - 1] * sh["lateral_rate_down"], 1.01 * floor[i]) * (1 + 1e-6), \
+                (i, rate[i - 1], rate[i], floor[i])
+            assert rate[i] > 0  # cut, not paused
+            cuts += 1
+    assert cuts >= 3, f"the lateral rule was exercised only {cuts} times"
+    assert not np.any((loading[1:] == 0) & (macro["ufr"].to_numpy()[:-1] <= 0.01) & (loading[:-1] == 1)), \
+        "loading paused without a UFR excess"
     assert meta["lateral_servo"]["design"] == "acoustic" and meta["lateral_servo"]["local_gain_per_step"] < 0.1
     snaps = json.loads((out / "snapshots.json").read_text())
     assert [s["target_strain"] for s in snaps["snapshots"]] == [0.0, 0.03]
