@@ -10,8 +10,11 @@
    σ* = 0.001: one adaptive shear to --strain, then fixed-rate shears at 1, 1/2, 1/4, ... of the inertial
    cap (--inertial-cap, high enough that the UFR bound is what binds) until one needs no pause (its UFR
    never exceeds the limit): that is the fixed rate which meets the same bound. Printed: steps of both and
-   their ratio (goal ≥ 3). At the study's cap of I = 1e-3 the UFR stays below 0.01 at a fixed rate (no
-   pauses), so there the cap, not the UFR, sets the rate and adaptivity cannot save steps.
+   their ratio (goal ≥ 3). At σ* = 0.001 (MPa stresses) and the study's cap of I = 1e-3 the UFR stays
+   below 0.01 at a fixed rate (no pauses), so there the cap, not the UFR, sets the rate and adaptivity
+   cannot save steps. At 10 kPa it is the other way round: the UFR bound holds only up to ≈ 1/5 of the cap
+   (fixed 1/4 of the cap paused 80 % of the time; docs/protocol.md, "The 10 kPa chain"); this script does
+   not yet measure that case.
 3. Projection of the full default matrix on 2 cores: every run's stage steps (measured where the run
    exists at full size, else the measured steps of the same stage kind scaled by the strain path) times
    the measured full-size cost per step, summed and divided by 2 (the DAG keeps both cores busy).
