@@ -46,6 +46,9 @@ def states(results: Path) -> pd.DataFrame:
                          "stress_pa": float(np.mean(s["stresses_pa"])), "max_stress_dev": s["max_stress_deviation"],
                          "e": round(s["void_ratio"], 4), "Z": round(s["coordination_number"], 2),
                          "S_r": s.get("degree_of_saturation"), "n_bridges": s.get("n_bridges"),
+                         "ufr": s.get("ufr"),
+                         # steps of the undamped hold (None: made before it existed, or no damping)
+                         "undamped_steps": s.get("undamped_steps"),
                          "steps": s["steps"], "wall_min": round(s["wall_time_s"] / 60, 1)})
     return pd.DataFrame(rows)
 
