@@ -330,9 +330,12 @@ def figure_critical_eq17(data: ReportData, out_dir: Path) -> list[Path]:
     quantities = [("normal_force", "o", r"$F_n$"), ("tangential_force", "^", r"$F_t$")]
     f = np.linspace(1e-3, 3.0, 400)
     with report_style():
-        # plots on top, each panel's legend (one entry per run and force, and the eq 17 curves) below it
-        fig = plt.figure(figsize=(4.6 * len(psds), 6.0))
-        grid = fig.add_gridspec(2, len(psds), height_ratios=[1.0, 0.62])
+        # plots on top, each panel's legend (one entry per run and force, and the eq 17 curves) below it,
+        # its row as tall as the longest legend needs (≈ 0.14 in per entry at 6.5 pt)
+        n_entries = max(len(data.conditions(study="dry", psd=psd)) * len(quantities) + 4 for psd in psds)
+        legend_in, plot_in = 0.14 * n_entries + 0.15, 3.7
+        fig = plt.figure(figsize=(4.6 * len(psds), plot_in + legend_in))
+        grid = fig.add_gridspec(2, len(psds), height_ratios=[plot_in, legend_in])
         for col, psd in enumerate(psds):
             ax = fig.add_subplot(grid[0, col])
             legend_ax = fig.add_subplot(grid[1, col])
