@@ -10,9 +10,11 @@ import pytest
 import xarray as xr
 
 from ftmodes.io.binary_dump import dump_bytes
-from ftmodes.io.convert import PAIR_COLUMNS, WALL_COLUMNS, convert_run
+from ftmodes.io.convert import convert_run
 from ftmodes.io.dumps import DumpFormatError, read_dump, read_header
 from ftmodes.io.synthetic import make_shear_output
+
+from contact_checks import assert_snapshot_matches_rows
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -75,8 +77,6 @@ def test_convert_binary_run_is_exact(tmp_path):
     outs = {k: tmp_path / f"{k}.nc" for k in ("macro", "contacts", "particles")}
     convert_run(tmp_path / "shear/macro.txt", tmp_path / "shear/snapshots.json", RUN, outs["macro"],
                 outs["contacts"], outs["particles"])
-    col = {n: i for i, n in enumerate(PAIR_COLUMNS)}
-    wcol = {n: i for i, n in enumerate(WALL_COLUMNS)}
     with xr.open_dataset(outs["contacts"]) as contacts:
         assert contacts["branch"].encoding["blosc"] == {"compressor": "blosc_lz4", "shuffle": 1}
         for k, snap in enumerate(index["snapshots"]):
@@ -84,16 +84,7 @@ def test_convert_binary_run_is_exact(tmp_path):
             _, wall = decode(tmp_path / "shear" / snap["walls"])
             assert int(contacts["dump_step"][k]) == step == snap["step"]
             part = contacts.isel(contact=contacts["snapshot_index"].values == k)
-            pp, pw = part.isel(contact=slice(0, len(pair))), part.isel(contact=slice(len(pair), None))
-            np.testing.assert_array_equal(pp["id_i"], pair[:, col["id_i"]])
-            np.testing.assert_array_equal(pp["overlap"], pair[:, col["delta"]])
-            np.testing.assert_array_equal(pp["branch"], pair[:, 3:6] - pair[:, 0:3])
-            np.testing.assert_array_equal(pp["contact_point"], pair[:, 19:22])
-            np.testing.assert_array_equal(pp["force_normal"], pair[:, 12:15])
-            np.testing.assert_array_equal(pp["force_tangential"], pair[:, 15:18])
-            np.testing.assert_array_equal(pw["id_i"], wall[:, wcol["id_p"]])
-            np.testing.assert_array_equal(pw["branch"], wall[:, 0:3] - wall[:, 3:6])
-            np.testing.assert_array_equal(pw["kind"], 2)
+            assert_snapshot_matches_rows(part, pair, wall)
         assert contacts["branch"].dtype == np.float64
 
 

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from ftmodes.io.convert import PAIR_COLUMNS, WALL_COLUMNS, convert_run
+from ftmodes.io.convert import PAIR_COLUMNS, convert_run
 from ftmodes.io.dumps import DumpFormatError
 from ftmodes.io.synthetic import make_shear_output
+
+from contact_checks import PAIR_COL, assert_snapshot_matches_rows
 
 RUN = {"run_id": "hertz-narrow-dense-wet-s20kPa-p10kPa-seed1", "moisture": "wet", "suction_kpa": 20.0,
        "seed": 1, "config": json.dumps({"shear": {"target_axial_strain": 0.1}})}
@@ -38,25 +40,12 @@ def test_contacts_round_trip(converted):
     for k, snap in enumerate(index["snapshots"]):
         pair = tokens(root / "shear" / snap["contacts"])
         wall = tokens(root / "shear" / snap["walls"])
-        col = {n: i for i, n in enumerate(PAIR_COLUMNS)}
-        wcol = {n: i for i, n in enumerate(WALL_COLUMNS)}
         part = contacts.isel(contact=contacts["snapshot_index"].values == k)
-        n_pair = len(pair)
-        assert int(contacts["contact_count"][k]) == n_pair + len(wall)
-        pp, pw = part.isel(contact=slice(0, n_pair)), part.isel(contact=slice(n_pair, None))
-        np.testing.assert_array_equal(pp["id_i"], pair[:, col["id_i"]])
-        np.testing.assert_array_equal(pp["id_j"], pair[:, col["id_j"]])
-        np.testing.assert_array_equal(pp["overlap"], pair[:, col["delta"]])
-        np.testing.assert_array_equal(pp["branch"], pair[:, 3:6] - pair[:, 0:3])
-        np.testing.assert_array_equal(pp["contact_point"], pair[:, 19:22])
-        np.testing.assert_array_equal(pp["force_normal"], pair[:, 12:15])
-        np.testing.assert_array_equal(pp["force_tangential"], pair[:, 15:18])
-        np.testing.assert_array_equal(pp["kind"], np.where(pair[:, col["delta"]] > 0, 0, 1))
+        assert int(contacts["contact_count"][k]) == len(pair) + len(wall)
+        assert_snapshot_matches_rows(part, pair, wall)
+        pp = part.isel(contact=slice(0, len(pair)))
+        np.testing.assert_array_equal(pp["kind"], np.where(pair[:, PAIR_COL["delta"]] > 0, 0, 1))
         assert (pp["kind"] == 1).any()  # wet: capillary-only bridges exist and are flagged
-        np.testing.assert_array_equal(pw["kind"], 2)
-        np.testing.assert_array_equal(pw["id_i"], wall[:, wcol["id_p"]])
-        np.testing.assert_array_equal(pw["branch"], wall[:, 0:3] - wall[:, 3:6])
-        np.testing.assert_array_equal(pw["overlap"], wall[:, wcol["delta"]])
     for name in ("branch", "force_normal", "overlap", "id_i", "kind"):
         assert contacts[name].attrs["units"] and contacts[name].attrs["description"]
     for name in ("branch", "contact_point", "force_normal", "force_tangential", "overlap", "id_i", "id_j"):
