@@ -90,8 +90,8 @@ def phases(shear: Path, out: Path, n_contacts: int, zlib_reference: bool, fmt: s
     from the blocks; Dataset building is contacts_dataset minus that; then the writes.
     """
     from ftmodes.io import dumps
-    from ftmodes.io.convert import (CONTACT_LARGE, PAIR_COLUMNS, contacts_dataset, macro_dataset, pair_contacts,
-                                    particles_dataset, read_snapshot_index, wall_contacts)
+    from ftmodes.io.convert import (CONTACT_FAST, CONTACT_LARGE, PAIR_COLUMNS, contacts_dataset, macro_dataset,
+                                    pair_contacts, particles_dataset, read_snapshot_index, wall_contacts)
     from ftmodes.io.netcdf import write_atomic
 
     run = {"run_id": "bench", "moisture": "dry"}
@@ -123,7 +123,7 @@ def phases(shear: Path, out: Path, n_contacts: int, zlib_reference: bool, fmt: s
                      lambda: contacts_dataset(index, shear, run))
     others = timed("macro_dataset + particles_dataset",
                    lambda: (macro_dataset(shear / "macro.txt", run), particles_dataset(index, shear, run)))
-    codecs = {"blosc_lz4": dict(fast=CONTACT_LARGE), "none": dict(uncompressed=CONTACT_LARGE), "zlib": {}}
+    codecs = {"blosc_lz4": dict(fast=CONTACT_FAST), "none": dict(uncompressed=CONTACT_LARGE), "zlib": {}}
     timed(f"write contacts.nc ({codec}, as convert_run)",
           lambda: write_atomic(contacts, out / "phase.contacts.nc", **codecs[codec]))
     if zlib_reference and codec != "zlib":
@@ -146,6 +146,10 @@ def bench_format(work: Path, fmt: str, args) -> float:
     out.mkdir(exist_ok=True)
     times = []
     for _ in range(args.repeat):
+        # a first conversion, as in the workflow: replacing the last round's ~200 MB files (freeing their
+        # blocks) is not part of it
+        for name in ("macro.nc", "contacts.nc", "particles.nc"):
+            (out / name).unlink(missing_ok=True)
         load = os.getloadavg()[0]
         start, cpu = time.perf_counter(), time.process_time()
         convert_run(shear / "macro.txt", shear / "snapshots.json", {"run_id": "bench", "moisture": "dry"},

@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/bench_protocol.py [--results results] [--quick-results results/quick]
                                              [--no-rate-comparison] [--strain 0.02]
+                                             [--confining-kpa 10] [--edge-diameters 6] [--inertial-cap I]
 
 1. Per stage (prepare, compress, wet, shear) of every run found under the results folders: steps, wall
    seconds, steps per second and particle-steps per second (from the stages' JSON summaries and
@@ -13,8 +14,8 @@
    their ratio (goal ≥ 3). At σ* = 0.001 (MPa stresses) and the study's cap of I = 1e-3 the UFR stays
    below 0.01 at a fixed rate (no pauses), so there the cap, not the UFR, sets the rate and adaptivity
    cannot save steps. At 10 kPa it is the other way round: the UFR bound holds only up to ≈ 1/5 of the cap
-   (fixed 1/4 of the cap paused 80 % of the time; docs/protocol.md, "The 10 kPa chain"); this script does
-   not yet measure that case.
+   (fixed 1/4 of the cap paused 80 % of the time; docs/protocol.md, "The 10 kPa chain"): `--confining-kpa 10`
+   compares there, at the study's cap of 1e-3.
 3. Projection of the full default matrix on 2 cores: every run's stage steps (measured where the run
    exists at full size, else the measured steps of the same stage kind scaled by the strain path) times
    the measured full-size cost per step, summed and divided by 2 (the DAG keeps both cores busy).
@@ -65,23 +66,27 @@ def stage_table(results: Path, label: str) -> pd.DataFrame:
     return table
 
 
-def rate_comparison(strain: float, workdir: Path, inertial_cap: float) -> dict:
+def rate_comparison(strain: float, workdir: Path, inertial_cap: float, confining_kpa: float | None = None,
+                    edge_diameters: int = 6) -> dict:
+    """Adaptive shear vs fixed-rate shears (halving from the cap) of one freshly prepared Hertz narrow dense
+    sample, compressed to σ* = 0.001 (confining_kpa None) or to confining_kpa."""
     os.environ.setdefault("FTMODES_LIGGGHTS", str(liggghts_binary()))
-    base = {"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 6},
+    base = {"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": edge_diameters},
             "shear": {"target_axial_strain": strain, "snapshot_strains": [0.0]}}
+    stress_kind, stress_value = ("dimensionless", 0.001) if confining_kpa is None else ("absolute", confining_kpa)
     cfg = ftconfig.validate_config(base)
     sample = ftconfig.Sample("hertz", "narrow", "dense", 1)
     sp = ftconfig.sample_parameters(cfg, sample)
     stages.prepare_sample(sp, {}, {"restart": workdir / "p.restart", "summary": workdir / "p.json"}, None, {})
-    cp = {**sp, "stress_kind": "dimensionless", "stress_value": 0.001}
+    cp = {**sp, "stress_kind": stress_kind, "stress_value": stress_value}
     stages.compress_sample(cp, {"restart": workdir / "p.restart", "summary": workdir / "p.json"},
                            {"restart": workdir / "c.restart", "summary": workdir / "c.json"}, None, {})
 
     def shear(tag: str, numerics_shear: dict) -> pd.DataFrame:
         c = ftconfig.validate_config({**base, "numerics": {"shear": {"inertial_number_max": inertial_cap,
                                                                       **numerics_shear}}})
-        params = {**ftconfig.sample_parameters(c, sample), "run": {"run_id": tag}, "stress_kind": "dimensionless",
-                  "stress_value": 0.001, "shear": c["shear"]}
+        params = {**ftconfig.sample_parameters(c, sample), "run": {"run_id": tag}, "stress_kind": stress_kind,
+                  "stress_value": stress_value, "shear": c["shear"]}
         out = workdir / tag
         t0 = time.monotonic()
         stages.shear(params, {"restart": workdir / "c.restart"},
@@ -93,9 +98,12 @@ def rate_comparison(strain: float, workdir: Path, inertial_cap: float) -> dict:
         return macro
 
     adaptive = shear("adaptive", {"adaptive": True})
-    result = {"strain": strain, "adaptive_steps": int(adaptive["step"].iloc[-1]),
+    result = {"strain": strain, "stress": f"{stress_value:g} kPa" if confining_kpa is not None else "sigma* 0.001",
+              "edge_diameters": edge_diameters, "inertial_cap": inertial_cap,
+              "adaptive_steps": int(adaptive["step"].iloc[-1]),
               "adaptive_wall_s": adaptive.attrs["wall_s"],
-              "adaptive_paused_rows": int((adaptive["loading"] == 0).sum()), "fixed_tries": []}
+              "adaptive_paused_rows": int((adaptive["loading"] == 0).sum()),
+              "adaptive_max_ufr": float(adaptive["ufr"].max()), "fixed_tries": []}
     fraction = 1.0
     for _ in range(8):
         fixed = shear(f"fixed{fraction:g}", {"adaptive": False, "fixed_rate_fraction": fraction})
@@ -183,9 +191,13 @@ def main() -> int:
     parser.add_argument("--capillary-cost-ratio", type=float, default=1.27,
                         help="wet/dry cost per step (bench/bench_capillary.py: 1.25-1.28 with the tabulated bridge, "
                              "2.5-2.85 with capillary_table off)")
-    parser.add_argument("--inertial-cap", type=float, default=0.05,
-                        help="inertial-number cap of both rate schemes in the comparison (the UFR bound, not the "
-                             "cap, is then what limits the rate; the study's default cap is 1e-3)")
+    parser.add_argument("--inertial-cap", type=float, default=None,
+                        help="inertial-number cap of both rate schemes in the comparison (default: 0.05 at σ*, "
+                             "where the UFR bound then limits the rate; the study's 1e-3 with --confining-kpa, "
+                             "where the UFR bound binds below it)")
+    parser.add_argument("--confining-kpa", type=float, default=None,
+                        help="compare at this confining stress (the wet study's 10) instead of σ* = 0.001")
+    parser.add_argument("--edge-diameters", type=int, default=6, help="RVE edge of the comparison sample")
     args = parser.parse_args()
     pd.set_option("display.width", 200)
     pd.set_option("display.max_rows", 200)
@@ -199,8 +211,11 @@ def main() -> int:
               .to_string(float_format=lambda v: f"{v:.4g}"))
     if not args.no_rate_comparison:
         with tempfile.TemporaryDirectory(prefix="ftmodes-bench-rate-") as tmp:
-            print("== adaptive vs fixed axial rate (6 d̄ Hertz narrow dense, σ* = 0.001)")
-            result = rate_comparison(args.strain, Path(tmp), args.inertial_cap)
+            cap = args.inertial_cap or (0.05 if args.confining_kpa is None else 1e-3)
+            stress = "σ* = 0.001" if args.confining_kpa is None else f"{args.confining_kpa:g} kPa"
+            print(f"== adaptive vs fixed axial rate ({args.edge_diameters} d̄ Hertz narrow dense, {stress}, "
+                  f"inertial cap {cap:g})")
+            result = rate_comparison(args.strain, Path(tmp), cap, args.confining_kpa, args.edge_diameters)
             for k, v in result.items():
                 print(f"{k}: {v}")
             if "ratio_fixed_over_adaptive" in result:

@@ -48,13 +48,14 @@ def test_contacts_round_trip(converted):
         assert (pp["kind"] == 1).any()  # wet: capillary-only bridges exist and are flagged
     for name in ("branch", "force_normal", "overlap", "id_i", "kind"):
         assert contacts[name].attrs["units"] and contacts[name].attrs["description"]
-    for name in ("branch", "contact_point", "force_normal", "force_tangential", "overlap", "id_i", "id_j"):
-        # per-contact floats and ids: Blosc LZ4 with its byte shuffle in chunks of whole rows (the fast default)
+    for name in ("branch", "contact_point", "force_normal", "force_tangential", "overlap", "id_i", "id_j",
+                 "kind", "periodic", "snapshot_index"):
+        # per-contact arrays: Blosc LZ4 with its byte shuffle in chunks of whole rows (the fast default)
         encoding = contacts[name].encoding
         assert encoding["blosc"] == {"compressor": "blosc_lz4", "shuffle": 1} and not encoding.get("zlib"), name
         assert encoding["chunksizes"][1:] == contacts[name].shape[1:]
-    for name in ("kind", "periodic", "snapshot_index", "contact_count"):
-        # flags, the snapshot index and the per-snapshot arrays: compressed
+    for name in ("contact_count", "box_lo"):
+        # the per-snapshot arrays: zlib
         assert contacts[name].encoding.get("zlib") is True and contacts[name].encoding.get("shuffle"), name
     assert contacts["id_i"].dtype == np.int32 and contacts["kind"].dtype == np.int8
     assert contacts["branch"].dtype == np.float64  # lossless: no float32 rounding of the parsed values

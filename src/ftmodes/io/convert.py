@@ -163,6 +163,9 @@ CONTACT_VARIABLES = ["snapshot_index", "kind", "id_i", "id_j", *CONTACT_VECTORS,
 # conversion from binary dumps; Blosc LZ4 saves ~10 % (float64 mantissas are noise) for ~0.2 s. The flags
 # and the snapshot index compress ~1000x for ~0.01 s: zlib, like everything else.
 CONTACT_LARGE = ["id_i", "id_j", *CONTACT_VECTORS, "overlap"]
+# the per-contact flags and snapshot index take the same fast filter: they compress to a few kB either way,
+# and zlib on their 12 MB (one chunk each) cost 0.05-0.1 s of a ~0.7 s write of 2e6 contacts
+CONTACT_FAST = [*CONTACT_LARGE, "snapshot_index", "kind", "periodic"]
 CONTACT_CODECS = ("blosc_lz4", "zlib", "none")
 
 
@@ -460,9 +463,9 @@ def convert_run(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_
     file and moved into place, so a failed conversion never replaces an existing good netCDF.
 
     ``contact_codec`` is the filter of contacts.nc's per-contact float64 and id arrays (``CONTACT_LARGE``):
-    "blosc_lz4" (Blosc LZ4 with byte shuffle, the default), "zlib" (level 1 + shuffle, ~15x the CPU for
-    ~10 % smaller files) or "none" (contiguous, unfiltered). Everything else, the per-contact flags and
-    snapshot index included, is zlib-compressed (docs/analysis.md, Performance).
+    "blosc_lz4" (Blosc LZ4 with byte shuffle, the default, which the per-contact flags and snapshot index
+    also get), "zlib" (level 1 + shuffle, ~15x the CPU for ~10 % smaller files) or "none" (contiguous,
+    unfiltered). Everything else is zlib-compressed (docs/analysis.md, Performance).
     """
     if contact_codec not in CONTACT_CODECS:
         raise ValueError(f"contact_codec {contact_codec!r}: expected one of {', '.join(CONTACT_CODECS)}")
@@ -483,5 +486,5 @@ def _convert(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_par
             ds.attrs["box_at_snapshot"] = json.dumps(index["box_at_snapshot"], default=str)
     write_atomic(macro, out_macro)
     write_atomic(contacts, out_contacts, uncompressed=CONTACT_LARGE if contact_codec == "none" else (),
-                 fast=CONTACT_LARGE if contact_codec == "blosc_lz4" else ())
+                 fast=CONTACT_FAST if contact_codec == "blosc_lz4" else ())
     write_atomic(particles, out_particles)

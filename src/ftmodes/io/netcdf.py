@@ -19,8 +19,11 @@ COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
 # ship the HDF5 Blosc filter and point HDF5 at it on import, so xarray.open_dataset / netCDF4 read it with
 # nothing else installed (h5py needs the hdf5plugin package).
 FAST_COMPRESSION = {"compression": "blosc_lz4", "complevel": 1, "blosc_shuffle": 1, "shuffle": False}
-# rows per chunk of a fast-compressed array (whole rows: an (n, 3) vector is chunked (CHUNK_ROWS, 3))
-CHUNK_ROWS = 1 << 18
+# rows per chunk of a fast-compressed array (whole rows: an (n, 3) vector is chunked (CHUNK_ROWS, 3)).
+# 2^15 rows (256 kB per float64 column, 768 kB per vector) stay in cache through shuffle + LZ4: on 2e6
+# bench contacts, writing took 0.61 s against 0.89 s with 2^18 rows, reading all 0.49 s against 0.63 s
+# (2^14: 0.69 / 0.57 s, the per-chunk overhead starts to show)
+CHUNK_ROWS = 1 << 15
 
 
 def run_attributes(run: dict[str, Any] | None) -> dict[str, Any]:
