@@ -35,6 +35,5 @@ def measure_lines(params: dict) -> str:
         "variable        nbridges equal c_cap_nb2/2",
         "variable        watervolume equal c_cap_vw",
         "variable        saturation equal c_cap_vw/(v_vbox-v_vsolid)",
-        "variable        capvirial equal c_cap_vir",
         "variable        fcontact equal (c_red[2]+c_cap_vir)/(c_red[3]+1e-300)",
     ])
