@@ -5,6 +5,7 @@ Checks against independent numbers: void ratio in the range of random packings, 
 the UFR is above the limit), strictly increasing steps, Hooke dt limit check.
 """
 import json
+import math
 
 import numpy as np
 import pytest
@@ -155,10 +156,57 @@ def test_acoustic_servo_scales_with_the_wave_crossing_and_respects_its_local_lim
     assert large["velocity_gain_m_s"] == pytest.approx(2e6 / (2 * large["crossings"] * z_ac), rel=1e-12)
     # a wave speed of the right order for glass-like spheres at MPa stress (affine: hundreds of m/s to ~2 km/s)
     assert 200 < large["wave_speed_m_s"] < 3000
-    strict = {**sp, "numerics": {**sp["numerics"], "shear": {**sp["numerics"]["shear"], "servo_damping_gain_max": 0.05}}}
+    strict = {**sp, "numerics": {**sp["numerics"], "shear": {**sp["numerics"]["shear"], "servo_damping_gain_max": 0.05,
+                                                               "wall_damping_scale": 1.0}}}
     limited = stages.acoustic_servo(strict, state, 2e6, 20 * 2e-5, dt)
     assert limited["damping_gain"] == pytest.approx(0.05, rel=1e-12)
     assert limited["crossings"] > large["crossings"]
     tight = {**sp, "numerics": {**sp["numerics"], "shear": {**sp["numerics"]["shear"], "servo_local_gain_max": 1e-4,
                                                               "servo_damping_gain_max": 100.0}}}
     assert stages.acoustic_servo(tight, state, 2e6, 20 * 2e-5, dt)["local_gain_per_step"] == pytest.approx(1e-4, rel=1e-12)
+
+
+def test_elastic_wall_contacts_remove_the_damping_limit_of_the_lateral_servo():
+    """numerics.shear.wall_damping_scale 0: restitution 1 (Hertz) / gamma 0 (Hooke) for every pair with the wall
+    type and nothing else changed (a fraction scales the wall pairs' damping coefficient); the servo then has no damping feedback, so only the per-step limit can
+    slow it (a damping-limited loop runs at the design's servo_crossings again)."""
+    cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}})
+    state = {"void_ratio": 0.65, "coordination_number": 4.5, "mean_overlap_m": 2e-8}
+    for model in ("hertz", "hooke"):
+        sp = ftconfig.sample_parameters(cfg, ftconfig.Sample(model, "wide", "dense", 1))
+        classes = numerics.size_classes(sp)
+        damped = numerics.contact_template_values(sp, 0.5, classes)
+        elastic = numerics.contact_template_values(sp, 0.5, classes, wall_damping=0.0)
+        n, wall = damped["n_types"], damped["wall_type"]
+        keys = ["restitution"] if model == "hertz" else ["gamman", "gammat"]
+        for key in keys:
+            for k, (a, b) in enumerate(zip(damped[key], elastic[key])):
+                i, j = divmod(k, n)
+                if wall in (i + 1, j + 1):
+                    assert float(b) == (1.0 if model == "hertz" else 0.0) and float(a) != float(b), (key, i, j)
+                else:
+                    assert a == b, (key, i, j)
+    # a fraction: LIGGGHTS' Hertz damping ~ beta(e) = -ln e / sqrt(ln^2 e + pi^2), Hooke's ~ gamma
+    def beta(e):
+        return -math.log(e) / math.sqrt(math.log(e) ** 2 + math.pi ** 2)
+    quarter = numerics.restitution_for_damping_scale(0.2, 0.25)
+    assert 0.2 < quarter < 1.0 and beta(quarter) == pytest.approx(0.25 * beta(0.2), rel=1e-12)
+    assert numerics.restitution_for_damping_scale(0.2, 1.0) == 0.2
+    sp = ftconfig.sample_parameters(cfg, ftconfig.Sample("hooke", "narrow", "dense", 1))
+    classes = numerics.size_classes(sp)
+    full, part = (numerics.contact_template_values(sp, 0.5, classes, wall_damping=w)["gamman"] for w in (1.0, 0.25))
+    n = numerics.contact_template_values(sp, 0.5, classes)["n_types"]
+    assert float(part[n * n - 2]) == pytest.approx(0.25 * float(full[n * n - 2]), rel=1e-8)  # particle-wall
+    assert part[0] == full[0]                                                                # particle-particle
+    sp = ftconfig.sample_parameters(cfg, ftconfig.Sample("hertz", "narrow", "dense", 1))
+    dt = numerics.time_step(sp)
+    assert sp["numerics"]["shear"]["wall_damping_scale"] == 0.0  # the default
+    on = {**sp, "numerics": {**sp["numerics"], "shear": {**sp["numerics"]["shear"], "wall_damping_scale": 1.0}}}
+    damped_servo = stages.acoustic_servo(on, state, 2e6, 20 * 2e-5, dt)
+    assert damped_servo["damping_gain"] == pytest.approx(0.5, rel=1e-12)  # this state is damping-limited
+    elastic_servo = stages.acoustic_servo(sp, state, 2e6, 20 * 2e-5, dt)
+    assert elastic_servo["damping_gain"] == 0.0
+    assert elastic_servo["crossings"] < damped_servo["crossings"]
+    design = sp["numerics"]["shear"]["servo_crossings"]
+    assert elastic_servo["crossings"] == pytest.approx(design, rel=1e-12) or \
+        elastic_servo["local_gain_per_step"] == pytest.approx(0.08, rel=1e-12)

@@ -115,7 +115,8 @@ def test_killed_shear_resumes_from_checkpoint_and_matches(compressed, tmp_path):
 def test_blow_up_fails_with_a_diagnostic_and_no_output(compressed, tmp_path):
     # the lateral servo with its local limits lifted: its damping feedback (gain x gamma / contact force ~ 3)
     # exceeds 1, so the walls lose the sample within a few hundred steps (docs/protocol.md)
-    params = _shear_params({"servo_crossings": 0.3, "servo_damping_gain_max": 100.0, "servo_local_gain_max": 1.0})
+    params = _shear_params({"servo_crossings": 0.3, "servo_damping_gain_max": 100.0, "servo_local_gain_max": 1.0,
+                            "wall_damping_scale": 1.0})
     out = tmp_path / "blown"
     with pytest.raises((runner.BlowUpError, SolverError)) as info:
         stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
