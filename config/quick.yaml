@@ -27,4 +27,9 @@ numerics:
 # lost a quick Hooke wide dense sample in CI). The lateral walls of a 6 d̄ RVE carry ~40 contacts each and
 # their stress fluctuates by several %, so the lateral pause rule is off here (with it at 5 % the quick
 # 10 kPa runs paused a quarter of the time); the full study keeps the 2 % of the specification.
-  shear: {inertial_number_max: 1.0e-2, checkpoint_every: 5000, lateral_tolerance: 0}
+# The quick profile keeps the damped-wall servo of before 2026-12-16 evening: with the full study's
+# elastic-wall, faster loop (docs/protocol.md) the 6 d̄ Hertz narrow dense 10 kPa run paused 26 % of the time
+# (UFR median 0.022, quick limit 0.03) and needed ~1.0e6 steps to 7.1 % strain, against 20 %, 0.020 and
+# 0.70e6 with this servo: ~1.45x the steps, too close to the quick test's 28 min on a slow VM.
+  shear: {inertial_number_max: 1.0e-2, checkpoint_every: 5000, lateral_tolerance: 0,
+          wall_damping_scale: 1.0, servo_crossings: 1.0, servo_integral_crossings: 0.5}

@@ -20,14 +20,16 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.mark.liggghts
 @pytest.mark.slow
-@pytest.mark.timeout(1800)
+# hard limits against a hung run, not speed targets (bench/ has those): the quick matrix took minutes on one
+# VM of this project and more than 28 min on a slower one (2026-12-16, Xeon @ 2.0 GHz)
+@pytest.mark.timeout(3000)
 def test_quick_profile_end_to_end(tmp_path):
     results = tmp_path / "quick"
     started = time.monotonic()
     proc = subprocess.run(
         [sys.executable, "-m", "snakemake", "--cores", "2", "--configfile", "config/quick.yaml",
          "--config", f"results_dir={results}", "--quiet", "rules"],
-        cwd=REPO, capture_output=True, text=True, timeout=1700)
+        cwd=REPO, capture_output=True, text=True, timeout=2900)
     elapsed = time.monotonic() - started
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
     print(f"quick profile: {elapsed:.0f} s wall on 2 cores")
