@@ -168,15 +168,16 @@ def test_acoustic_servo_scales_with_the_wave_crossing_and_respects_its_local_lim
 
 def test_elastic_wall_contacts_remove_the_damping_limit_of_the_lateral_servo():
     """numerics.shear.wall_damping_scale 0: restitution 1 (Hertz) / gamma 0 (Hooke) for every pair with the wall
-    type and nothing else changed (a fraction scales the wall pairs' damping coefficient); the servo then has no damping feedback, so only the per-step limit can
-    slow it (a damping-limited loop runs at the design's servo_crossings again)."""
+    type and nothing else changed (a fraction scales the wall pairs' damping coefficient); the servo then has
+    no damping feedback, so only the per-step limit can slow it (a damping-limited loop runs at the design's
+    servo_crossings again)."""
     cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}})
     state = {"void_ratio": 0.65, "coordination_number": 4.5, "mean_overlap_m": 2e-8}
     for model in ("hertz", "hooke"):
         sp = ftconfig.sample_parameters(cfg, ftconfig.Sample(model, "wide", "dense", 1))
         classes = numerics.size_classes(sp)
         damped = numerics.contact_template_values(sp, 0.5, classes)
-        elastic = numerics.contact_template_values(sp, 0.5, classes, wall_damping=0.0)
+        elastic = numerics.contact_template_values(sp, 0.5, classes, wall_damping_scale=0.0)
         n, wall = damped["n_types"], damped["wall_type"]
         keys = ["restitution"] if model == "hertz" else ["gamman", "gammat"]
         for key in keys:
@@ -194,7 +195,7 @@ def test_elastic_wall_contacts_remove_the_damping_limit_of_the_lateral_servo():
     assert numerics.restitution_for_damping_scale(0.2, 1.0) == 0.2
     sp = ftconfig.sample_parameters(cfg, ftconfig.Sample("hooke", "narrow", "dense", 1))
     classes = numerics.size_classes(sp)
-    full, part = (numerics.contact_template_values(sp, 0.5, classes, wall_damping=w)["gamman"] for w in (1.0, 0.25))
+    full, part = (numerics.contact_template_values(sp, 0.5, classes, wall_damping_scale=w)["gamman"] for w in (1.0, 0.25))
     n = numerics.contact_template_values(sp, 0.5, classes)["n_types"]
     assert float(part[n * n - 2]) == pytest.approx(0.25 * float(full[n * n - 2]), rel=1e-8)  # particle-wall
     assert part[0] == full[0]                                                                # particle-particle

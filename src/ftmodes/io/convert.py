@@ -160,8 +160,7 @@ CONTACT_VECTORS = ["branch", "contact_point", "force_normal", "force_tangential"
 CONTACT_VARIABLES = ["snapshot_index", "kind", "id_i", "id_j", *CONTACT_VECTORS, "overlap", "periodic"]
 # the large per-contact arrays of contacts.nc: Blosc LZ4 + shuffle by default (netcdf.FAST_COMPRESSION).
 # zlib level 1 + shuffle saves ~20 % on them for ~5 s CPU per 2e6 contacts, several times the rest of a
-# conversion from binary dumps; Blosc LZ4 saves ~10 % (float64 mantissas are noise) for ~0.2 s. The flags
-# and the snapshot index compress ~1000x for ~0.01 s: zlib, like everything else.
+# conversion from binary dumps; Blosc LZ4 saves ~10 % (float64 mantissas are noise) for ~0.2 s.
 CONTACT_LARGE = ["id_i", "id_j", *CONTACT_VECTORS, "overlap"]
 # the per-contact flags and snapshot index take the same fast filter: they compress to a few kB either way,
 # and zlib on their 12 MB (one chunk each) cost 0.05-0.1 s of a ~0.7 s write of 2e6 contacts

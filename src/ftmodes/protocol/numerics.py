@@ -77,23 +77,27 @@ def _matrix(n_types: int, fn) -> list[str]:
     return [f"{fn(i, j):.9e}" for i in range(1, n_types + 1) for j in range(1, n_types + 1)]
 
 
-def restitution_for_damping_scale(restitution: float, scale: float) -> float:
-    """The restitution whose Hertz damping coefficient is ``scale`` x that of ``restitution``.
+def hertz_damping_beta(restitution: float) -> float:
+    """LIGGGHTS' Hertz damping factor beta = -ln e / sqrt(ln^2 e + pi^2): the damping coefficient is
+    proportional to it at the same stiffness and mass."""
+    log_e = math.log(restitution)
+    return -log_e / math.sqrt(log_e ** 2 + math.pi ** 2)
 
-    LIGGGHTS' Hertz damping is proportional to beta = -ln e / sqrt(ln^2 e + pi^2) (at the same stiffness and
-    mass), so the scaled coefficient is beta' = scale x beta and e' = exp(-pi beta' / sqrt(1 - beta'^2)).
-    """
+
+def restitution_for_damping_scale(restitution: float, scale: float) -> float:
+    """The restitution whose Hertz damping coefficient is ``scale`` x that of ``restitution``:
+    beta' = scale x beta, e' = exp(-pi beta' / sqrt(1 - beta'^2))."""
     if scale == 1.0:
         return restitution
-    log_e = math.log(restitution)
-    beta = scale * -log_e / math.sqrt(log_e ** 2 + math.pi ** 2)
+    beta = scale * hertz_damping_beta(restitution)
     return math.exp(-math.pi * beta / math.sqrt(1.0 - beta ** 2))
 
 
-def contact_template_values(params: dict, friction: float, classes: SizeClasses, wall_damping: float = 1.0) -> dict:
+def contact_template_values(params: dict, friction: float, classes: SizeClasses,
+                            wall_damping_scale: float = 1.0) -> dict:
     """Values for workflow/templates/_contact.in: property/global matrices for particles + a wall type.
 
-    wall_damping: the particle-wall contacts' damping coefficient as a fraction of the particles' own (0:
+    wall_damping_scale: the particle-wall contacts' damping coefficient as a fraction of the particles' own (0:
     elastic wall contacts, Hertz restitution 1 and Hooke gamma 0; 1: the same damping).
     """
     model = params["contact_model"]
@@ -109,7 +113,7 @@ def contact_template_values(params: dict, friction: float, classes: SizeClasses,
     if model == "hertz":
         values["youngs"] = [f"{contact['youngs_modulus_pa']:.9e}"] * n_types
         values["poisson"] = [f"{contact['poisson_ratio']:.6f}"] * n_types
-        wall_e = restitution_for_damping_scale(contact["restitution"], wall_damping)
+        wall_e = restitution_for_damping_scale(contact["restitution"], wall_damping_scale)
         values["restitution"] = _matrix(n_types, lambda i, j: wall_e if wall_type in (i, j) else contact["restitution"])
     else:
         kn, kt, zeta = contact["kn_n_per_m"], contact["kt_n_per_m"], contact["damping_ratio"]
@@ -126,7 +130,7 @@ def contact_template_values(params: dict, friction: float, classes: SizeClasses,
         # damping ratio ζ of paper Table 1 -> absolute coefficient γ = 2 ζ sqrt(m_eff k) per class pair
         values["kn"] = _matrix(n_types, lambda i, j: kn)
         values["kt"] = _matrix(n_types, lambda i, j: kt)
-        scale = (lambda i, j: wall_damping if wall_type in (i, j) else 1.0)
+        scale = (lambda i, j: wall_damping_scale if wall_type in (i, j) else 1.0)
         values["gamman"] = _matrix(n_types, lambda i, j: scale(i, j) * 2.0 * zeta * math.sqrt(meff(i, j) * kn))
         values["gammat"] = _matrix(n_types, lambda i, j: scale(i, j) * 2.0 * zeta * math.sqrt(meff(i, j) * kt))
         values["tangential_damping"] = bool(params["numerics"]["hooke_tangential_damping"])

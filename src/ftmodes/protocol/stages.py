@@ -54,9 +54,10 @@ def _domain(box: dict, factor: float) -> dict:
             for s in ("lo", "hi")}
 
 
-def _common_values(params: dict, friction: float, classes: numerics.SizeClasses, wall_damping: float = 1.0) -> dict:
+def _common_values(params: dict, friction: float, classes: numerics.SizeClasses,
+                   wall_damping_scale: float = 1.0) -> dict:
     dt = numerics.time_step(params)
-    values = numerics.contact_template_values(params, friction, classes, wall_damping)
+    values = numerics.contact_template_values(params, friction, classes, wall_damping_scale)
     if params.get("suction_kpa") is not None:
         from ftmodes.protocol import wet as wetmod
         values.update(wetmod.cohesion_values(params, values["n_types"]))
@@ -495,7 +496,8 @@ def shear(params, inputs, outputs, log=None, extra=None):
         logger.info("shear: resuming from checkpoint %s (shear step %d)", restart, sstep)
     session = len(list(work.glob("shear_*.in")))
     classes = _classes_from_params(params)
-    values = _common_values(params, _stage_friction(params), classes, wall_damping=float(sh["wall_damping_scale"]))
+    values = _common_values(params, _stage_friction(params), classes,
+                            wall_damping_scale=float(sh["wall_damping_scale"]))
     dt = float(values["dt"])
     kinds = {w: ("moving" if w.startswith("z") else "servo") for w in geometry.WALLS}
     vel_max = sh["servo_speed_factor"] * rate_cap0 * 0.5 * lz0
@@ -648,8 +650,7 @@ def acoustic_servo(params: dict, state: dict, sigma_pa: float, lateral_edge_m: f
     if params["contact_model"] == "hooke":
         gamma_wall, force = 2.0 * contact["damping_ratio"] * math.sqrt(mass * k_n), k_n * overlap
     else:
-        log_e = math.log(contact["restitution"])
-        beta = -log_e / math.sqrt(log_e ** 2 + math.pi ** 2)
+        beta = numerics.hertz_damping_beta(contact["restitution"])
         s_n_wall = 2.0 * e_star * math.sqrt(d_mean / 2.0 * overlap)
         gamma_wall, force = 2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(s_n_wall * mass), k_n * overlap / 1.5
     gamma_wall *= float(sh["wall_damping_scale"])   # wall contacts' damping (numerics.shear.wall_damping_scale)
