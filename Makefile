@@ -7,8 +7,10 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
 STAMP  := $(VENV)/.installed
+# the study's saved state (ftmodes.study_state): restored before `make reproduce` runs, saved by `make save-state`
+STATE  := study-state
 
-.PHONY: env liggghts liggghts-path reproduce quick test lint report bench clean-quick
+.PHONY: env liggghts liggghts-path reproduce quick test lint report bench clean-quick save-state restore-state
 
 $(STAMP): envs/requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -27,7 +29,7 @@ liggghts-path:
 
 # The solver path first, in a call of its own: after a recipe change Snakemake 9 runs only the rebuild and
 # leaves the jobs downstream of the ancient() solver input for the next call (snakemake/snakemake#4166).
-reproduce: env liggghts
+reproduce: env liggghts restore-state
 	$(BIN)/snakemake --cores 1 results/solver/liggghts.path
 	$(BIN)/snakemake --cores $(CORES)
 	$(BIN)/snakemake --cores $(CORES) --report results/report.html
@@ -36,6 +38,15 @@ quick: env liggghts
 	$(BIN)/snakemake --cores 1 --configfile config/quick.yaml -- results/quick/solver/liggghts.path
 	$(BIN)/snakemake --cores $(CORES) --configfile config/quick.yaml
 	$(BIN)/snakemake --cores $(CORES) --configfile config/quick.yaml --report results/quick/report.html
+
+# Restore the committed study state into results/ (never over newer work), so that only unfinished work runs.
+restore-state: env
+	$(BIN)/python -m ftmodes.study_state restore --state-dir $(STATE) --results results
+
+# Save results/ into study-state/ (only the latest state of each run; unchanged archives are not rewritten).
+save-state: env
+	$(BIN)/python -m ftmodes.study_state save --results results --state-dir $(STATE)
+	$(BIN)/python -m ftmodes.study_state show --state-dir $(STATE)
 
 report: env
 	$(BIN)/snakemake --cores $(CORES) --report results/report.html

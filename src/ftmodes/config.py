@@ -291,3 +291,21 @@ def sample_parameters(config: dict[str, Any], sample: Sample) -> dict[str, Any]:
         "rve_edge_diameters": config["rve"]["edge_diameters"],
         "numerics": config["numerics"],
     }
+
+
+def shear_parameters(config: dict[str, Any], run: Run) -> dict[str, Any]:
+    """Everything the shear of ``run`` reads (the shear rule's params; benchmarks use the same)."""
+    state = run.state
+    params = {**sample_parameters(config, state.sample), "run": run.describe(),
+              "stress_kind": state.stress_kind, "stress_value": state.stress_value, "shear": config["shear"]}
+    if state.suction_kpa is not None:
+        params.update(suction_kpa=state.suction_kpa, capillary=config["capillary"])
+    return for_stage(params, "shear")
+
+
+def shear_start_restart(results_dir: str | Path, run: Run) -> Path:
+    """The restart file a run shears from: its compressed state, or the wetted version of it."""
+    state = run.state
+    if state.suction_kpa is None:
+        return Path(results_dir) / "states" / state.compressed_id / "compressed.restart"
+    return Path(results_dir) / "states" / state.state_id / "wetted.restart"

@@ -55,21 +55,11 @@ def wet_params(wildcards):
 
 def state_restart(run_id):
     """The restart file a run shears from: the compressed sample, or its wetted version."""
-    state = RUNS[run_id].state
-    if state.suction_kpa is None:
-        return f"{RESULTS}/states/{state.compressed_id}/compressed.restart"
-    return f"{RESULTS}/states/{state.state_id}/wetted.restart"
+    return str(ftconfig.shear_start_restart(RESULTS, RUNS[run_id]))
 
 
 def shear_params(wildcards):
-    run = RUNS[wildcards.run_id]
-    state = run.state
-    params = {**ftconfig.sample_parameters(config, state.sample), "run": run.describe(),
-              "stress_kind": state.stress_kind, "stress_value": state.stress_value,
-              "shear": config["shear"]}
-    if state.suction_kpa is not None:
-        params.update(suction_kpa=state.suction_kpa, capillary=config["capillary"])
-    return ftconfig.for_stage(params, "shear")
+    return ftconfig.shear_parameters(config, RUNS[wildcards.run_id])
 
 
 def run_description(wildcards):

@@ -244,6 +244,10 @@ properties:
         default: {}
         properties:
           check_every: {type: integer, minimum: 1, default: 200, description: "steps between UFR checks / macro rows"}
+          hertz_dt: {type: string, enum: [contact_stiffness, rayleigh], default: contact_stiffness, description: "Hertz shear time step. contact_stiffness: from the tangent stiffness of the starting state's contacts (each sphere a damped oscillator on its own contacts, overlaps x dt_overlap_growth, x dt_safety, between the Rayleigh step and dt_max_fraction_rayleigh x the Rayleigh time); the run stops if the largest overlap outgrows what the step was derived for. rayleigh: numerics.dt_fraction_rayleigh x the Rayleigh time, as every other stage (docs/protocol.md)"}
+          dt_overlap_growth: {type: number, minimum: 1, default: 4.0, description: "contact_stiffness step: the overlaps of the starting state are multiplied by this (the stiffness by its square root) to cover the larger forces of the peak; a particle overlap beyond this x the largest starting one stops the run"}
+          dt_safety: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "contact_stiffness step: fraction of the worst sphere's velocity-Verlet limit"}
+          dt_max_fraction_rayleigh: {type: number, exclusiveMinimum: 0, default: 1.0, description: "contact_stiffness step: never above this x the Rayleigh time of the smallest sphere"}
           adaptive: {type: boolean, default: true, description: "adapt the axial rate to the UFR; false: fixed rate = fixed_rate_fraction x inertial cap"}
           inertial_number_max: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "cap of the axial strain rate, I = rate d̄ sqrt(rho/p)"}
           initial_rate_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1}

@@ -63,6 +63,7 @@ MACRO_META = {
     "sigma3_interval_mean": ("Pa", "lateral (x) wall stress averaged over the last check interval"),
     "degree_of_saturation": ("1", "degree of saturation S_r (water volume / void volume)"),
     "n_bridges": ("1", "number of capillary bridges"),
+    "max_overlap": ("m", "largest particle-particle overlap (shears whose time step rests on it)"),
 }
 COMPONENT = ["x", "y", "z"]
 

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 
 class NumericsError(ValueError):
@@ -227,3 +228,107 @@ def inertial_rate(inertial_number: float, pressure_pa: float, params: dict) -> f
     d = params["material"]["mean_diameter_m"]
     rho = params["material"]["particle_density_kg_m3"]
     return inertial_number / (d * math.sqrt(rho / pressure_pa))
+
+
+# ---- time step from the contact stiffness of a state (Hertz shear) ------------------------------------
+
+def hertz_tangent_stiffness(youngs_pa: float, poisson: float, r_eff: np.ndarray, overlap: np.ndarray):
+    """Normal and tangential tangent stiffness of Hertz–Mindlin contacts (N/m), as LIGGGHTS' hertz model
+    sets them: k_n = dF_n/dδ = 2 E* sqrt(R* δ), k_t = 8 G* sqrt(R* δ) with G* = G / (2 (2 − ν))."""
+    root = np.sqrt(np.asarray(r_eff) * np.clip(np.asarray(overlap), 0.0, None))
+    g_star = shear_modulus(youngs_pa, poisson) / (2.0 * (2.0 - poisson))
+    return 2.0 * effective_youngs_modulus(youngs_pa, poisson) * root, 8.0 * g_star * root
+
+
+def state_contacts(positions: np.ndarray, radii: np.ndarray, box: dict) -> dict[str, np.ndarray]:
+    """Particle pairs and particle–wall contacts of a packing (flat walls at the box faces), with overlaps."""
+    tree = cKDTree(positions)
+    pairs = tree.query_pairs(2.0 * float(radii.max()), output_type="ndarray")
+    dist = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=1)
+    overlap = radii[pairs[:, 0]] + radii[pairs[:, 1]] - dist
+    touching = overlap > 0
+    wall_particle, wall_overlap = [], []
+    for axis, name in enumerate("xyz"):
+        for side, position in (("lo", box[f"{name}lo"]), ("hi", box[f"{name}hi"])):
+            gap = positions[:, axis] - position if side == "lo" else position - positions[:, axis]
+            delta = radii - gap
+            hit = np.nonzero(delta > 0)[0]
+            wall_particle.append(hit)
+            wall_overlap.append(delta[hit])
+    return {"pair_i": pairs[touching, 0], "pair_j": pairs[touching, 1], "pair_overlap": overlap[touching],
+            "wall_i": np.concatenate(wall_particle), "wall_overlap": np.concatenate(wall_overlap)}
+
+
+def caged_sphere_dt(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray) -> np.ndarray:
+    """Velocity-Verlet limit of each sphere held by its contacts against static neighbours: stiffness and
+    damping of its contacts add up on its own mass (the analysis the Hooke step uses with an assumed
+    coordination, applied here to the contacts each sphere really has). Spheres without contacts: inf."""
+    mass, stiffness, damping = (np.asarray(a, dtype=float) for a in (mass, stiffness, damping))
+    out = np.full(mass.shape, np.inf)
+    held = stiffness > 0
+    omega = np.sqrt(stiffness[held] / mass[held])
+    zeta = damping[held] / (2.0 * np.sqrt(stiffness[held] * mass[held]))
+    out[held] = 2.0 * (np.sqrt(1.0 + zeta ** 2) - zeta) / omega
+    return out
+
+
+def hertz_state_time_step(params: dict, radii: np.ndarray, positions: np.ndarray, box: dict,
+                          wall_damping_scale: float) -> dict:
+    """Hertz time step of a shear from the contact stiffness its starting state really has.
+
+    The Rayleigh step (``time_step``) is set by E alone; what limits an explicit integrator is the tangent
+    stiffness of the contacts, 2 E* sqrt(R* δ), which at low stress is far below its value at σ* = 0.001.
+    Every sphere is a damped oscillator on its own contacts (normal, and tangential with the rolling mass
+    2/7 m); overlaps are first multiplied by ``numerics.shear.dt_overlap_growth`` (the peak carries larger
+    forces than the isotropic state: the stiffness grows as its square root), the worst sphere's limit is
+    multiplied by ``numerics.shear.dt_safety``, and the result never exceeds
+    ``numerics.shear.dt_max_fraction_rayleigh`` x the Rayleigh time nor falls below the Rayleigh step.
+    Returns the step and the numbers behind it (the largest overlap the step stays valid for included).
+    """
+    sh = params["numerics"]["shear"]
+    contact = params["contact"]
+    rho = params["material"]["particle_density_kg_m3"]
+    youngs, poisson = contact["youngs_modulus_pa"], contact["poisson_ratio"]
+    growth = float(sh["dt_overlap_growth"])
+    contacts = state_contacts(positions, radii, box)
+    mass = sphere_mass(2.0 * radii, rho)
+    i, j = contacts["pair_i"], contacts["pair_j"]
+    r_pair = radii[i] * radii[j] / (radii[i] + radii[j])
+    m_pair = mass[i] * mass[j] / (mass[i] + mass[j])
+    kn_p, kt_p = hertz_tangent_stiffness(youngs, poisson, r_pair, growth * contacts["pair_overlap"])
+    w = contacts["wall_i"]
+    kn_w, kt_w = hertz_tangent_stiffness(youngs, poisson, radii[w], growth * contacts["wall_overlap"])
+    # LIGGGHTS hertz: gamma = 2 sqrt(5/6) beta sqrt(k m*), normal and tangential alike
+    c_pair = 2.0 * math.sqrt(5.0 / 6.0) * hertz_damping_beta(contact["restitution"])
+    wall_restitution = restitution_for_damping_scale(contact["restitution"], wall_damping_scale)
+    c_wall = 2.0 * math.sqrt(5.0 / 6.0) * hertz_damping_beta(wall_restitution) if wall_restitution < 1.0 else 0.0
+    n = len(radii)
+
+    def per_sphere(k_pair, k_wall, coefficient_pair, m_eff_pair):
+        k = np.bincount(i, k_pair, n) + np.bincount(j, k_pair, n) + np.bincount(w, k_wall, n)
+        g_pair = coefficient_pair * np.sqrt(k_pair * m_eff_pair)
+        g = np.bincount(i, g_pair, n) + np.bincount(j, g_pair, n) + np.bincount(w, c_wall * np.sqrt(k_wall * mass[w]), n)
+        return k, g
+
+    kn, gn = per_sphere(kn_p, kn_w, c_pair, m_pair)
+    kt, gt = per_sphere(kt_p, kt_w, c_pair, m_pair)
+    limit_normal = caged_sphere_dt(mass, kn, gn)
+    limit_tangential = caged_sphere_dt(2.0 / 7.0 * mass, kt, gt)
+    worst = np.minimum(limit_normal, limit_tangential)
+    p = int(np.argmin(worst))
+    rayleigh = rayleigh_time(float(radii.min()), rho, youngs, poisson)
+    dt_rayleigh = params["numerics"]["dt_fraction_rayleigh"] * rayleigh
+    dt = min(float(sh["dt_safety"]) * float(worst[p]), float(sh["dt_max_fraction_rayleigh"]) * rayleigh)
+    dt = max(dt, dt_rayleigh)
+    max_pair = float(contacts["pair_overlap"].max()) if len(i) else 0.0
+    max_wall = float(contacts["wall_overlap"].max()) if len(w) else 0.0
+    return {"dt": dt, "dt_rayleigh": dt_rayleigh, "rayleigh_time": rayleigh, "stability_limit": float(worst[p]),
+            "limiting_mode": "tangential" if limit_tangential[p] < limit_normal[p] else "normal",
+            "limiting_radius_m": float(radii[p]), "limiting_contacts": int(np.count_nonzero(i == p)
+                                                                          + np.count_nonzero(j == p)
+                                                                          + np.count_nonzero(w == p)),
+            "max_pair_overlap_m": max_pair, "max_wall_overlap_m": max_wall,
+            "mean_pair_overlap_m": float(contacts["pair_overlap"].mean()) if len(i) else 0.0,
+            "pair_contacts": int(len(i)), "wall_contacts": int(len(w)),
+            # the assumption the step rests on: the largest particle overlap may grow this far
+            "overlap_limit_m": growth * max_pair}

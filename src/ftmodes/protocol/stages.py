@@ -392,6 +392,8 @@ MACRO_COLUMNS = ["step", "time", "axial_strain", "volumetric_strain", "sigma1", 
                  "stress_ratio", "void_ratio", "ufr", "coordination_number", "loading",
                  "sigma2_interval_mean", "sigma3_interval_mean"]
 WET_COLUMNS = ["degree_of_saturation", "n_bridges"]
+# shears whose step rests on the largest overlap (numerics.shear.hertz_dt = contact_stiffness) record it
+MAX_OVERLAP_COLUMN = "max_overlap"
 CONTACT_COLUMNS = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "periodic", "fx", "fy", "fz",
                    "fnx", "fny", "fnz", "ftx", "fty", "ftz", "delta", "cpx", "cpy", "cpz"]
 WALL_COLUMNS = ["cpx", "cpy", "cpz", "x_i", "y_i", "z_i", "mesh_id", "tri_id", "id_i", "fx", "fy", "fz",
@@ -454,7 +456,8 @@ def shear(params, inputs, outputs, log=None, extra=None):
     macro_part, snaplog = ckdir / "macro.partial", ckdir / "snapshots.log"
     state0 = _state_summary(inputs["restart"])
     wet = params.get("suction_kpa") is not None
-    columns = MACRO_COLUMNS + (WET_COLUMNS if wet else [])
+    columns = MACRO_COLUMNS + (WET_COLUMNS if wet else []) + (
+        [MAX_OVERLAP_COLUMN] if _state_step_rule(params) else [])
     sigma3 = float(state0.get("target_stress_pa", state0.get("stress_reached_pa")))
     box0 = state0["box"]
     dims0 = _box_dims(box0)
@@ -498,6 +501,9 @@ def shear(params, inputs, outputs, log=None, extra=None):
     classes = _classes_from_params(params)
     values = _common_values(params, _stage_friction(params), classes,
                             wall_damping_scale=float(sh["wall_damping_scale"]))
+    step_rule = _shear_time_step(params, inputs["restart"], state0["box"], values, work, ckdir, binary,
+                                 resumed=ck is not None, logger=logger)
+    values["dt"] = f"{step_rule['dt']:.9e}"
     dt = float(values["dt"])
     kinds = {w: ("moving" if w.startswith("z") else "servo") for w in geometry.WALLS}
     vel_max = sh["servo_speed_factor"] * rate_cap0 * 0.5 * lz0
@@ -540,7 +546,8 @@ def shear(params, inputs, outputs, log=None, extra=None):
         max_paused=sh["max_paused_checks"], snapdir=str(snapdir.resolve()), snaplog=str(snaplog.resolve()),
         snapshot_strains=[fmt(s) for s in snaps], ckdir=str(ckdir.resolve()),
         checkpoint_every=sh["checkpoint_every"],
-        lateral_tolerance=fmt(lateral_tolerance), up_lateral=fmt(sh["rate_up_below"] * lateral_tolerance))
+        lateral_tolerance=fmt(lateral_tolerance), up_lateral=fmt(sh["rate_up_below"] * lateral_tolerance),
+        overlap_limit=fmt(step_rule["overlap_limit_m"]) if step_rule.get("overlap_limit_m") else None)
     (work / "finished.txt").unlink(missing_ok=True)
     wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary, num["timeout_s"])
     if not (work / "finished.txt").is_file():
@@ -562,13 +569,50 @@ def shear(params, inputs, outputs, log=None, extra=None):
             "steps": int(macro["step"].iloc[-1]), "wall_time_s_last_session": wall_time,
             "sessions": session + 1, "lateral_stress_max_deviation": _lateral_deviation(macro, sigma3),
             "lateral_stress_max_deviation_interval_mean": _lateral_deviation(macro, sigma3, "_interval_mean"),
-            "lateral_servo": servo, "lateral_tolerance": float(sh["lateral_tolerance"]),
+            "lateral_servo": servo, "lateral_tolerance": float(sh["lateral_tolerance"]), "time_step": step_rule,
             "ufr_limit": ufr_limit}
     runner.atomic_copy(macro_part, Path(outputs["macro"]))
     runner.atomic_write_json(Path(outputs["snapshots"]), meta)
     logger.info("shear done: %d steps, %.1f s (this session), max |s3/target-1|=%.4f", meta["steps"],
                 time.monotonic() - t_start, meta["lateral_stress_max_deviation"])
     return meta
+
+
+def _state_step_rule(params: dict) -> bool:
+    """True if this shear's step comes from its state's contact stiffness (Hertz only: a Hooke contact's
+    stiffness does not depend on the state)."""
+    return params["contact_model"] == "hertz" and params["numerics"]["shear"]["hertz_dt"] == "contact_stiffness"
+
+
+def _shear_time_step(params: dict, restart: str | Path, box: dict, values: dict, work: Path, ckdir: Path,
+                     binary: Path, resumed: bool, logger) -> dict:
+    """The shear's time step and what it rests on (``numerics.hertz_state_time_step``), fixed for the run.
+
+    The step of a fresh run is stored beside its checkpoints; a resumed run keeps that step even if the rule
+    would now give another one (a shear must not change its integrator mid-run), and says so in the log.
+    """
+    if not _state_step_rule(params):
+        return {"dt": float(values["dt"]), "rule": "rayleigh" if params["contact_model"] == "hertz" else "hooke"}
+    stored = ckdir / "time_step.json"
+    dump = work / "state_positions.dump"
+    runner.run_input("state_positions.in", {**values, "read_restart": str(Path(restart).resolve()),
+                                            "dump_out": str(dump.resolve())},
+                     work, "state_positions", binary, params["numerics"]["timeout_s"])
+    atoms = runner.read_dump_atoms(dump)
+    rule = numerics.hertz_state_time_step(params, atoms["radius"].to_numpy(), atoms[["x", "y", "z"]].to_numpy(),
+                                          box, float(params["numerics"]["shear"]["wall_damping_scale"]))
+    rule["rule"] = "contact_stiffness"
+    if resumed and stored.is_file():
+        kept = json.loads(stored.read_text())
+        if abs(kept["dt"] - rule["dt"]) > 1e-12 * rule["dt"]:
+            logger.info("shear: the step rule now gives dt=%.4e s; the run keeps its own dt=%.4e s", rule["dt"],
+                        kept["dt"])
+        return kept
+    runner.atomic_write_json(stored, rule)
+    logger.info("shear: dt=%.4e s from the contact stiffness (%.2f x the Rayleigh step; stability limit %.4e s, "
+                "%s mode; largest overlap %.3e m, valid up to %.3e m)", rule["dt"], rule["dt"] / rule["dt_rayleigh"],
+                rule["stability_limit"], rule["limiting_mode"], rule["max_pair_overlap_m"], rule["overlap_limit_m"])
+    return rule
 
 
 def _local_snapshot(snapdir: Path, kind: str, step: int) -> str:

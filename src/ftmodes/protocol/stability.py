@@ -1,0 +1,43 @@
+"""Measured stability of a time step on a real state: hold it between fixed walls and watch its energy.
+
+The step rules of ``numerics`` are analyses (a damped oscillator per sphere); this is the experiment that
+checks them: a held, damped packing loses its kinetic energy, an integrator beyond its stability limit
+feeds it (numerical heating). ``bench/bench_timestep.py`` scans the step with it on full-size states.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ftmodes.protocol import geometry, runner, stages
+
+
+def held_state_energy(params: dict, restart: str | Path, dt: float, steps: int, every: int, work: Path,
+                      binary: Path) -> dict:
+    """Kinetic energy (translational + rotational, J) and UFR of ``restart`` held ``steps`` steps at ``dt``.
+
+    Returns the series and its verdict: ``growth`` = mean energy over the last quarter / mean energy over
+    the first quarter (a held damped state decays: growth < 1; heating: growth >> 1).
+    """
+    summary = stages._state_summary(restart)
+    box = summary["box"]
+    classes = stages._classes_from_params(params)
+    values = stages._common_values(params, stages._stage_friction(params), classes,
+                                   wall_damping_scale=float(params["numerics"]["shear"]["wall_damping_scale"]))
+    work = Path(work)
+    work.mkdir(parents=True, exist_ok=True)
+    walls, pos, ids = stages._servo_walls(box, work, "hold", params, 0.0, 0.0, {},
+                                          kinds={w: "fixed" for w in geometry.WALLS})
+    energy_out = work / "energy.txt"
+    energy_out.unlink(missing_ok=True)
+    values.update(dt=f"{dt:.9e}", read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids,
+                  steps=int(steps), every=int(every), energy_out=str(energy_out.resolve()))
+    wall_time = runner.run_input("hold.in", values, work, "hold", binary, params["numerics"]["timeout_s"])
+    rows = np.loadtxt([ln for ln in energy_out.read_text().splitlines() if ln and not ln.startswith("#")], ndmin=2)
+    energy = rows[:, 1] + rows[:, 2]
+    quarter = max(1, len(energy) // 4)
+    growth = float(energy[-quarter:].mean() / max(energy[:quarter].mean(), 1e-300))
+    return {"dt": dt, "steps": int(steps), "step": rows[:, 0], "kinetic_energy_j": energy, "ufr": rows[:, 3],
+            "growth": growth, "final_ufr": float(rows[-1, 3]), "wall_time_s": wall_time}

@@ -1,0 +1,321 @@
+"""The study's state as part of the repository: save what a fresh clone needs, restore it into results/.
+
+The full study runs for days, on machines whose ``results/`` may be empty when work resumes. ``save``
+packs, per item of the run matrix, exactly what lets a fresh clone continue without recomputing anything
+finished; ``restore`` unpacks it into an (empty or partial) results directory, never overwriting what is
+there. Snakemake then plans only the unfinished work: the archives keep every file's modification time, so
+an output stays newer than its inputs (and than the clone's scripts: see ``restore``), and files a finished run no longer needs (raw dumps, the shear's
+LIGGGHTS output) are simply absent, which Snakemake accepts for an up-to-date downstream file.
+
+One archive per item (``samples/<sample_id>``, ``states/<state_id>``, ``runs/<run_id>``) in
+``study-state/``, with ``MANIFEST.json`` listing each archive's content, size and digest:
+
+- a prepared sample, a compressed or wetted state: its restart file and JSON summary;
+- an unfinished shear: the newest complete checkpoint (restart + loop state), the key that ties it to its
+  parameters, the partial macro series and snapshot log, the snapshots already written and the inputs of
+  earlier sessions (their count numbers the next one);
+- a finished run: what the analysis and the report read (``macro.nc``, ``contacts.nc``,
+  ``particles.nc``, ``analysis.nc``) and the shear's own small outputs (``macro.txt``,
+  ``snapshots.json``), not its raw dumps.
+
+An archive is rewritten only when its content changed, and its bytes depend only on the content (sorted
+members, fixed owner, the files' own mtimes), so an unchanged item adds nothing to the repository.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import io
+import json
+import lzma
+import os
+import sys
+import tarfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ftmodes.protocol import runner
+
+ARCHIVE_SUFFIX = ".tar.xz"
+MANIFEST = "MANIFEST.json"
+DEFAULT_DIR = "study-state"
+# xz preset: 6 is the default; binary restart files (doubles) compress by ~2x whatever the preset.
+XZ_PRESET = 6
+
+
+class StudyStateError(RuntimeError):
+    """A save or restore that cannot be done safely; the message names the file."""
+
+
+@dataclass(frozen=True)
+class Item:
+    """One unit of the study's state: what it is, where it lives in results/ and which files it keeps."""
+
+    kind: str  # "sample", "state", "run"
+    item_id: str
+    status: str  # "prepared", "compressed", "wetted", "shear-partial", "finished"
+    files: tuple[str, ...]  # paths relative to the results dir
+    detail: dict
+
+    @property
+    def archive_name(self) -> str:
+        return f"{self.kind}s/{self.item_id}{ARCHIVE_SUFFIX}"
+
+
+def _rel(results: Path, path: Path) -> str:
+    return path.relative_to(results).as_posix()
+
+
+def _sample_items(results: Path) -> list[Item]:
+    items = []
+    for restart in sorted((results / "samples").glob("*/prepared.restart")):
+        summary = restart.with_suffix(".json")
+        if summary.is_file():
+            items.append(Item("sample", restart.parent.name, "prepared",
+                              (_rel(results, restart), _rel(results, summary)), {}))
+    return items
+
+
+def _state_items(results: Path) -> list[Item]:
+    items = []
+    for state_dir in sorted(p for p in (results / "states").glob("*") if p.is_dir()):
+        for stage in ("wetted", "compressed"):
+            restart, summary = state_dir / f"{stage}.restart", state_dir / f"{stage}.json"
+            if restart.is_file() and summary.is_file():
+                items.append(Item("state", state_dir.name, stage,
+                                  (_rel(results, restart), _rel(results, summary)), {}))
+                break
+    return items
+
+
+FINISHED_RUN_FILES = ("macro.nc", "contacts.nc", "particles.nc", "analysis.nc",
+                      "shear/macro.txt", "shear/snapshots.json")
+
+
+def _run_item(results: Path, run_dir: Path) -> Item | None:
+    from ftmodes.protocol.stages import latest_checkpoint
+
+    run_id = run_dir.name
+    if all((run_dir / name).is_file() for name in FINISHED_RUN_FILES):
+        files = tuple(_rel(results, run_dir / name) for name in FINISHED_RUN_FILES)
+        return Item("run", run_id, "finished", files, {})
+    ckdir = run_dir / "checkpoints"
+    ck = latest_checkpoint(ckdir) if ckdir.is_dir() else None
+    if ck is None:
+        return None
+    restart = Path(ck["restart"])
+    keep = [restart, restart.with_suffix(".state")]
+    keep += [ckdir / name for name in ("checkpoint_key.txt", "macro.partial", "snapshots.log")]
+    missing = [p for p in keep if not p.is_file()]
+    if missing:
+        raise StudyStateError(f"checkpoint of run {run_id} is incomplete: {missing[0]} is missing")
+    if (ckdir / "time_step.json").is_file():  # the step the run was started with (it keeps it)
+        keep.append(ckdir / "time_step.json")
+    shear = run_dir / "shear"
+    keep += sorted(p for p in (shear / "snapshots").glob("*") if p.is_file())
+    keep += sorted((shear / "work").glob("shear_*.in"))
+    strain = _last_strain(ckdir / "macro.partial")
+    return Item("run", run_id, "shear-partial", tuple(_rel(results, p) for p in keep),
+                {"shear_step": int(ck["sstep"]), "axial_strain": strain})
+
+
+def _last_strain(macro_partial: Path) -> float | None:
+    """Axial strain of the partial macro series' last row (column named in its header)."""
+    header, last = None, None
+    for line in macro_partial.read_text().splitlines():
+        if line.startswith("#"):
+            header = line[1:].split()
+        elif line.strip():
+            last = line
+    if header is None or last is None or "axial_strain" not in header:
+        return None
+    return float(last.split()[header.index("axial_strain")])
+
+
+def collect(results: str | Path) -> list[Item]:
+    """Every item of ``results`` worth keeping, in a stable order (samples, states, runs)."""
+    results = Path(results)
+    items = _sample_items(results) + _state_items(results)
+    for run_dir in sorted(p for p in (results / "runs").glob("*") if p.is_dir()):
+        item = _run_item(results, run_dir)
+        if item is not None:
+            items.append(item)
+    return items
+
+
+def _content_digest(results: Path, files: tuple[str, ...]) -> str:
+    """Hash of names, bytes and mtimes: what decides whether an archive must be rewritten."""
+    digest = hashlib.sha256()
+    for name in sorted(files):
+        path = results / name
+        digest.update(name.encode() + b"\0" + str(path.stat().st_mtime_ns).encode() + b"\0")
+        with open(path, "rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+    return digest.hexdigest()
+
+
+def _write_archive(results: Path, files: tuple[str, ...], target: Path) -> None:
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w", format=tarfile.PAX_FORMAT) as tar:
+        for name in sorted(files):
+            info = tar.gettarinfo(str(results / name), arcname=name)
+            info.uid = info.gid = 0
+            info.uname = info.gname = ""
+            info.mode = 0o644
+            with open(results / name, "rb") as handle:
+                tar.addfile(info, handle)
+    payload = lzma.compress(buffer.getvalue(), preset=XZ_PRESET)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(target.name + ".tmp")
+    tmp.write_bytes(payload)
+    os.replace(tmp, target)
+
+
+def read_manifest(state_dir: str | Path) -> dict:
+    path = Path(state_dir) / MANIFEST
+    if not path.is_file():
+        return {"items": {}}
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise StudyStateError(f"{path}: not valid JSON ({err})") from err
+
+
+def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
+    """Pack every item of ``results`` into ``state_dir``; returns one line per item saying what changed.
+
+    Items no longer in ``results`` keep their archive (a partial results dir must not erase the study);
+    an item that moved on (a shear that finished, a new checkpoint) replaces its own archive.
+    """
+    results, state_dir = Path(results), Path(state_dir)
+    if not results.is_dir():
+        raise StudyStateError(f"results directory {results} does not exist")
+    manifest = read_manifest(state_dir)
+    lines = []
+    for item in collect(results):
+        digest = _content_digest(results, item.files)
+        entry = manifest["items"].get(item.archive_name, {})
+        target = state_dir / item.archive_name
+        if entry.get("content_sha256") == digest and target.is_file():
+            lines.append(f"unchanged {item.archive_name} ({item.status})")
+            continue
+        _write_archive(results, item.files, target)
+        manifest["items"][item.archive_name] = {
+            "kind": item.kind, "id": item.item_id, "status": item.status, "files": list(item.files),
+            "content_sha256": digest, "archive_bytes": target.stat().st_size,
+            "archive_sha256": _file_sha256(target), "content_bytes": sum((results / f).stat().st_size
+                                                                       for f in item.files),
+            "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
+        lines.append(f"saved     {item.archive_name} ({item.status}, {target.stat().st_size / 1e6:.2f} MB)")
+    manifest["items"] = dict(sorted(manifest["items"].items()))
+    runner.atomic_write_text(state_dir / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    return lines
+
+
+def _file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _already_there(results: Path, entry: dict) -> bool:
+    """True if ``results`` holds this item as far as or further than the archive does."""
+    if entry["kind"] != "run":
+        return all((results / f).is_file() for f in entry["files"])
+    run_dir = results / "runs" / entry["id"]
+    if all((run_dir / name).is_file() for name in FINISHED_RUN_FILES):
+        return True
+    if entry["status"] == "finished":
+        return False
+    from ftmodes.protocol.stages import latest_checkpoint
+    ck = latest_checkpoint(run_dir / "checkpoints") if (run_dir / "checkpoints").is_dir() else None
+    return ck is not None and int(ck["sstep"]) >= int(entry.get("shear_step", 0))
+
+
+def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results") -> list[str]:
+    """Unpack every archive whose item ``results`` lacks (or holds less far); returns one line per item.
+
+    Nothing in ``results`` is overwritten by an older state: an item already there, or a shear that got
+    further than its archive, is left alone. Restored files get their saved mtimes shifted to end at now, so
+    restore an item's inputs together with it: an upstream state restored under a downstream output that
+    results already hold would make that output look outdated.
+    """
+    state_dir, results = Path(state_dir), Path(results)
+    manifest = read_manifest(state_dir)
+    # Snakemake re-runs a job whose script is newer than its outputs, and a fresh clone's scripts are as new
+    # as the checkout: restored files are moved forward in time together, the newest to now, which keeps
+    # their order (every output stays newer than its inputs).
+    newest = max((entry["newest_mtime"] for entry in manifest["items"].values()), default=0.0)
+    shift = max(0.0, time.time() - newest)
+    lines = []
+    for name, entry in manifest["items"].items():
+        archive = state_dir / name
+        if not archive.is_file():
+            raise StudyStateError(f"{state_dir / MANIFEST} lists {name}, but {archive} is missing")
+        if _file_sha256(archive) != entry["archive_sha256"]:
+            raise StudyStateError(f"{archive}: digest differs from {state_dir / MANIFEST} (damaged or "
+                                  "replaced by hand; re-save or check it out again)")
+        if _already_there(results, entry):
+            lines.append(f"kept      {name} (results already hold it)")
+            continue
+        if entry["kind"] == "run":
+            # a stale partial shear of another checkpoint must not mix with the restored one
+            for stale in (results / "runs" / entry["id"] / "checkpoints").glob("ckpt.*"):
+                stale.unlink()
+        with tarfile.open(archive, mode="r:xz") as tar:
+            members = tar.getmembers()
+            bad = [m.name for m in members if m.name not in entry["files"]]
+            if bad:
+                raise StudyStateError(f"{archive}: member {bad[0]} is not in {MANIFEST}")
+            tar.extractall(results, members=members, filter="data")
+        for member in members:
+            os.utime(results / member.name, (member.mtime + shift, member.mtime + shift))
+        lines.append(f"restored  {name} ({entry['status']})")
+    return lines
+
+
+def describe(state_dir: str | Path = DEFAULT_DIR) -> list[str]:
+    manifest = read_manifest(state_dir)
+    lines, total = [], 0
+    for name, entry in manifest["items"].items():
+        total += entry["archive_bytes"]
+        extra = ""
+        if entry["status"] == "shear-partial":
+            strain = entry.get("axial_strain")
+            extra = f", shear step {entry['shear_step']}" + (f", axial strain {strain:.4f}" if strain else "")
+        lines.append(f"{name}: {entry['status']}{extra}, {entry['archive_bytes'] / 1e6:.2f} MB")
+    lines.append(f"total {total / 1e6:.1f} MB in {len(manifest['items'])} archives")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m ftmodes.study_state", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, text in (("save", "pack results into the state directory"),
+                       ("restore", "unpack the state directory into results"),
+                       ("show", "list the saved items")):
+        cmd = sub.add_parser(name, help=text)
+        cmd.add_argument("--results", default="results", help="results directory (default: results)")
+        cmd.add_argument("--state-dir", default=DEFAULT_DIR, help=f"state directory (default: {DEFAULT_DIR})")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "save":
+            lines = save(args.results, args.state_dir)
+        elif args.command == "restore":
+            lines = restore(args.state_dir, args.results)
+        else:
+            lines = describe(args.state_dir)
+    except StudyStateError as err:
+        print(f"study_state: ERROR: {err}", file=sys.stderr)
+        return 1
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

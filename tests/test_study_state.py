@@ -1,0 +1,148 @@
+"""The study's state saved into the repository and restored on a fresh clone (ftmodes.study_state):
+restore + `snakemake -n` plans only the unfinished work; nothing newer is overwritten; archives are
+deterministic and checked."""
+
+from __future__ import annotations
+
+import os
+import tarfile
+from pathlib import Path
+
+import pytest
+
+from ftmodes import config as ftconfig
+from ftmodes import study_state
+from test_workflow import job_counts, plan
+
+FINISHED = "hertz-narrow-dense-dry-sstar0.001-seed1"
+PARTIAL = "hertz-narrow-dense-dry-p10kPa-seed1"
+CHECKPOINT_STATE = ("sstep={step} step={step} step_start=0 rate=1 loading=1 npaused=0 snap_index=1 next_snap=0.02 "
+                    "pos_zlo=0 pos_zhi=1 xlo=0 xhi=1 ylo=0 yhi=1\n")
+
+
+def _write(path: Path, text: str, mtime: float) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    os.utime(path, (mtime, mtime))
+
+
+def _checkpoint(results: Path, run_id: str, step: int, mtime: float) -> None:
+    ck = results / "runs" / run_id / "checkpoints"
+    _write(ck / f"ckpt.{step}.restart", f"restart at {step}", mtime)
+    _write(ck / f"ckpt.{step}.state", CHECKPOINT_STATE.format(step=step), mtime)
+    _write(ck / "checkpoint_key.txt", "key\n", mtime)
+    _write(ck / "macro.partial", f"# step time axial_strain\n{step} 0.1 0.0123\n", mtime)
+    _write(ck / "snapshots.log", "index=0 step=0 axial_strain=0\n", mtime)
+    _write(results / "runs" / run_id / "shear" / "snapshots" / "contacts.0.bin", "dump", mtime)
+
+
+def _study(results: Path) -> None:
+    """A results tree of the default config: every stage state done, one run finished, one half sheared."""
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    t0 = 1.7e9
+    for sample_id in ftconfig.sample_table(cfg):
+        for suffix in ("restart", "json"):
+            _write(results / "samples" / sample_id / f"prepared.{suffix}", f"{sample_id} {suffix}", t0)
+    for state_id, state in ftconfig.state_table(cfg).items():
+        stage = "compressed" if state.suction_kpa is None else "wetted"
+        if stage == "wetted":
+            for suffix in ("restart", "json"):
+                _write(results / "states" / state.compressed_id / f"compressed.{suffix}", "c", t0 + 10)
+        for suffix in ("restart", "json"):
+            _write(results / "states" / state_id / f"{stage}.{suffix}", f"{state_id}", t0 + 20)
+    for i, name in enumerate(study_state.FINISHED_RUN_FILES):
+        _write(results / "runs" / FINISHED / name, name, t0 + 100 + (i if "/" not in name else -5))
+    _checkpoint(results, PARTIAL, 20000, t0 + 50)
+
+
+@pytest.mark.timeout(600)
+def test_restore_plans_only_unfinished_work(tmp_path):
+    source, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
+    _study(source)
+    saved = study_state.save(source, state_dir)
+    assert sum(line.startswith("saved") for line in saved) == 8 + 10 + 2 + 2  # samples, compressed and wetted states, runs
+    restored = study_state.restore(state_dir, fresh)
+    assert all(line.startswith("restored") for line in restored)
+    shifts = set()
+    for path in source.rglob("*"):
+        copy = fresh / path.relative_to(source)
+        if path.is_file() and copy.is_file():
+            assert copy.read_bytes() == path.read_bytes()
+            shifts.add(round(copy.stat().st_mtime - path.stat().st_mtime, 3))
+    # Snakemake judges by mtime: one shift for all keeps every output newer than its inputs, and the newest
+    # file is now (newer than a fresh clone's scripts)
+    assert len(shifts) == 1
+    assert max(p.stat().st_mtime for p in fresh.rglob("*") if p.is_file()) > Path("scripts/shear.py").stat().st_mtime
+    partial = fresh / "runs" / PARTIAL
+    assert (partial / "checkpoints" / "ckpt.20000.restart").is_file()
+    assert (partial / "shear" / "snapshots" / "contacts.0.bin").is_file()
+    assert not (fresh / "runs" / FINISHED / "shear" / "snapshots").exists()  # raw dumps stay out
+
+    # `make reproduce` builds the solver path first, in a call of its own (see the Makefile)
+    solver_path = fresh / "solver" / "liggghts.path"
+    solver_path.parent.mkdir(parents=True)
+    solver_path.write_text("/usr/bin/liggghts\n")
+    out = plan(results_dir=str(fresh))
+    assert out.returncode == 0, out.stderr
+    counts = job_counts(out.stdout + out.stderr)
+    for upstream in ("prepare_sample", "compress_sample", "wet_sample"):
+        assert counts.get(upstream, 0) == 0, out.stdout
+    assert counts["shear"] == 11  # the finished run plans nothing, the partial one resumes
+    assert counts["analyse_run"] == 11 and counts["convert_run"] == 11
+
+
+def test_save_is_deterministic_and_incremental(tmp_path):
+    source, state_dir = tmp_path / "results", tmp_path / "study-state"
+    _study(source)
+    study_state.save(source, state_dir)
+    archive = state_dir / f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"
+    first = archive.read_bytes()
+    again = study_state.save(source, state_dir)
+    assert all(line.startswith("unchanged") for line in again)
+    archive.unlink()
+    study_state.save(source, state_dir)
+    assert archive.read_bytes() == first  # same content, same bytes: nothing new for git to store
+    # a newer checkpoint replaces the archive, which then holds only the latest one
+    _checkpoint(source, PARTIAL, 40000, 1.7e9 + 60)
+    lines = study_state.save(source, state_dir)
+    assert any(line.startswith("saved") and PARTIAL in line for line in lines)
+    with tarfile.open(archive) as tar:
+        names = tar.getnames()
+    assert any(n.endswith("ckpt.40000.restart") for n in names)
+    assert not any(n.endswith("ckpt.20000.restart") for n in names)
+    manifest = study_state.read_manifest(state_dir)
+    assert manifest["items"][f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"]["shear_step"] == 40000
+
+
+def test_restore_never_goes_backwards(tmp_path):
+    source, state_dir, target = tmp_path / "results", tmp_path / "study-state", tmp_path / "target"
+    _study(source)
+    study_state.save(source, state_dir)
+    _checkpoint(target, PARTIAL, 60000, 1.7e9 + 70)  # this machine got further than the saved state
+    (target / "samples" / "hooke-wide-dense-seed1").mkdir(parents=True)
+    _write(target / "samples" / "hooke-wide-dense-seed1" / "prepared.restart", "local", 1.7e9)
+    _write(target / "samples" / "hooke-wide-dense-seed1" / "prepared.json", "local", 1.7e9)
+    lines = study_state.restore(state_dir, target)
+    assert any(line.startswith("kept") and PARTIAL in line for line in lines)
+    assert (target / "runs" / PARTIAL / "checkpoints" / "ckpt.60000.restart").is_file()
+    assert not (target / "runs" / PARTIAL / "checkpoints" / "ckpt.20000.restart").exists()
+    assert (target / "samples" / "hooke-wide-dense-seed1" / "prepared.restart").read_text() == "local"
+
+
+def test_damaged_archive_is_named(tmp_path):
+    source, state_dir = tmp_path / "results", tmp_path / "study-state"
+    _study(source)
+    study_state.save(source, state_dir)
+    archive = state_dir / f"runs/{FINISHED}{study_state.ARCHIVE_SUFFIX}"
+    archive.write_bytes(archive.read_bytes()[:-10])
+    with pytest.raises(study_state.StudyStateError, match=FINISHED):
+        study_state.restore(state_dir, tmp_path / "fresh")
+    assert study_state.main(["restore", "--state-dir", str(state_dir), "--results", str(tmp_path / "x")]) == 1
+
+
+def test_incomplete_checkpoint_is_refused(tmp_path):
+    source = tmp_path / "results"
+    _study(source)
+    (source / "runs" / PARTIAL / "checkpoints" / "checkpoint_key.txt").unlink()
+    with pytest.raises(study_state.StudyStateError, match="checkpoint_key.txt"):
+        study_state.save(source, tmp_path / "study-state")
