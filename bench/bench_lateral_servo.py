@@ -45,15 +45,8 @@ def shear_variant(results: Path, run_id: str, strain: float, overrides: dict, ou
     raw["shear"].update(target_axial_strain=strain, snapshot_strains=[0.0])
     cfg = ftconfig.validate_config(raw)
     run = ftconfig.run_table(cfg)[run_id]
-    st = run.state
-    params = {**ftconfig.sample_parameters(cfg, st.sample), "run": run.describe(), "stress_kind": st.stress_kind,
-              "stress_value": st.stress_value, "shear": cfg["shear"]}
-    name = "compressed"
-    if st.suction_kpa is not None:
-        params.update(suction_kpa=st.suction_kpa, capillary=cfg["capillary"])
-        name = "wetted"
-    restart = results / "states" / st.state_id / f"{name}.restart"
-    stages.shear(ftconfig.for_stage(params, "shear"), {"restart": restart},
+    restart = ftconfig.shear_start_restart(results, run)
+    stages.shear(ftconfig.shear_parameters(cfg, run), {"restart": restart},
                  {"macro": out / "macro.txt", "snapshots": out / "snapshots.json"}, None,
                  {"checkpoint_dir": out / "ck"})
     macro = read_macro(out / "macro.txt")
@@ -67,7 +60,11 @@ def shear_variant(results: Path, run_id: str, strain: float, overrides: dict, ou
             "mean": interval.mean(), "std": interval.std(), "abs_p90": np.percentile(np.abs(interval), 90),
             "single_max": single.max(), "single_p95": np.percentile(single, 95),
             "ufr_median": float(macro["ufr"].median()), "paused": float((macro["loading"] == 0).mean()),
-            "steps": int(meta["steps"]), "strain": float(macro["axial_strain"].iloc[-1])}
+            "steps": int(meta["steps"]), "strain": float(macro["axial_strain"].iloc[-1]),
+            "dt": float(meta["timestep_s"]), "steps_per_percent": int(meta["steps"]) / (100 * float(macro["axial_strain"].iloc[-1])),
+            "ufr_p90": float(macro["ufr"].quantile(0.9)),
+            "q_p_last_half": float(macro["stress_ratio"][macro["axial_strain"] > 0.5 * strain].mean()),
+            "e_end": float(macro["void_ratio"].iloc[-1]), "ev_end": float(macro["volumetric_strain"].iloc[-1])}
 
 
 def main() -> int:

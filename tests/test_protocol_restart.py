@@ -162,3 +162,35 @@ def test_checkpoint_key_follows_the_control_law_not_the_snapshot_format(tmp_path
     (templates / "_measure.in").write_text(measure)
     assert stages._checkpoint_key(params, restart, wet=False) == key0
     assert stages._checkpoint_key(params, restart, wet=True) != key0
+
+
+@pytest.mark.timeout(600)
+def test_overlap_beyond_what_the_step_was_derived_for_stops_the_run(compressed, tmp_path):
+    """The contact-stiffness step rests on the largest overlap staying below growth x its start value: with
+    no growth allowed, the first larger overlap of the shear stops the run, naming the numbers and the key."""
+    params = ftconfig.for_stage(_shear_params({"dt_overlap_growth": 1.0}), "shear")
+    out = tmp_path / "grown"
+    with pytest.raises(runner.BlowUpError, match="dt_overlap_growth") as info:
+        stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
+                     tmp_path / "log", {"checkpoint_dir": out / "ck"})
+    assert "largest overlap" in str(info.value)
+    assert not (out / "macro.txt").exists()
+
+
+@pytest.mark.timeout(600)
+def test_a_step_beyond_the_stability_limit_heats_a_held_state(compressed, tmp_path, liggghts_path):
+    """Held between fixed walls, the state keeps its (small) kinetic energy at the rule's step; at 4x the
+    analysed per-sphere limit the integrator feeds it (numerical heating)."""
+    from ftmodes.protocol import stability
+    params = ftconfig.for_stage(_shear_params(), "shear")
+    classes = stages._classes_from_params(params)
+    values = stages._common_values(params, stages._stage_friction(params), classes)
+    rule = stages._shear_time_step(params, compressed, stages._state_summary(compressed)["box"], values, tmp_path,
+                                   tmp_path, liggghts_path, resumed=False, logger=stages._logger(None))
+    hold_time = 4000 * rule["dt"]
+    energies = {}
+    for tag, dt in (("rule", rule["dt"]), ("too_large", 4.0 * rule["stability_limit"])):
+        held = stability.held_state_energy(params, compressed, dt, int(hold_time / dt), 50, tmp_path / tag,
+                                           liggghts_path)
+        energies[tag] = float(held["kinetic_energy_j"].max())
+    assert energies["too_large"] > 100.0 * energies["rule"], energies

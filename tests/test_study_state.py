@@ -60,7 +60,7 @@ def test_restore_plans_only_unfinished_work(tmp_path):
     source, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
     _study(source)
     saved = study_state.save(source, state_dir)
-    assert sum(line.startswith("saved") for line in saved) == 8 + 10 + 2 + 2  # samples, compressed and wetted states, runs
+    assert sum(line.startswith("saved") for line in saved) == 8 + 10 + 2 + 2 + 1  # samples, compressed and wetted states, runs, a snapshot
     restored = study_state.restore(state_dir, fresh)
     assert all(line.startswith("restored") for line in restored)
     shifts = set()
@@ -146,3 +146,19 @@ def test_incomplete_checkpoint_is_refused(tmp_path):
     (source / "runs" / PARTIAL / "checkpoints" / "checkpoint_key.txt").unlink()
     with pytest.raises(study_state.StudyStateError, match="checkpoint_key.txt"):
         study_state.save(source, tmp_path / "study-state")
+
+
+def test_a_finished_run_replaces_its_checkpoint_and_snapshots(tmp_path):
+    source, state_dir = tmp_path / "results", tmp_path / "study-state"
+    _study(source)
+    study_state.save(source, state_dir)
+    snapshot = state_dir / f"runs/{PARTIAL}.snapshots/0{study_state.ARCHIVE_SUFFIX}"
+    assert snapshot.is_file()
+    for i, name in enumerate(study_state.FINISHED_RUN_FILES):
+        _write(source / "runs" / PARTIAL / name, name, 1.7e9 + 200 + i)
+    lines = study_state.save(source, state_dir)
+    assert any(line.startswith("removed") for line in lines)
+    assert not snapshot.exists()
+    entry = study_state.read_manifest(state_dir)["items"][f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"]
+    assert entry["status"] == "finished"
+    assert sorted(entry["files"]) == sorted(f"runs/{PARTIAL}/{n}" for n in study_state.FINISHED_RUN_FILES)

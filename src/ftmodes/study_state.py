@@ -12,11 +12,12 @@ One archive per item (``samples/<sample_id>``, ``states/<state_id>``, ``runs/<ru
 
 - a prepared sample, a compressed or wetted state: its restart file and JSON summary;
 - an unfinished shear: the newest complete checkpoint (restart + loop state), the key that ties it to its
-  parameters, the partial macro series and snapshot log, the snapshots already written and the inputs of
-  earlier sessions (their count numbers the next one);
-- a finished run: what the analysis and the report read (``macro.nc``, ``contacts.nc``,
-  ``particles.nc``, ``analysis.nc``) and the shear's own small outputs (``macro.txt``,
-  ``snapshots.json``), not its raw dumps.
+  parameters, the step it was started with, the partial macro series and snapshot log and the inputs of
+  earlier sessions (their count numbers the next one); each snapshot it has written is an archive of its
+  own (``runs/<run_id>.snapshots/<step>``), written once, so a later save stores only the new checkpoint;
+- a finished run: what the report reads (``macro.nc``, ``analysis.nc``) and the shear's own small outputs
+  (``macro.txt``, ``snapshots.json``); not its snapshots, nor their netCDF conversion (``contacts.nc``,
+  ``particles.nc``: ~10-30 MB a run, ~0.3 GB for the study), which only a re-analysis needs.
 
 An archive is rewritten only when its content changed, and its bytes depend only on the content (sorted
 members, fixed owner, the files' own mtimes), so an unchanged item adds nothing to the repository.
@@ -53,14 +54,17 @@ class StudyStateError(RuntimeError):
 class Item:
     """One unit of the study's state: what it is, where it lives in results/ and which files it keeps."""
 
-    kind: str  # "sample", "state", "run"
-    item_id: str
-    status: str  # "prepared", "compressed", "wetted", "shear-partial", "finished"
+    kind: str  # "sample", "state", "run", "snapshot"
+    item_id: str  # sample, state or run id; for a snapshot "<run_id>/<step>"
+    status: str  # "prepared", "compressed", "wetted", "shear-partial", "finished", "written"
     files: tuple[str, ...]  # paths relative to the results dir
     detail: dict
 
     @property
     def archive_name(self) -> str:
+        if self.kind == "snapshot":  # beside its run: written once, never changes while the run goes on
+            run_id, step = self.item_id.split("/")
+            return f"runs/{run_id}.snapshots/{step}{ARCHIVE_SUFFIX}"
         return f"{self.kind}s/{self.item_id}{ARCHIVE_SUFFIX}"
 
 
@@ -90,21 +94,21 @@ def _state_items(results: Path) -> list[Item]:
     return items
 
 
-FINISHED_RUN_FILES = ("macro.nc", "contacts.nc", "particles.nc", "analysis.nc",
-                      "shear/macro.txt", "shear/snapshots.json")
+FINISHED_RUN_FILES = ("macro.nc", "analysis.nc", "shear/macro.txt", "shear/snapshots.json")
 
 
-def _run_item(results: Path, run_dir: Path) -> Item | None:
+def _run_items(results: Path, run_dir: Path) -> list[Item]:
+    """A finished run, or an unfinished shear's checkpoint plus one item per snapshot it has written."""
     from ftmodes.protocol.stages import latest_checkpoint
 
     run_id = run_dir.name
     if all((run_dir / name).is_file() for name in FINISHED_RUN_FILES):
         files = tuple(_rel(results, run_dir / name) for name in FINISHED_RUN_FILES)
-        return Item("run", run_id, "finished", files, {})
+        return [Item("run", run_id, "finished", files, {})]
     ckdir = run_dir / "checkpoints"
     ck = latest_checkpoint(ckdir) if ckdir.is_dir() else None
     if ck is None:
-        return None
+        return []
     restart = Path(ck["restart"])
     keep = [restart, restart.with_suffix(".state")]
     keep += [ckdir / name for name in ("checkpoint_key.txt", "macro.partial", "snapshots.log")]
@@ -114,11 +118,18 @@ def _run_item(results: Path, run_dir: Path) -> Item | None:
     if (ckdir / "time_step.json").is_file():  # the step the run was started with (it keeps it)
         keep.append(ckdir / "time_step.json")
     shear = run_dir / "shear"
-    keep += sorted(p for p in (shear / "snapshots").glob("*") if p.is_file())
     keep += sorted((shear / "work").glob("shear_*.in"))
     strain = _last_strain(ckdir / "macro.partial")
-    return Item("run", run_id, "shear-partial", tuple(_rel(results, p) for p in keep),
-                {"shear_step": int(ck["sstep"]), "axial_strain": strain})
+    items = [Item("run", run_id, "shear-partial", tuple(_rel(results, p) for p in keep),
+                  {"shear_step": int(ck["sstep"]), "axial_strain": strain})]
+    by_step: dict[int, list[Path]] = {}
+    for path in sorted(p for p in (shear / "snapshots").glob("*.*.*") if p.is_file()):
+        step = path.name.split(".")[1]
+        if step.isdigit() and int(step) <= int(ck["sstep"]):  # later ones are re-taken on resume
+            by_step.setdefault(int(step), []).append(path)
+    for step, paths in sorted(by_step.items()):
+        items.append(Item("snapshot", f"{run_id}/{step}", "written", tuple(_rel(results, p) for p in paths), {}))
+    return items
 
 
 def _last_strain(macro_partial: Path) -> float | None:
@@ -139,9 +150,7 @@ def collect(results: str | Path) -> list[Item]:
     results = Path(results)
     items = _sample_items(results) + _state_items(results)
     for run_dir in sorted(p for p in (results / "runs").glob("*") if p.is_dir()):
-        item = _run_item(results, run_dir)
-        if item is not None:
-            items.append(item)
+        items += _run_items(results, run_dir)
     return items
 
 
@@ -195,7 +204,15 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
         raise StudyStateError(f"results directory {results} does not exist")
     manifest = read_manifest(state_dir)
     lines = []
-    for item in collect(results):
+    items = collect(results)
+    finished = {item.item_id for item in items if item.kind == "run" and item.status == "finished"}
+    for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"
+                 and e["id"].split("/")[0] in finished]:
+        # a finished run's archive holds what its analysis made of the snapshots: drop the raw ones
+        (state_dir / name).unlink(missing_ok=True)
+        del manifest["items"][name]
+        lines.append(f"removed   {name} (its run is finished)")
+    for item in items:
         digest = _content_digest(results, item.files)
         entry = manifest["items"].get(item.archive_name, {})
         target = state_dir / item.archive_name
@@ -225,11 +242,11 @@ def _file_sha256(path: Path) -> str:
 
 def _already_there(results: Path, entry: dict) -> bool:
     """True if ``results`` holds this item as far as or further than the archive does."""
+    run_dir = results / "runs" / entry["id"].split("/")[0]
+    if entry["kind"] in ("run", "snapshot") and all((run_dir / n).is_file() for n in FINISHED_RUN_FILES):
+        return True
     if entry["kind"] != "run":
         return all((results / f).is_file() for f in entry["files"])
-    run_dir = results / "runs" / entry["id"]
-    if all((run_dir / name).is_file() for name in FINISHED_RUN_FILES):
-        return True
     if entry["status"] == "finished":
         return False
     from ftmodes.protocol.stages import latest_checkpoint
