@@ -3,6 +3,12 @@
 #   snakemake --cores 2 --configfile config/quick.yaml   quick profile (small RVE)
 # Rules live in workflow/rules/, one concern each; logic lives in the ftmodes package (src/ftmodes).
 
+from snakemake.utils import min_version
+
+# the DAG relies on Snakemake 9's ancient() + rerun-trigger behaviour (see the Makefile); tested with 9.27.1
+min_version("9.27")
+
+
 configfile: "config/config.yaml"
 
 
