@@ -67,7 +67,11 @@ def test_wet_contact_set_recovers_k_and_reports_the_tensile_fraction():
     k_normal, k_tangential = 1.383, 1.1
     n_compressive, n_tensile, n_bridges = 100_000, 3_000, 40_000
     contact = synthetic_wet_contacts(k_normal, k_tangential, n_compressive, n_tensile, n_bridges)
-    stats_ = state_statistics(contact, 60, (0.0, 3.0))
+    raw = contact_samples(contact["kind"], contact["overlap"], contact["branch"], contact["force_normal"],
+                          contact["force_tangential"])
+    raw["normal_force_elastic"] = raw["normal_force"]  # no dashpot part in this set
+    bootstrap = {"seed": 1, "replicates": 20, "confidence": 0.95, "weak_fraction": 0.01}
+    stats_ = state_statistics(raw, 60, (0.0, 3.0), bootstrap, (0,))
     normal, tangential = stats_["normal_force"], stats_["tangential_force"]
     assert abs(normal["K_gamma"] / k_normal - 1) < 0.02
     assert abs(tangential["K_gamma"] / k_tangential - 1) < 0.02

@@ -7,8 +7,9 @@ import pytest
 from scipy import integrate, optimize, special, stats
 
 from ftmodes.analysis.distributions import bin_edges, density_histogram
-from ftmodes.analysis.fits import (eq17_density, fit_k_eq17, fit_k_gamma_mle, fit_sample, gamma_mean_one_density,
-                                   k_eq18, k_fits)
+from ftmodes.analysis.fits import (bootstrap_k, eq17_density, fit_k_eq17, fit_k_gamma_lsq, fit_k_gamma_mle,
+                                   fit_sample, gamma_mean_one_density, k_eq18, k_fits, k_lsq_vectorised,
+                                   k_mle_from_log_ratio, k_without_weakest)
 
 EDGES = bin_edges(60, (0.0, 3.0))
 CENTERS = 0.5 * (EDGES[:-1] + EDGES[1:])
@@ -123,3 +124,93 @@ def test_density_integrates_to_fraction_in_range():
     assert np.sum(pdf * np.diff(EDGES)) == pytest.approx(inside, rel=1e-12)
     full = density_histogram(rng.uniform(0, 3, 1000), 60, (0.0, 3.0))
     assert np.sum(full * np.diff(EDGES)) == pytest.approx(1.0)
+
+
+# ------------------------------------------------------------------ the vectorised fits behind the bootstrap
+
+def test_vectorised_mle_equals_the_scalar_root():
+    rng = np.random.default_rng(11)
+    samples = [rng.gamma(k, 1.0 / k, 5000) for k in (0.3, 0.9, 1.383, 3.0, 12.0)]
+    ratios = np.array([np.log(s.mean()) - np.log(s).mean() for s in samples])
+    np.testing.assert_allclose(k_mle_from_log_ratio(ratios), [fit_k_gamma_mle(s) for s in samples], rtol=1e-10)
+    assert np.all(np.isnan(k_mle_from_log_ratio(np.array([0.0, -1.0, np.nan]))))
+
+
+@pytest.mark.parametrize("model, scalar", [("K_eq17", fit_k_eq17), ("K_gamma_lsq", fit_k_gamma_lsq)])
+def test_vectorised_least_squares_equals_curve_fit(model, scalar):
+    rng = np.random.default_rng(12)
+    rows = []
+    for k in (0.8, 1.383, 2.5):
+        x = rng.gamma(k, 1.0 / k, 20_000)
+        rows.append(density_histogram(x / x.mean(), 60, (0.0, 3.0)))
+    rows = np.array(rows)
+    np.testing.assert_allclose(k_lsq_vectorised(model, CENTERS, rows), [scalar(CENTERS, r) for r in rows], rtol=1e-4)
+
+
+def test_gamma_lsq_recovers_the_shape_where_the_printed_eq17_cannot():
+    x = gamma_sample(1.5, n=200_000, seed=13)
+    density = density_histogram(x / x.mean(), 60, (0.0, 3.0))
+    assert fit_k_gamma_lsq(CENTERS, density) == pytest.approx(1.5, rel=0.02)
+    assert fit_k_eq17(CENTERS, density) == pytest.approx(1.61, rel=0.02)  # the printed form's bias (module doc)
+
+
+# ------------------------------------------------------------------ bootstrap intervals and the weakest 1 %
+
+@pytest.mark.timeout(120)
+def test_bootstrap_interval_covers_the_true_k_at_the_stated_rate():
+    """200 gamma samples of K = 1.4 (n = 1500 each): the 90 % percentile interval of the consistent
+    estimators (MLE, least squares of the normalised density) must cover 1.4 in 90 % of them. The count of
+    covers is Binomial(200, 0.9) if the interval is right; accept its central 99.8 % (a failure rate of 0.2 %
+    for a correct interval), which rejects e.g. a 75 % or a 99 % coverage."""
+    k_true, repetitions, confidence = 1.4, 200, 0.90
+    rng = np.random.default_rng(2017)
+    covered = {"K_gamma": 0, "K_gamma_lsq": 0}
+    for _ in range(repetitions):
+        x = rng.gamma(k_true, 1.0 / k_true, 1500)
+        interval = bootstrap_k([x], 60, (0.0, 3.0), 200, rng, confidence)
+        for name in covered:
+            low, high = interval[name]
+            covered[name] += low <= k_true <= high
+    low, high = stats.binom.ppf([0.001, 0.999], repetitions, confidence)
+    for name, count in covered.items():
+        assert low <= count <= high, (name, count, (low, high))
+
+
+def test_bootstrap_is_reproducible_and_its_width_scales_like_one_over_root_n():
+    x = gamma_sample(1.383, n=40_000, seed=14)
+    first = bootstrap_k([x], 60, (0.0, 3.0), 300, np.random.default_rng(5))
+    assert first == bootstrap_k([x], 60, (0.0, 3.0), 300, np.random.default_rng(5))
+    low, high = first["K_gamma"]
+    # the MLE's asymptotic standard error: K / sqrt(n (K psi'(K) - 1)) (Fisher information of the shape at
+    # fixed mean); the 95 % width is 2 x 1.96 of it
+    k = fit_k_gamma_mle(x)
+    sigma = 1.0 / np.sqrt(x.size * (special.polygamma(1, k) - 1.0 / k))
+    assert high - low == pytest.approx(2 * 1.96 * sigma, rel=0.15)
+    quarter = bootstrap_k([x[:10_000]], 60, (0.0, 3.0), 300, np.random.default_rng(5))["K_gamma"]
+    assert (quarter[1] - quarter[0]) / (high - low) == pytest.approx(2.0, rel=0.2)
+
+
+def test_window_bootstrap_sees_snapshot_to_snapshot_scatter():
+    """Three snapshots whose forces follow different K (1.2, 1.4, 1.6): resampling the snapshots widens the
+    interval beyond the contacts-only one, which would claim a precision the window does not have."""
+    blocks = [gamma_sample(k, n=20_000, seed=20 + i) for i, k in enumerate((1.2, 1.4, 1.6))]
+    pooled = bootstrap_k(blocks, 60, (0.0, 3.0), 300, np.random.default_rng(1))["K_gamma"]
+    contacts_only = bootstrap_k(blocks, 60, (0.0, 3.0), 300, np.random.default_rng(1),
+                                resample_blocks=False)["K_gamma"]
+    assert pooled[1] - pooled[0] > 3 * (contacts_only[1] - contacts_only[0])
+    assert pooled[0] < 1.35 and pooled[1] > 1.45
+    with pytest.raises(ValueError, match="fit_sample"):
+        bootstrap_k([np.array([1.0, -1.0, 2.0])], 60, (0.0, 3.0), 10, np.random.default_rng(0))
+
+
+def test_dropping_the_weakest_percent_of_an_exponential_sample():
+    """Exponential forces (K = 1) without their weakest 1 %: by memorylessness the rest is q + Exp(1),
+    q = -ln(0.99); the MLE of that law solves ln K - psi(K) = ln(1 + q) - E[ln(q + E)], by quadrature."""
+    x = np.random.default_rng(15).exponential(1.0, 400_000)
+    q = -np.log(0.99)
+    mean_log = integrate.quad(lambda e: np.log(q + e) * np.exp(-e), 0, np.inf)[0]
+    expected = optimize.brentq(lambda k: np.log(k) - special.digamma(k) - (np.log(1 + q) - mean_log), 0.1, 10)
+    weak = k_without_weakest([x], 60, (0.0, 3.0), 0.01)
+    assert weak["K_gamma"] == pytest.approx(expected, rel=0.01)
+    assert expected > 1.06  # the MLE is that sensitive: 1 % of the forces move K by ~7 %
+    assert k_without_weakest([x], 60, (0.0, 3.0), 0.0)["K_gamma"] == pytest.approx(fit_k_gamma_mle(x))

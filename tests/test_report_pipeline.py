@@ -20,7 +20,17 @@ convert = pytest.importorskip("ftmodes.io.convert")
 synthetic = pytest.importorskip("ftmodes.io.synthetic")
 
 
-@pytest.mark.timeout(120)
+def run_config(cfg, run):
+    """A run's configuration as the workflow stores it (workflow/rules/common.smk, shear_params), with the
+    synthetic dumps' contact law (Hooke, k = 1e5 N/m: ftmodes.io.synthetic)."""
+    params = {**ftconfig.sample_parameters(cfg, run.state.sample), "contact_model": "hooke",
+              "contact": cfg["contact_models"]["hooke"]}
+    if run.state.suction_kpa is not None:
+        params.update(suction_kpa=run.state.suction_kpa, capillary=cfg["capillary"])
+    return params
+
+
+@pytest.mark.timeout(300)
 def test_report_on_real_analysis_files(tmp_path, monkeypatch):
     monkeypatch.setattr(style, "SAVE_FORMATS", ("png",))
     monkeypatch.setitem(style.RC_PARAMS, "savefig.dpi", 60)
@@ -28,7 +38,9 @@ def test_report_on_real_analysis_files(tmp_path, monkeypatch):
     cfg = ftconfig.validate_config({
         "results_dir": str(results), "suctions_kpa": [20, 50],
         "shear": {"target_axial_strain": 0.1, "snapshot_strains": [0.0, 0.02, 0.05, 0.1]},
-        "studies": {"dry": {"psds": ["narrow"], "densities": ["dense"]}, "wet": {"densities": ["dense"]}}})
+        "studies": {"dry": {"psds": ["narrow"], "densities": ["dense"]}, "wet": {"densities": ["dense"]}},
+        # the synthetic cubes are 5 d̄ wide: a 1 d̄ wall band leaves an interior (the study's default is 2 d̄)
+        "analysis": {"interior_margin_diameters": 1.0, "bootstrap_replicates": 50}})
     runs = ftconfig.expand_runs(cfg)
     macros, analyses = [], []
     for k, run in enumerate(runs):
@@ -36,7 +48,8 @@ def test_report_on_real_analysis_files(tmp_path, monkeypatch):
         run_dir = results / "runs" / d["run_id"]
         synthetic.make_shear_output(run_dir / "shear", wet=d["moisture"] == "wet", n_side=5, seed=k)
         convert.convert_run(run_dir / "shear" / "macro.txt", run_dir / "shear" / "snapshots.json",
-                            {**d, "config": json.dumps(cfg)}, run_dir / "macro.nc", run_dir / "contacts.nc",
+                            {**d, "config": json.dumps(run_config(cfg, run))}, run_dir / "macro.nc",
+                            run_dir / "contacts.nc",
                             run_dir / "particles.nc")
         analysis_run.analyse_run(run_dir / "macro.nc", run_dir / "contacts.nc", run_dir / "particles.nc",
                                  cfg["analysis"], cfg["psds"][d["psd"]], run_dir / "analysis.nc")

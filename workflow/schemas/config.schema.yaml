@@ -277,3 +277,8 @@ properties:
       critical_window_strain: {type: number, exclusiveMinimum: 0, default: 0.05, description: "last strain span defining the critical state"}
       peak_strain: {type: number, minimum: 0, default: 0.02}
       direction_bins: {type: integer, minimum: 2, default: 18}
+      interior_margin_diameters: {type: number, exclusiveMinimum: 0, default: 2.0, description: "width (in d̄) of the wall band left out of the interior void ratio and of every interior fabric and force statistic (docs/analysis.md)"}
+      bootstrap_replicates: {type: integer, minimum: 2, default: 400, description: "bootstrap resamples behind every K interval"}
+      bootstrap_seed: {type: integer, minimum: 0, default: 2017, description: "seed of numpy's Generator for the bootstrap (reproducible intervals)"}
+      confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.95, description: "level of the K intervals"}
+      weak_force_fraction: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.01, description: "weakest share of the fit sample dropped for the K sensitivity (K_*_without_weakest)"}

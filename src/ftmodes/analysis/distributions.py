@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import numpy as np
 
-QUANTITIES = ("overlap", "normal_force", "tangential_force")
-QUANTITY_UNITS = {"overlap": "m", "normal_force": "N", "tangential_force": "N"}
+#: normal_force_elastic: the normal force without its dashpot part (ftmodes.analysis.contact_law), over the
+#: same interactions as normal_force; sampled by ftmodes.analysis.run.region_samples
+QUANTITIES = ("overlap", "normal_force", "tangential_force", "normal_force_elastic")
+QUANTITY_UNITS = {"overlap": "m", "normal_force": "N", "tangential_force": "N", "normal_force_elastic": "N"}
 
 
 def interaction_forces(branch: np.ndarray, force_on_i: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

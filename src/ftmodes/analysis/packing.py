@@ -80,12 +80,29 @@ def solid_volume_in_box(centres: np.ndarray, radii: np.ndarray, lo: np.ndarray, 
     return volume + float(np.sum(half * (area @ weights)))
 
 
-def interior_void_ratio(centres: np.ndarray, radii: np.ndarray, box: dict, margin_m: float) -> float:
-    """Void ratio of the box shrunk by ``margin_m`` on every side (box: xlo … zhi, the walls' positions)."""
+def interior_bounds(box: dict, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) of the interior region: the walls' box (xlo … zhi) shrunk by ``margin_m`` on every side.
+
+    The one definition of "away from the walls" behind both the interior void ratio and the interior
+    fabric and force statistics (``interior_particles``)."""
     lo, hi = _box_bounds(box)
     lo, hi = lo + margin_m, hi - margin_m
     if np.any(hi <= lo):
         raise ValueError(f"interior margin {margin_m:g} m leaves no interior in box {box}")
+    return lo, hi
+
+
+def interior_particles(centres: np.ndarray, box: dict, margin_m: float) -> np.ndarray:
+    """Mask of the particles whose centre lies in the interior region (``interior_bounds``). With a margin
+    of 2 d̄ no such particle reaches a wall (radii ≤ 0.75 d̄ on the study's PSDs)."""
+    lo, hi = interior_bounds(box, margin_m)
+    centres = np.asarray(centres, dtype=float)
+    return np.all((centres >= lo) & (centres <= hi), axis=1)
+
+
+def interior_void_ratio(centres: np.ndarray, radii: np.ndarray, box: dict, margin_m: float) -> float:
+    """Void ratio of the box shrunk by ``margin_m`` on every side (box: xlo … zhi, the walls' positions)."""
+    lo, hi = interior_bounds(box, margin_m)
     solid = solid_volume_in_box(centres, radii, lo, hi)
     if solid <= 0:
         raise ValueError("no solid inside the interior region")
