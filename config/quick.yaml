@@ -17,6 +17,7 @@ studies:
   wet: {}
 analysis:
   critical_window_strain: 0.03
+  interior_margin_diameters: 1.0    # a 6 d̄ cube: a 2 d̄ wall band would leave ~8 interior particles
 # Faster numerics for the small RVE (the full study keeps the defaults): quicker quasi-static growth and
 # an axial-rate cap of inertial number 1e-2 instead of 1e-3 in shear (the UFR bound still holds; the
 # lateral servo's speed limit scales with the cap, so it tracks the faster dilation in proportion).

@@ -9,4 +9,5 @@ aggregate(
     out_summary=snakemake.output.summary,  # noqa: F821
     out_conditions=snakemake.output.conditions,  # noqa: F821
     out_pdfs=snakemake.output.pdfs,  # noqa: F821
+    shear_indexes=list(snakemake.input.shears),  # noqa: F821
 )

@@ -65,7 +65,8 @@ def study(tmp_path_factory):
     macros.append(d / "macro.nc")
     out = {"summary": root / "summary.csv", "conditions": root / "summary_by_condition.csv",
            "pdfs": root / "aggregate/pdfs.nc"}
-    aggregate(analyses, macros, runs, CONFIG, out["summary"], out["conditions"], out["pdfs"])
+    shears = [root / "runs" / run["run_id"] / "shear" / "snapshots.json" for run in runs]
+    aggregate(analyses, macros, runs, CONFIG, out["summary"], out["conditions"], out["pdfs"], shears)
     return root, runs, analyses, out
 
 
@@ -197,6 +198,18 @@ def test_summary_tables(study):
                 "K_gamma", "K_eq18", "critical_stationary", "K_eq17_ft", "K_gamma_ft", "tensile_fraction",
                 "tensile_fraction_initial"]
     assert set(required) <= set(summary.columns)
+    # every K with its interval, interior and all, and the test's own quality
+    for fit in ("K_gamma", "K_gamma_lsq", "K_eq17"):
+        for column in (f"{fit}", f"{fit}_elastic", f"{fit}_ft_all_initial", f"{fit}_window"):
+            assert {column, f"{column}_ci_low", f"{column}_ci_high"} <= set(summary.columns), column
+        assert (summary[f"{fit}_ci_low"] <= summary[fit]).all() and (summary[fit] <= summary[f"{fit}_ci_high"]).all()
+    assert {"K_gamma_without_weakest", "viscous_force_share_critical", "n_tensile_particles_elastic_critical",
+            "n_tensile_particles_all_peak", "lateral_deviation_p99", "paused_step_fraction", "core_hours"} <= set(
+        summary.columns)
+    assert (summary["paused_step_fraction"] == 0).all()  # the synthetic series never pauses
+    analysis = xr.open_dataset(study[2][0])
+    assert summary.loc[0, "K_gamma_all"] == pytest.approx(
+        float(analysis["K_gamma_all"].sel(state="critical", quantity="normal_force")))
     assert list(summary["run_id"]) == [r["run_id"] for r in runs]
     assert (summary.loc[summary["moisture"] == "wet", "tensile_fraction"] > 0).all()
     assert (summary.loc[summary["moisture"] == "dry", "tensile_fraction"] == 0).all()

@@ -77,7 +77,7 @@ def test_dry_only_matrix_draws_no_wet_figures(tmp_path, png_only):
     m = build_matrix(tmp_path, cfg)
     build_report(**m)
     names = {p.stem for p in Path(m["outputs"]["figures"]).glob("*.png")}
-    assert names == {figs.FIGURE_NAMES[n] for n in (4, 5, 6, 7, 8, 13, 14)}  # Fig 13 falls back to dry dense
+    assert names == {figs.FIGURE_NAMES[n] for n in (4, 5, 6, 7, 8, 13, 14, 15)}  # Fig 13 falls back to dry dense
     table = pd.read_csv(m["outputs"]["replication_csv"], keep_default_na=False)
     assert (table[table["section"] == "4 wet"]["result"] == "n/a: not in this matrix").all()
 

@@ -18,7 +18,7 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 import xarray as xr
-from scipy import stats
+from scipy import special, stats
 
 from ftmodes import config as ftconfig
 from ftmodes.report.data import ReportData, RunData
@@ -139,6 +139,9 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
         else:
             p_theta[i, 1] = np.nan
     mean_values = np.array([[1e-8, 1e-4, 3e-5], [8e-9, 1.2e-4, 4e-5]])
+    # normal_force_elastic (the force without its dashpot part): the normal force's numbers here
+    quantities = quantities + ["normal_force_elastic"]
+    pdf, below, k_fit, mean_values = (np.concatenate([a, a[:, 1:2]], axis=1) for a in (pdf, below, k_fit, mean_values))
     ds = xr.Dataset(
         {
             "pdf": (("state", "quantity", "bin"), pdf),
@@ -146,6 +149,9 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
             "fraction_below_range": (("state", "quantity"), below),
             "K_eq17": (("state", "quantity"), k_fit * 1.05),
             "K_gamma": (("state", "quantity"), k_fit),
+            "K_gamma_lsq": (("state", "quantity"), k_fit),
+            "viscous_dominant_fraction": (("snapshot",), np.full(4, 0.01)),
+            "viscous_force_share": (("snapshot",), np.full(4, 0.004)),
             "K_eq18": ((), k18),
             "d_min": ((), d_min * d_mean), "d_max": ((), d_max * d_mean), "d_mean": ((), d_mean),
             "p_theta": (("direction_strain", "sign", "theta_bin"), p_theta),
@@ -165,7 +171,13 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
                 "wall_distance": (np.arange(12) + 0.5) * 0.25},
     )
     if values.get("n_samples"):  # interactions behind each PDF (absent: no sampling-noise estimates)
-        ds["n_samples"] = (("state", "quantity"), np.full((2, 3), float(values["n_samples"])))
+        ds["n_samples"] = (("state", "quantity"), np.full((2, 4), float(values["n_samples"])))
+        # the bootstrap interval the K rows judge with: ±1.96 x the MLE's asymptotic standard error at n,
+        # 1 / sqrt(n (psi'(K) - 1/K))
+        half = 1.96 / np.sqrt(float(values["n_samples"]) * (special.polygamma(1, k_fit) - 1.0 / k_fit))
+        for name, k in (("K_gamma", k_fit), ("K_gamma_lsq", k_fit), ("K_eq17", 1.05 * k_fit)):
+            ds[f"{name}_ci_low"] = (("state", "quantity"), k - half)
+            ds[f"{name}_ci_high"] = (("state", "quantity"), k + half)
     ds.attrs.update({k: v for k, v in desc.items() if v is not None})
     return ds
 
@@ -225,10 +237,11 @@ def _make(tmp_path: Path, config: dict | None, modify, write_netcdf: bool) -> di
     ids = list(pdfs)
     first = pdfs[ids[0]]
     stacked = xr.concat([pdfs[i]["pdf"] for i in ids], dim="run_id").assign_coords(run_id=ids)
-    ks = np.zeros((3, len(ids), len(ids)))
+    n_quantities = first.sizes["quantity"]
+    ks = np.zeros((n_quantities, len(ids), len(ids)))
     critical = {i: pdfs[i]["pdf"].sel(state="critical").values for i in ids}  # (quantity, bin)
     lower, upper = first["bin_lower"].values, first["bin_upper"].values
-    for qi in range(3):
+    for qi in range(n_quantities):
         for a, ra in enumerate(ids):
             for b, rb in enumerate(ids):
                 ks[qi, a, b] = ks_distance_binned(critical[ra][qi], critical[rb][qi], lower, upper)

@@ -116,6 +116,13 @@ def test_verdict_range(value, sigma, expected):
     assert rep.verdict_range(value, 0.8, 1.25, sigma).split(":")[0] == expected
 
 
+@pytest.mark.parametrize("low, high, expected", [
+    (-0.10, 0.20, "pass"), (-0.30, -0.26, "fail"), (0.26, 0.40, "fail"), (0.10, 0.30, "inconclusive"),
+    (-0.30, 0.30, "inconclusive")])
+def test_verdict_interval(low, high, expected):
+    assert rep.verdict_interval(low, high, 0.25).split(":")[0] == expected
+
+
 # ----------------------------------------------------------------------------- on the table
 
 

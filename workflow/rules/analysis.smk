@@ -23,6 +23,8 @@ rule aggregate:
     input:
         analyses=expand(f"{RESULTS}/runs/{{run_id}}/analysis.nc", run_id=RUNS),
         macros=expand(f"{RESULTS}/runs/{{run_id}}/macro.nc", run_id=RUNS),
+        # the shears' target stress, UFR bound and steps for the test-quality columns (their logs: core-hours)
+        shears=expand(f"{RESULTS}/runs/{{run_id}}/shear/snapshots.json", run_id=RUNS),
     output:
         summary=f"{RESULTS}/summary.csv",
         conditions=f"{RESULTS}/summary_by_condition.csv",

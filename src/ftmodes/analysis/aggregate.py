@@ -7,7 +7,16 @@ Besides each run's analysis.nc scalars, summary.csv carries two columns read fro
   weight on 0.5–1.5 d̄, the number mean is 0.75 d̄, so the two differ: 0.87 against 1.0);
 - ``q_p_peak_smoothed``: the peak of q/p after a running mean over ``PEAK_WINDOW_STRAIN`` of axial strain
   (from macro.nc). ``q_p_peak`` is the largest single macro row, which a noisy small-RVE series (stick–slip,
-  servo noise, logged every few hundred steps) pushes up by its fluctuation, not by its strength.
+  servo noise, logged every few hundred steps) pushes up by its fluctuation, not by its strength;
+- the quality of the test itself (``ftmodes.analysis.quality.QUALITY_COLUMNS``: lateral stress deviation,
+  UFR checks above the bound, paused steps, steps, core-hours) from macro.nc, the shear's snapshots.json and
+  its LIGGGHTS logs.
+
+K columns: ``{estimator}{quantity}{region}{state}`` with estimator K_gamma (MLE), K_gamma_lsq (least squares
+of the normalised density), K_eq17 (the printed eq 17 by least squares); quantity "" normal force, _ft, _overlap,
+_elastic (normal force without its dashpot part); region "" interior, _all every contact; state "" critical,
+_initial; each followed by its ``_ci_low``/``_ci_high`` bootstrap interval; the critical interior ones also
+by ``_without_weakest`` and the pooled critical window ``_window`` (+ interval).
 """
 
 from __future__ import annotations
@@ -23,6 +32,8 @@ from scipy import stats
 
 from ftmodes.analysis.collapse import ks_matrix
 from ftmodes.analysis.distributions import QUANTITIES
+from ftmodes.analysis.fits import ESTIMATORS
+from ftmodes.analysis.quality import read_shear_index, shear_quality
 from ftmodes.io.netcdf import write_atomic
 
 RUN_COLUMNS = ["run_id", "study", "contact_model", "psd", "density", "moisture", "suction_kpa", "stress_kind",
@@ -30,10 +41,13 @@ RUN_COLUMNS = ["run_id", "study", "contact_model", "psd", "density", "moisture",
 # what makes a condition: everything in the run description but the seed (and the ids derived from it)
 CONDITION_COLUMNS = ["study", "contact_model", "psd", "density", "moisture", "suction_kpa", "stress_kind",
                      "stress_value"]
-SCALARS = ["e_initial", "e_critical", "e_initial_interior", "e_critical_interior", "q_p_peak", "strain_at_q_p_peak", "q_p_critical", "degree_of_saturation",
+SCALARS = ["e_initial", "e_critical", "e_initial_interior", "e_critical_interior", "interior_margin", "q_p_peak", "strain_at_q_p_peak", "q_p_critical", "degree_of_saturation",
            "coordination_number", "coordination_number_contacts", "K_eq18", "d_min", "d_max", "d_mean",
            "critical_stationary", "q_p_slope", "q_p_relative_drift", "e_slope", "e_relative_drift"]
-K_COLUMNS = {"": "normal_force", "_ft": "tangential_force", "_overlap": "overlap"}
+K_COLUMNS = {"": "normal_force", "_ft": "tangential_force", "_overlap": "overlap", "_elastic": "normal_force_elastic"}
+#: region suffixes of analysis.nc (ftmodes.analysis.run.REGIONS): interior (default) and every particle
+REGION_SUFFIXES = ("", "_all")
+DIRECTION_ROLES = ("initial", "peak", "critical")
 #: strain window of the running mean behind ``q_p_peak_smoothed`` (and the smoothed curves of the report)
 PEAK_WINDOW_STRAIN = 0.005
 
@@ -81,24 +95,64 @@ def _run_id_of(path: str, ds: xr.Dataset) -> str:
     return str(ds.attrs.get("run_id") or Path(path).parent.name)
 
 
-def summary_row(ds: xr.Dataset, run: dict[str, Any], macro: xr.Dataset | None = None) -> dict[str, Any]:
+def _state_value(ds: xr.Dataset, name: str, **where) -> float:
+    return float(ds[name].sel(**where).values) if name in ds else math.nan
+
+
+def k_columns(ds: xr.Dataset) -> dict[str, float]:
+    """Every K of a run with its bootstrap interval (see the module docstring for the names)."""
+    row = {}
+    for suffix, quantity in K_COLUMNS.items():
+        for region in REGION_SUFFIXES:
+            for state, state_suffix in (("critical", ""), ("initial", "_initial")):
+                for fit in ESTIMATORS:
+                    name = f"{fit}{region}"
+                    column = f"{fit}{suffix}{region}{state_suffix}"
+                    for extra in ("", "_ci_low", "_ci_high"):
+                        row[column + extra] = _state_value(ds, name + extra, state=state, quantity=quantity)
+                    if region == "" and state == "critical":
+                        row[column + "_without_weakest"] = _state_value(ds, name + "_without_weakest", state=state,
+                                                                         quantity=quantity)
+                        for extra in ("_window", "_window_ci_low", "_window_ci_high"):
+                            row[f"{fit}{suffix}{extra}"] = _state_value(ds, name + extra, quantity=quantity)
+    return row
+
+
+def dynamic_columns(ds: xr.Dataset) -> dict[str, float]:
+    """The dashpot's share of the normal force (last snapshot and worst snapshot) and the tensile particles
+    of each particle-stress variant at the three direction snapshots."""
+    row = {}
+    for region in REGION_SUFFIXES:
+        for name in ("viscous_dominant_fraction", "viscous_force_share"):
+            values = ds[name + region].values if name + region in ds else np.array([math.nan])
+            row[f"{name}{region}_critical"] = float(values[-1])
+            row[f"{name}{region}_max"] = float(np.nanmax(values)) if np.isfinite(values).any() else math.nan
+        for variant in ("", "_elastic"):
+            name = f"n_particles_sign{variant}{region}"
+            for k, role in enumerate(DIRECTION_ROLES):
+                row[f"n_tensile_particles{variant}{region}_{role}"] = (
+                    float(ds[name].sel(sign="tensile").values[k]) if name in ds else math.nan)
+    return row
+
+
+def summary_row(ds: xr.Dataset, run: dict[str, Any], macro: xr.Dataset | None = None,
+                shear_index: dict[str, Any] | None = None, shear_dir: str | Path | None = None) -> dict[str, Any]:
     row = {key: run.get(key, ds.attrs.get(key)) for key in RUN_COLUMNS}
     for key in SCALARS:
         row[key] = float(ds[key].values) if key in ds else math.nan
-    for suffix, quantity in K_COLUMNS.items():
-        for fit in ("K_eq17", "K_gamma"):
-            row[f"{fit}{suffix}"] = float(ds[fit].sel(state="critical", quantity=quantity).values)
-        row[f"K_eq17{suffix}_initial"] = float(ds["K_eq17"].sel(state="initial", quantity=quantity).values)
-        row[f"K_gamma{suffix}_initial"] = float(ds["K_gamma"].sel(state="initial", quantity=quantity).values)
-    for state, suffix in (("critical", ""), ("initial", "_initial")):
-        row[f"tensile_fraction{suffix}"] = (float(ds["tensile_fraction"].sel(state=state).values)
-                                            if "tensile_fraction" in ds else math.nan)
+    row.update(k_columns(ds))
+    for region in REGION_SUFFIXES:
+        for state, suffix in (("critical", ""), ("initial", "_initial")):
+            row[f"tensile_fraction{region}{suffix}"] = _state_value(ds, f"tensile_fraction{region}", state=state)
+    row.update(dynamic_columns(ds))
     row["critical_stationary"] = int(row["critical_stationary"]) if np.isfinite(row["critical_stationary"]) else 0
     row["K_eq18_nominal"] = float(ds["K_eq18_nominal"].values) if "K_eq18_nominal" in ds else math.nan
     row["q_p_peak_smoothed"], row["strain_at_q_p_peak_smoothed"] = math.nan, math.nan
     if macro is not None and "stress_ratio" in macro and "axial_strain" in macro:
         row["q_p_peak_smoothed"], row["strain_at_q_p_peak_smoothed"] = smoothed_peak(
             macro["axial_strain"].values, macro["stress_ratio"].values)
+    if macro is not None:
+        row.update(shear_quality(macro, shear_index or {}, shear_dir))
     return row
 
 
@@ -121,16 +175,21 @@ def condition_table(summary: pd.DataFrame, confidence: float = 0.95) -> pd.DataF
     return pd.DataFrame(rows)
 
 
-def aggregate(analyses, macros, runs, analysis_config, out_summary, out_conditions, out_pdfs) -> None:
+def aggregate(analyses, macros, runs, analysis_config, out_summary, out_conditions, out_pdfs,
+              shear_indexes=()) -> None:
     """Gather every run's analysis.nc into the two CSV tables and aggregate/pdfs.nc.
 
     ``runs``: the run descriptions (``Run.describe()``), matched to the analyses by run_id. ``macros``
-    are only checked to exist one per analysis (curves stay in each run's macro.nc).
+    (one per analysis) give the smoothed peak and the test-quality columns; ``shear_indexes``: the shears'
+    snapshots.json (``runs/<run_id>/shear/snapshots.json``: target σ3, UFR bound, steps; the logs of the
+    sessions next to it give the core-hours), matched by their run folder.
     """
     described = {r["run_id"]: r for r in runs}
     macros, analyses = list(macros), list(analyses)
     if len(macros) not in (0, len(analyses)):
         raise ValueError(f"aggregate: {len(macros)} macro files for {len(analyses)} analyses")
+    # runs/<run_id>/shear/snapshots.json -> run_id
+    shear_by_run = {Path(p).parent.parent.name: Path(p) for p in shear_indexes}
     datasets = []
     for path in analyses:
         with xr.open_dataset(path) as ds:
@@ -138,12 +197,15 @@ def aggregate(analyses, macros, runs, analysis_config, out_summary, out_conditio
     macro_by_run = {}
     for path in macros:
         with xr.open_dataset(path) as ds:
-            macro_by_run[_run_id_of(str(path), ds)] = ds[[v for v in ("axial_strain", "stress_ratio")
-                                                          if v in ds.variables]].load()
+            wanted = ("axial_strain", "stress_ratio", "sigma2", "sigma3", "sigma2_interval_mean",
+                      "sigma3_interval_mean", "ufr", "loading")
+            macro_by_run[_run_id_of(str(path), ds)] = ds[[v for v in wanted if v in ds.variables]].load()
     rows = []
     for run_id, ds in datasets:
         run = described.get(run_id, {"run_id": run_id})
-        rows.append(summary_row(ds, run, macro_by_run.get(run_id)))
+        shear = shear_by_run.get(run_id)
+        rows.append(summary_row(ds, run, macro_by_run.get(run_id), read_shear_index(shear),
+                                shear.parent if shear is not None else None))
     summary = pd.DataFrame(rows)
     conditions = condition_table(summary)
     for path, table in ((out_summary, summary), (out_conditions, conditions)):
@@ -167,9 +229,14 @@ def aggregate(analyses, macros, runs, analysis_config, out_summary, out_conditio
                   {"units": "1", "description": "each run's pdf (see docs/analysis.md: analysis.nc)"})
     out["mean_value"] = (("run_id", "state", "quantity"), np.stack([ds["mean_value"].values for _, ds in datasets]),
                          {"units": "m (overlap), N (forces)", "description": "normalising means"})
-    for fit in ("K_eq17", "K_gamma"):
-        out[fit] = (("run_id", "state", "quantity"), np.stack([ds[fit].values for _, ds in datasets]),
-                    dict(first[fit].attrs))
+    if all("pdf_all" in ds for _, ds in datasets):
+        out["pdf_all"] = (("run_id", "state", "quantity", "bin"), np.stack([ds["pdf_all"].values for _, ds in datasets]),
+                          {"units": "1", "description": "each run's pdf over every contact (pdf: the interior)"})
+    for fit in ESTIMATORS:
+        for name in (fit, f"{fit}_ci_low", f"{fit}_ci_high", f"{fit}_all"):
+            if all(name in ds for _, ds in datasets):
+                out[name] = (("run_id", "state", "quantity"), np.stack([ds[name].values for _, ds in datasets]),
+                             dict(first[name].attrs))
     out["K_eq18"] = ("run_id", np.array([float(ds["K_eq18"].values) for _, ds in datasets]),
                      dict(first["K_eq18"].attrs))
     ks = np.stack([ks_matrix([ds[f"critical_samples_{q}"].values for _, ds in datasets]) for q in QUANTITIES])

@@ -52,32 +52,28 @@ def gamma_mean_one_density(f: np.ndarray, k: float) -> np.ndarray:
     return stats.gamma.pdf(f, a=k, scale=1.0 / k)
 
 
-def fit_k_eq17(bin_centers: np.ndarray, density: np.ndarray, k0: float = 1.5) -> float:
-    """Least-squares K of the printed eq 17 on a histogram (all bins with a finite density, zeros included)."""
+def _least_squares_k(model, bin_centers: np.ndarray, density: np.ndarray, k0: float) -> float:
+    """Least-squares K of ``model(f, K)`` on a histogram (all bins with a finite density, zeros included)."""
     x = np.asarray(bin_centers, dtype=float)
     y = np.asarray(density, dtype=float)
     use = np.isfinite(y) & (x > 0)
     if use.sum() < 2 or not np.any(y[use] > 0):
         return float("nan")
     try:
-        (k,), _ = optimize.curve_fit(eq17_density, x[use], y[use], p0=[k0], bounds=K_BOUNDS)
+        (k,), _ = optimize.curve_fit(model, x[use], y[use], p0=[k0], bounds=K_BOUNDS)
     except (RuntimeError, ValueError):
         return float("nan")
     return float(k)
+
+
+def fit_k_eq17(bin_centers: np.ndarray, density: np.ndarray, k0: float = 1.5) -> float:
+    """Least-squares K of the printed eq 17 on a histogram (all bins with a finite density, zeros included)."""
+    return _least_squares_k(eq17_density, bin_centers, density, k0)
 
 
 def fit_k_gamma_lsq(bin_centers: np.ndarray, density: np.ndarray, k0: float = 1.5) -> float:
     """Least-squares K of the normalised mean-1 gamma density (eq 16 form) on a histogram (as fit_k_eq17)."""
-    x = np.asarray(bin_centers, dtype=float)
-    y = np.asarray(density, dtype=float)
-    use = np.isfinite(y) & (x > 0)
-    if use.sum() < 2 or not np.any(y[use] > 0):
-        return float("nan")
-    try:
-        (k,), _ = optimize.curve_fit(gamma_mean_one_density, x[use], y[use], p0=[k0], bounds=K_BOUNDS)
-    except (RuntimeError, ValueError):
-        return float("nan")
-    return float(k)
+    return _least_squares_k(gamma_mean_one_density, bin_centers, density, k0)
 
 
 def fit_k_gamma_mle(samples: np.ndarray) -> float:

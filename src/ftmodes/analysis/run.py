@@ -225,9 +225,9 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
     law = ContactLaw.from_run_config(_run_config(c, str(contacts)), f"{contacts}: attribute 'config'")
 
     # --- the interior region (box of the walls shrunk by the margin): one definition for e and statistics
-    size0 = diameters(snapshot_particles(p, snapshots["initial"])["radius"])
+    size = diameters(snapshot_particles(p, snapshots["initial"])["radius"])
     d_ref = _configured_mean_diameter(p)
-    d_unit = d_ref if np.isfinite(d_ref) else size0["d_mean"]
+    d_unit = d_ref if np.isfinite(d_ref) else size["d_mean"]
     margin = float(cfg["interior_margin_diameters"]) * d_unit
     boxes = json.loads(p.attrs.get("box_at_snapshot", "[]"))
     if len(boxes) < len(target):
@@ -291,7 +291,6 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
            for suffix in REGIONS}
 
     # --- sizes (eq 18 from the sample's actual diameters)
-    size = diameters(snapshot_particles(p, snapshots["initial"])["radius"])
     k18 = k_eq18(size["d_max"], size["d_min"], size["d_mean"])
     k18_nominal = (k_eq18(psd["max_ratio"], psd["min_ratio"], 1.0) if psd and "max_ratio" in psd
                    else float("nan"))

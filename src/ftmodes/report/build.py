@@ -19,7 +19,12 @@ log = logging.getLogger("ftmodes.report")
 #: summary.csv columns shown in the report's run table (those present), in this order
 SUMMARY_COLUMNS = ["run_id", "contact_model", "psd", "density", "moisture", "suction_kpa", "seed", "e_initial",
                    "e_critical", "e_critical_interior", "q_p_peak", "q_p_peak_smoothed", "q_p_critical", "degree_of_saturation",
-                   "coordination_number", "K_eq17", "K_gamma", "K_eq18", "K_eq18_nominal", "critical_stationary"]
+                   "coordination_number", "K_eq17", "K_gamma", "K_gamma_ci_low", "K_gamma_ci_high",
+                   "K_gamma_without_weakest", "K_gamma_all", "K_gamma_elastic", "K_gamma_ft", "K_eq18",
+                   "K_eq18_nominal", "viscous_dominant_fraction_max", "viscous_force_share_max",
+                   "n_tensile_particles_critical", "n_tensile_particles_elastic_critical",
+                   "lateral_deviation_interval_mean_p99", "ufr_above_limit_fraction", "paused_step_fraction",
+                   "core_hours", "critical_stationary"]
 
 
 def summary_html(summary: pd.DataFrame | None, title: str = "Runs (summary.csv)") -> str:

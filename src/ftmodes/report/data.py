@@ -78,13 +78,15 @@ class Condition:
         return [r.macro for r in self.runs if r.macro is not None]
 
     # -- seed means ----------------------------------------------------------------------------------
-    def mean_pdf(self, state: str, quantity: str):
-        """(bin_lower, bin_upper, bin_center, mean pdf, min pdf, max pdf) over seeds, or None."""
-        sets = [a for a in self.analyses() if "pdf" in a]
+    def mean_pdf(self, state: str, quantity: str, variable: str = "pdf"):
+        """(bin_lower, bin_upper, bin_center, mean pdf, min pdf, max pdf) over seeds, or None.
+
+        ``variable``: "pdf" (interior interactions, the default statistics) or "pdf_all" (every one)."""
+        sets = [a for a in self.analyses() if variable in a and quantity in a["quantity"].values]
         if not sets:
             return None
         ref = sets[0]
-        stack = np.array([a["pdf"].sel(state=state, quantity=quantity).values for a in sets], dtype=float)
+        stack = np.array([a[variable].sel(state=state, quantity=quantity).values for a in sets], dtype=float)
         return (ref["bin_lower"].values, ref["bin_upper"].values, ref["bin_center"].values,
                 np.nanmean(stack, axis=0), np.nanmin(stack, axis=0), np.nanmax(stack, axis=0))
 
@@ -112,7 +114,7 @@ class Condition:
     def mean_state_quantity(self, name: str, state: str, quantity: str) -> float:
         values = []
         for a in self.analyses():
-            if name in a:
+            if name in a and quantity in a["quantity"].values:
                 values.append(float(a[name].sel(state=state, quantity=quantity).values))
         values = [v for v in values if math.isfinite(v)]
         return float(np.mean(values)) if values else math.nan
@@ -143,18 +145,22 @@ class Condition:
         stack = np.array([np.interp(grid, s, v) for s, v in curves])
         return grid, stack.mean(axis=0), stack.min(axis=0), stack.max(axis=0)
 
-    def directions(self):
-        """Seed-mean P(θ): (direction_strain, theta_center, p_theta[direction_strain, sign, theta], n_sign)."""
-        sets = [a for a in self.analyses() if "p_theta" in a]
+    def directions(self, variant: str = ""):
+        """Seed-mean P(θ): (direction_strain, theta_center, p_theta[direction_strain, sign, theta], n_sign).
+
+        ``variant``: "" interior particles, total forces (the default); "_all" every particle; "_elastic"
+        and "_elastic_all" the same from the forces without their dashpot part (analysis.nc suffixes)."""
+        name, count_name = f"p_theta{variant}", f"n_particles_sign{variant}"
+        sets = [a for a in self.analyses() if name in a]
         if not sets:
             return None
         ref = sets[0]
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN tensile P(θ) of dry runs
-            p = np.nanmean(np.array([a["p_theta"].transpose("direction_strain", "sign", "theta_bin").values
+            p = np.nanmean(np.array([a[name].transpose("direction_strain", "sign", "theta_bin").values
                                      for a in sets], dtype=float), axis=0)
-        if "n_particles_sign" in ref:
-            n = np.sum(np.array([a["n_particles_sign"].transpose("direction_strain", "sign").values
+        if count_name in ref:
+            n = np.sum(np.array([a[count_name].transpose("direction_strain", "sign").values
                                  for a in sets], dtype=float), axis=0)
         else:
             n = np.full(p.shape[:2], np.nan)

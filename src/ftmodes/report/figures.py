@@ -42,6 +42,7 @@ FIGURE_NAMES = {
     11: "fig11_wet_force_pdf",
     13: "fig13_principal_directions",
     14: "fig14_wall_layer_solid_fraction",  # not in the paper: why e is judged away from the walls
+    15: "fig15_elastic_vs_total_normal_force_pdf",  # not in the paper: what the dashpots add to Fn
 }
 
 MACRO_PANELS = [
@@ -55,6 +56,8 @@ AXIAL_STRAIN_LABEL = r"axial strain $\varepsilon_a$ (%)"
 SMOOTH_WINDOW_STRAIN = PEAK_WINDOW_STRAIN  # the window of summary.csv's q_p_peak_smoothed
 SMOOTH_MIN_POINTS = 8
 PDF_LABEL = "probability density (–)"
+#: Fig 13's all-particle curves (dash-dot-dot; solid and dashed are the interior compressive and tensile ones)
+ALL_PARTICLES_LINESTYLE = (0, (4, 1.2, 1, 1.2, 1, 1.2))
 
 
 # ----------------------------------------------------------------------------------------- helpers
@@ -504,7 +507,8 @@ def p_theta_sigma(p_theta, theta, n_particles: float):
 
 def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
     """Fig 13: polar P(θ) of compressive and tensile major principal directions (θ from the z axis), with
-    a ±1σ Poisson band per direction band."""
+    a ±1σ Poisson band per direction band: interior particles (solid, the default statistics) and every
+    particle (dashed, those touching a wall too, whose principal axes the wall sets)."""
     conds = direction_conditions(data)
     if not conds:
         return []
@@ -516,6 +520,7 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
         r_max = r_body_max = 0.0
         for row, cond in enumerate(conds):
             direction_strain, theta, p, n, signs = cond.directions()
+            every = cond.directions("_all")
             for col, strain in enumerate(strains):
                 ax = axes[row, col]
                 i = int(np.argmin(np.abs(direction_strain - strain)))
@@ -532,7 +537,7 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
                     angles = np.concatenate([theta, 2 * np.pi - theta[::-1]])
                     radii = np.concatenate([values, values[::-1]])
                     ax.plot(np.append(angles, angles[0]), np.append(radii, radii[0]),
-                            label=f"{sign} principal directions", **SIGN_STYLE.get(sign, {}))
+                            label=f"{sign} principal directions (interior)", **SIGN_STYLE.get(sign, {}))
                     sigma = p_theta_sigma(values, theta, count)
                     if sigma is not None:  # ±1σ Poisson band: few particles per band make P(θ) noisy
                         band = np.concatenate([sigma, sigma[::-1]])
@@ -541,12 +546,20 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
                                         np.append(radii + band, radii[0] + band[0]),
                                         color=SIGN_STYLE.get(sign, {}).get("color", "0.5"), alpha=0.15, lw=0,
                                         label=r"$\pm 1\sigma$ (Poisson counts)" if j == 0 else None)
+                    if every is not None and np.isfinite(every[2][i, j]).any():
+                        all_values = every[2][i, j]
+                        ax.plot(np.append(angles, angles[0]),
+                                np.append(np.concatenate([all_values, all_values[::-1]]), all_values[0]),
+                                color=SIGN_STYLE.get(sign, {}).get("color", "0.5"), lw=0.8,
+                                ls=ALL_PARTICLES_LINESTYLE,
+                                label=f"{sign}, all particles" if row == 0 and col == 0 else None)
                     r_max = max(r_max, float(np.nanmax(values)))
                     body = values[1:-1] if values.size > 2 else values
                     if np.isfinite(body).any():
                         r_body_max = max(r_body_max, float(np.nanmax(body)))
                     if np.isfinite(count):
-                        notes.append(f"{sign}: {int(count)}")
+                        total = every[3][i, j] if every is not None else math.nan
+                        notes.append(f"{sign}: {int(count)}" + (f" of {int(total)}" if np.isfinite(total) else ""))
                 circle = np.linspace(0, 2 * np.pi, 181)
                 ax.plot(circle, np.full_like(circle, 1 / (4 * np.pi)), color="0.5", lw=0.9, ls=":",
                         label=r"isotropic $1/(4\pi)$")
@@ -559,7 +572,7 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
                 ax.tick_params(labelsize=7)
                 ax.set_title(rf"{condition_label(cond.desc, omit=('contact_model',))}{_seeds_note(cond)}"
                              "\n" rf"$\varepsilon_a$ = {100 * direction_strain[i]:.0f} %", fontsize=8)
-                ax.text(0.5, -0.08, "particles " + ", ".join(notes), transform=ax.transAxes,
+                ax.text(0.5, -0.08, "interior particles " + ", ".join(notes), transform=ax.transAxes,
                         ha="center", va="top", fontsize=6.5)
         # the two pole bins hold few directions (solid angle ∝ sin θ) and are noisy: the radius axis is
         # set by the other bins (and the isotropic level); a pole spike beyond it is clipped, and said so
@@ -582,6 +595,57 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
 
 
 # --------------------------------------------------------------------------------------- all of them
+
+
+# ------------------------------------------------- Fig 15 (ours: normal forces with and without dashpots)
+
+
+def _viscous_text(cond: Condition) -> str:
+    """'dashpot-dominated contacts x %, share of Σ|Fn| y %' of the last snapshot, seed means."""
+    values = {}
+    for name in ("viscous_dominant_fraction", "viscous_force_share"):
+        found = [float(a[name].values[-1]) for a in cond.analyses() if name in a]
+        values[name] = float(np.nanmean(found)) if found and np.isfinite(found).any() else math.nan
+    if not all(math.isfinite(v) for v in values.values()):
+        return ""
+    return (f"dashpot > spring on {100 * values['viscous_dominant_fraction']:.1f} % of contacts, "
+            f"{100 * values['viscous_force_share']:.1f} % of Σ|Fn|")
+
+
+def figure_elastic_normal_force(data: ReportData, out_dir: Path) -> list[Path]:
+    """Interior normal-force PDFs of the total force (markers) and of the force without its dashpot part
+    (dashed, ``normal_force_elastic``): rows = initial/critical, columns = the dry PSDs and the wet study."""
+    groups = [(f"{psd} PSD, dry", data.conditions(study="dry", psd=psd)) for psd in _study_psds(data, "dry")]
+    wet = data.conditions(study="wet")
+    if wet:
+        groups.append(("wet study (10 kPa)", wet))
+    groups = [(title, _sort_conditions(conds)) for title, conds in groups if conds]
+    if not groups or not any(c.mean_pdf("critical", "normal_force_elastic") for _, conds in groups for c in conds):
+        return []
+    colours = suction_colours(data.suctions())
+    with report_style():
+        fig, axes = plt.subplots(2, len(groups), figsize=(3.6 * len(groups), 5.6), squeeze=False)
+        for col, (title, conds) in enumerate(groups):
+            for row, state in enumerate(STATES):
+                ax = axes[row, col]
+                drawn = []
+                for k, cond in enumerate(conds):
+                    style = _dry_style(cond) if cond.desc["study"] == "dry" else _wet_style(cond, colours)
+                    label = condition_label(cond.desc, omit=("psd",)) + _seeds_note(cond)
+                    drawn.append(_plot_pdf(ax, cond, state, "normal_force", style, label + ", total"))
+                    elastic = cond.mean_pdf(state, "normal_force_elastic")
+                    if elastic is not None:
+                        (line,) = ax.plot(elastic[2], elastic[3], color=style["color"], lw=1.0, ls="--",
+                                          label=label + ", without dashpot")
+                        drawn.append(line)
+                    note = _viscous_text(cond) if state == "critical" else ""
+                    if note:
+                        ax.text(0.98, 0.97 - 0.07 * k, note, transform=ax.transAxes, ha="right", va="top",
+                                fontsize=5.8, color=style["color"])
+                _pdf_axes(ax, "normal_force", f"{title}: {STATE_NAMES[state]} (interior)", drawn)
+        _figure_legend(fig, axes, ncol=2)
+        fig.tight_layout()
+        return save_figure(fig, out_dir, FIGURE_NAMES[15])
 
 
 # ------------------------------------------------------------- Fig 14 (ours: the walls' looser layer)
@@ -638,6 +702,7 @@ def make_all_figures(data: ReportData, out_dir: str | Path) -> tuple[dict[int, l
         11: figure_wet_force_pdf,
         13: figure_principal_directions,
         14: figure_wall_layer,
+        15: figure_elastic_normal_force,
     }
     written: dict[int, list[Path]] = {}
     errors: list[str] = []

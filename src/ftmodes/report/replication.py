@@ -14,7 +14,8 @@ wording and figures support — never adjusted to make a row pass:
   for the wet specimen of Fig 13).
 - ``WETTING_DE_ABS`` 0.01: "the void ratio is not obviously altered" by switching the bridges on.
 - ``WET_Q_P_INCREASE`` 0.5 ± 0.15 ("increased the critical state stress ratio by 0.5").
-- ``K_REL`` 25 % between the fitted K and eq 18 ("good agreement" in Fig 8).
+- ``K_REL`` 25 % between the fitted K and eq 18 ("good agreement" in Fig 8), judged with the bootstrap
+  interval of the fitted K (analysis.nc ``K_*_ci_low/high``): pass when the whole interval is within 25 %.
 - ``KS_COLLAPSE`` 0.10: largest Kolmogorov–Smirnov distance between critical-state PDFs that the paper
   calls "the same curve"; the initial-state Hooke/Hertz difference it calls "different" is checked
   to exceed it.
@@ -540,8 +541,61 @@ def _k_sigma(cond: Condition, quantity: str) -> float:
     return dist.gamma_k_stderr(k, n) if n else math.nan
 
 
+def _k_interval(conds: Sequence[Condition], name: str, quantity: str) -> tuple[float, float, float]:
+    """(mean K, lower, upper end) over ``conds`` of the critical ``name`` (interior contacts) with its
+    bootstrap interval from analysis.nc: each condition's interval is the seed-mean of its runs' ends, and
+    the mean over conditions (independent samples) has half-widths sqrt(Σ h²)/n below and above. NaN ends
+    when analysis.nc records no interval."""
+    fits, below, above = [], [], []
+    for cond in conds:
+        k = cond.mean_state_quantity(name, "critical", quantity)
+        low = cond.mean_state_quantity(f"{name}_ci_low", "critical", quantity)
+        high = cond.mean_state_quantity(f"{name}_ci_high", "critical", quantity)
+        if math.isfinite(k):
+            fits.append(k)
+            below.append(k - low)
+            above.append(high - k)
+    if not fits:
+        return math.nan, math.nan, math.nan
+    mean = float(np.mean(fits))
+    half_below, half_above = _combine(*below) / len(fits), _combine(*above) / len(fits)
+    return mean, mean - half_below, mean + half_above
+
+
+def verdict_interval(low: float, high: float, tol: float) -> str:
+    """|Δ| ≤ tol judged with a confidence interval [low, high] of Δ: pass when all of it lies within ±tol,
+    fail when none of it does, inconclusive when it straddles a bound."""
+    if low >= -tol and high <= tol:
+        return "pass"
+    if high < -tol or low > tol:
+        return "fail"
+    return "inconclusive: the K interval straddles the tolerance"
+
+
+#: the estimators of the eq 18 rows (analysis.nc variables; ftmodes.analysis.fits.ESTIMATORS)
+K_ESTIMATORS = (("K_gamma", "normalised eq 17 (gamma)"),  # maximum likelihood
+                ("K_gamma_lsq", "normalised eq 17 (gamma) by least squares on the density"),
+                ("K_eq17", "eq 17 as printed"))  # least squares on the density
+
+
+def _k_detail(conds: Sequence[Condition], name: str, quantity: str) -> str:
+    """The window K and the sensitivity to the weakest contacts (analysis.nc), seed and condition means."""
+    parts = []
+    window = [float(a[f"{name}_window"].sel(quantity=quantity).values) for c in conds for a in c.analyses()
+              if f"{name}_window" in a and quantity in a["quantity"].values]
+    if window and np.isfinite(window).any():
+        parts.append(f"critical window pooled: {_fmt(float(np.nanmean(window)))}")
+    weak = [c.mean_state_quantity(f"{name}_without_weakest", "critical", quantity) for c in conds]
+    if weak and np.isfinite(weak).any():
+        parts.append(f"without the weakest 1 %: {_fmt(float(np.nanmean(weak)))}")
+    every = [c.mean_state_quantity(f"{name}_all", "critical", quantity) for c in conds]
+    if every and np.isfinite(every).any():
+        parts.append(f"all contacts: {_fmt(float(np.nanmean(every)))}")
+    return "; " + "; ".join(parts) if parts else ""
+
+
 def k_rows(data: ReportData) -> list[Row]:
-    """Eq 18 against the fitted K of eq 17 (normalised = gamma, and as printed) per PSD and force."""
+    """Eq 18 against the fitted K (three estimators) per PSD and force, judged with the bootstrap interval."""
     rows = []
     section = "3.3 eq 17/18"
     psds = list(dict.fromkeys(["narrow", "wide"] + [r.desc["psd"] for r in _runs(data, study="dry")]))
@@ -549,24 +603,31 @@ def k_rows(data: ReportData) -> list[Row]:
         conds = data.conditions(study="dry", psd=psd)
         k18, k18_sample = paper_k_eq18(data, conds, psd)
         for quantity in ("normal_force", "tangential_force"):
-            for name, label in (("K_gamma", "normalised eq 17 (gamma)"), ("K_eq17", "eq 17 as printed")):
+            for name, label in K_ESTIMATORS:
                 row = Row(section, f"K of eq 18 matches the fitted K, {label}, critical "
                           f"{quantity.replace('_', ' ')} ({psd})", f"K(eq 18) = {_fmt(k18)}" if
                           math.isfinite(k18) else "eq 18")
                 if conds:
-                    fits = [c.mean_state_quantity(name, "critical", quantity) for c in conds]
-                    fit = float(np.nanmean(fits)) if np.isfinite(fits).any() else math.nan
-                    # the MLE has a known standard error; the least-squares K of the printed form does not
-                    sigma = _mean_sigma([_k_sigma(c, quantity) for c in conds]) if name == "K_gamma" else math.nan
-                    row.ours = f"fitted K = {_fmt(fit)}{_sigma_text(sigma)} (eq 18: {_fmt(k18)})"
+                    fit, low, high = _k_interval(conds, name, quantity)
+                    interval = math.isfinite(low) and math.isfinite(high)
+                    # without a recorded interval: the MLE's asymptotic standard error (K_gamma only)
+                    sigma = (_mean_sigma([_k_sigma(c, quantity) for c in conds])
+                             if name == "K_gamma" and not interval else math.nan)
+                    shown = f" [{_fmt(low)}, {_fmt(high)}]" if interval else _sigma_text(sigma)
+                    row.ours = f"fitted K = {_fmt(fit)}{shown} (eq 18: {_fmt(k18)}){_k_detail(conds, name, quantity)}"
                     if math.isfinite(k18_sample) and abs(k18_sample - k18) > 5e-3:
                         row.ours += f"; eq 18 with the sample's number-mean d̄: {_fmt(k18_sample)}"
-                    row.tolerance = f"|ΔK|/K ≤ {K_REL:.0%}"
-                    row.basis = f"mean over {len(conds)} dry conditions; d̄ of eq 18 = the configured mean diameter"
-                    if math.isfinite(fit) and math.isfinite(k18):
-                        row.result = verdict_within((fit - k18) / k18, K_REL, sigma / k18)
-                    else:
+                    row.tolerance = f"|ΔK|/K ≤ {K_REL:.0%}" + (", whole interval" if interval else "")
+                    row.basis = (f"mean over {len(conds)} dry conditions; interior contacts (centres ≥ the "
+                                 "interior margin from every wall), last snapshot; d̄ of eq 18 = the configured "
+                                 "mean diameter" + ("; [ ]: bootstrap interval over contacts (analysis.nc)"
+                                                    if interval else ""))
+                    if not (math.isfinite(fit) and math.isfinite(k18)):
                         row.result = "n/a: K missing"
+                    elif interval:
+                        row.result = verdict_interval((low - k18) / k18, (high - k18) / k18, K_REL)
+                    else:
+                        row.result = verdict_within((fit - k18) / k18, K_REL, sigma / k18)
                 rows.append(row)
     return rows
 
@@ -754,7 +815,8 @@ def direction_rows(data: ReportData) -> list[Row]:
         ratio, used, count, sigma = _direction_ratio(cond, initial, "compressive")
         row = Row(section, f"compressive directions almost isotropic at ε_a = 0 ({tag})", "≈ 1/(4π)")
         if cond is not None and cond.directions() is not None:
-            row.ours = f"axial/horizontal P = {_fmt(ratio)}{_sigma_text(sigma)} at ε_a = {100 * used:g} %"
+            row.ours = (f"axial/horizontal P = {_fmt(ratio)}{_sigma_text(sigma)} at ε_a = {100 * used:g} %"
+                        + _all_particles_text(cond, initial, "compressive"))
             row.tolerance = f"{ISOTROPY_RATIO[0]:g}–{ISOTROPY_RATIO[1]:g}"
             row.result = verdict_range(ratio, *ISOTROPY_RATIO, sigma) if math.isfinite(ratio) \
                 else "n/a: P(θ) missing"
@@ -785,8 +847,16 @@ def direction_rows(data: ReportData) -> list[Row]:
             rows.append(row)
             row = Row(section, f"no particle in tension ({tag})", "all compressive")
             tensile = float(np.nansum(n[:, signs.index("tensile")])) if "tensile" in signs else 0.0
-            row.ours, row.tolerance = f"{int(tensile)} tensile particle-states", "0"
+            row.ours, row.tolerance = f"{int(tensile)} tensile particle-states (interior, total forces)", "0"
+            for variant, what in (("_all", "all particles"), ("_elastic", "interior, without dashpots"),
+                                  ("_elastic_all", "all particles, without dashpots")):
+                other = cond.directions(variant)
+                if other is not None and "tensile" in other[4]:
+                    row.ours += f"; {int(np.nansum(other[3][:, other[4].index('tensile')]))} ({what})"
             row.result = "pass" if tensile == 0 else "fail"
+            row.basis = ("the snapshots at 0, the peak and the end; without dashpots a dry particle cannot be "
+                         "tensile (the trace of eq 19 sums the normal components, all ≥ 0), so tensile dry "
+                         "particles are the dashpots' doing")
             rows.append(row)
         else:
             row = Row(section, f"some particles in tension ({tag})", "some tensile")
@@ -817,8 +887,20 @@ def direction_rows(data: ReportData) -> list[Row]:
 
 def _direction_basis(count: float) -> str:
     counted = f", {int(count)} particles" if math.isfinite(count) else ""
-    return (f"30° sectors, solid-angle weighted{counted}; σ: Poisson counts in the sectors; every particle "
-            "counts, those touching a wall too")
+    return (f"30° sectors, solid-angle weighted{counted}; σ: Poisson counts in the sectors; interior particles "
+            "(centre ≥ the interior margin from every wall: a wall sets the principal axes of the particles "
+            "touching it), all-particle value beside it")
+
+
+def _all_particles_text(cond: Condition | None, strain: float, sign: str) -> str:
+    if cond is None or cond.directions("_all") is None:
+        return ""
+    direction_strain, theta, p, n, signs = cond.directions("_all")
+    if sign not in signs:
+        return ""
+    i = int(np.argmin(np.abs(direction_strain - strain)))
+    ratio = dist.axial_to_horizontal_ratio(p[i, signs.index(sign)], theta)
+    return f"; all particles: {_fmt(ratio)}" if math.isfinite(ratio) else ""
 
 
 def _ratio_row(row: Row, ratio: float, above: bool, sigma: float = math.nan, count: float = math.nan) -> Row:
@@ -903,6 +985,27 @@ def matrix_notes(data: ReportData) -> list[str]:
                      "critical q/p and e rows of those runs read 'inconclusive: not stationary' with their "
                      "end-of-shear verdict in brackets. PDF, K and direction rows take the last snapshot as "
                      "the critical state.")
+    margins = [float(r.analysis["interior_margin"].values) for r in runs
+               if r.analysis is not None and "interior_margin" in r.analysis]
+    d_mean = float(data.config.get("material", {}).get("mean_diameter_m", math.nan))
+    if margins:
+        band = (f"{max(margins) / d_mean:.3g} d̄" if math.isfinite(d_mean) and d_mean > 0
+                else f"{max(margins):.3g} m")
+        notes.append(f"Region: PDF, K and principal-direction rows use interior contacts and particles (centres "
+                     f"≥ {band} from every wall, the band of the interior void ratio); the all-particle values "
+                     "are in analysis.nc (suffix _all), summary.csv and beside them in the rows.")
+    shares = [(r.run_id, float(np.nanmax(r.analysis["viscous_dominant_fraction"].values)),
+               float(np.nanmax(r.analysis["viscous_force_share"].values))) for r in runs
+              if r.analysis is not None and "viscous_dominant_fraction" in r.analysis
+              and np.isfinite(r.analysis["viscous_dominant_fraction"].values).any()]
+    if shares:
+        dominant = [s[1] for s in shares]
+        force = [s[2] for s in shares]
+        notes.append(f"Dashpots: at a snapshot, the viscous part exceeds the elastic part of the normal force on "
+                     f"{100 * min(dominant):.2g}–{100 * max(dominant):.2g} % of the interior contacts (worst "
+                     f"snapshot of each run) and carries {100 * min(force):.2g}–{100 * max(force):.2g} % of "
+                     "Σ|Fn|; the PDFs and K of the force without it are in analysis.nc (normal_force_elastic), "
+                     "summary.csv (_elastic) and Fig 15.")
     notes.append(f"Noise: where sampling noise can be estimated (KS sampling floors from the interaction "
                  f"counts, binomial σ of fractions, the standard error of the maximum-likelihood K, Poisson σ "
                  f"of direction counts, AR(1) σ of window means), a claim passes or fails only beyond "

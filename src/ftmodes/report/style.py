@@ -58,8 +58,10 @@ QUANTITY_LABELS = {
     "overlap": r"normalised overlap $\delta_n/\bar{\delta}_n$ (–)",
     "normal_force": r"normalised normal force $F_n/\bar{F}_n$ (–)",
     "tangential_force": r"normalised tangential force $F_t/\bar{F}_t$ (–)",
+    "normal_force_elastic": r"normalised normal force without dashpot $F_n^{el}/\bar{F}_n^{el}$ (–)",
 }
-QUANTITY_SHORT = {"overlap": "overlaps", "normal_force": "normal forces", "tangential_force": "tangential forces"}
+QUANTITY_SHORT = {"overlap": "overlaps", "normal_force": "normal forces", "tangential_force": "tangential forces",
+                  "normal_force_elastic": "normal forces without their dashpot part"}
 STATE_NAMES = {"initial": "initial state", "critical": "critical state"}
 
 

@@ -1,0 +1,88 @@
+"""How good a triaxial test was as a test: lateral stress control, quasi-static checks, pauses, cost.
+
+From the shear's macro series (macro.nc: one row per check of ``check_every`` steps; the row's ``loading``
+is the state during the interval that ends at it, shear.in prints before it decides the next one) and its
+``snapshots.json`` (target σ3, UFR bound, steps) plus the LIGGGHTS logs of its sessions (work/shear_*.log).
+
+- lateral deviation of a check: max over the two lateral axes of |σ/σ3_target − 1|, from the single-step
+  wall stresses (``sigma2``, ``sigma3``) and from the interval means over the check (``sigma*_interval_mean``,
+  what the rate rule judges); the largest and the 99th percentile over every check of the shear;
+- ``ufr_above_limit_fraction``: share of the checks whose UFR exceeds the bound;
+- ``paused_step_fraction``: share of the shear's steps spent in intervals with the axial loading paused;
+- ``core_hours``: the sum over every session's log of LIGGGHTS' "Loop time of T on P procs" (T × P), so
+  killed and resumed sessions count; without logs, the last session's wall time if it was the only one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+LOOP_TIME = re.compile(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs", re.MULTILINE)
+QUALITY_COLUMNS = ["lateral_deviation_max", "lateral_deviation_p99", "lateral_deviation_interval_mean_max",
+                   "lateral_deviation_interval_mean_p99", "ufr_above_limit_fraction", "paused_step_fraction",
+                   "shear_steps", "shear_sessions", "core_hours"]
+
+
+def read_shear_index(path: str | Path | None) -> dict[str, Any]:
+    """``snapshots.json`` of a shear ({} when there is none)."""
+    if path is None or not Path(path).is_file():
+        return {}
+    try:
+        return json.loads(Path(path).read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path}: not JSON ({err})") from None
+
+
+def lateral_deviation(macro, target_pa: float, suffix: str = "") -> np.ndarray:
+    """Per check: max over the y and x walls of |σ/target − 1| (``suffix`` "_interval_mean": interval means)."""
+    names = [f"sigma2{suffix}", f"sigma3{suffix}"]
+    if not all(name in macro for name in names) or not (target_pa > 0):
+        return np.array([])
+    lateral = np.column_stack([np.asarray(macro[name].values, dtype=float) for name in names])
+    return np.max(np.abs(lateral / target_pa - 1.0), axis=1)
+
+
+def session_core_hours(shear_dir: str | Path) -> float:
+    """Σ T × P / 3600 over the "Loop time of T on P procs" lines of every work/shear_*.log (NaN: no log)."""
+    logs = sorted(Path(shear_dir).glob("work/shear_*.log"))
+    seconds, found = 0.0, False
+    for log in logs:
+        for time_s, procs in LOOP_TIME.findall(log.read_text(errors="replace")):
+            seconds += float(time_s) * int(procs)
+            found = True
+    return seconds / 3600.0 if found else math.nan
+
+
+def shear_quality(macro, index: dict[str, Any], shear_dir: str | Path | None = None) -> dict[str, float]:
+    """The QUALITY_COLUMNS of one run (NaN where the inputs do not record what a column needs)."""
+    out = {name: math.nan for name in QUALITY_COLUMNS}
+    target = float(index.get("sigma3_target_pa", math.nan))
+    for suffix, name in (("", "lateral_deviation"), ("_interval_mean", "lateral_deviation_interval_mean")):
+        deviation = lateral_deviation(macro, target, suffix)
+        if deviation.size:
+            out[f"{name}_max"] = float(deviation.max())
+            out[f"{name}_p99"] = float(np.quantile(deviation, 0.99))
+    limit = float(index.get("ufr_limit", math.nan))
+    if "ufr" in macro and math.isfinite(limit):
+        out["ufr_above_limit_fraction"] = float(np.mean(np.asarray(macro["ufr"].values) > limit))
+    step = np.asarray(macro["step"].values, dtype=float) if "step" in macro else np.array([])
+    if "loading" in macro and step.size > 1:
+        interval = np.diff(step)  # the steps of the interval ending at each row after the first
+        paused = np.asarray(macro["loading"].values)[1:] == 0
+        out["paused_step_fraction"] = float(interval[paused].sum() / interval.sum())
+    if "steps" in index:
+        out["shear_steps"] = float(index["steps"])
+    elif step.size:
+        out["shear_steps"] = float(step[-1])
+    out["shear_sessions"] = float(index.get("sessions", math.nan))
+    if shear_dir is not None:
+        out["core_hours"] = session_core_hours(shear_dir)
+    if not math.isfinite(out["core_hours"]) and index.get("sessions") == 1 and "wall_time_s_last_session" in index:
+        out["core_hours"] = float(index["wall_time_s_last_session"]) / 3600.0  # one serial session
+    return out
