@@ -74,7 +74,10 @@ def test_report_on_real_analysis_files(tmp_path, monkeypatch):
     # a verdict (the synthetic series are noisy: pass/fail beyond 2σ, else inconclusive), never n/a
     assert r["result"].split(":")[0] in ("pass", "fail", "inconclusive") and "wet" in r["ours"]
     assert "σ = " in r["ours"]  # the noise of the window means is estimated from the real macro.nc
-    assert f"- Matrix: {len(runs)} of {len(runs)} runs with data" in Path(outputs["replication"]).read_text()
+    text = Path(outputs["replication"]).read_text()
+    assert f"- Matrix: {len(runs)} of {len(runs)} runs with data" in text
+    assert "125–125 particles" in text  # every particle of the 5³ cubes, not only the interior ones
+    assert "- Region: PDF, K and principal-direction rows use interior contacts" in text
     r = table[table["claim"] == "no particle in tension (dense narrow, dry)"].iloc[0]
     assert r["result"] == "pass"
     r = table[table["claim"] == "some particles in tension (dense narrow, wet, s = 20 kPa)"].iloc[0]

@@ -966,10 +966,12 @@ def matrix_notes(data: ReportData) -> list[str]:
     particles = []
     for run in runs:
         ds = run.analysis
-        if ds is not None and "n_particles_sign" in ds:
-            total = float(np.nansum(ds["n_particles_sign"].isel(direction_strain=0).values))
-            if "n_particles_unloaded" in ds:
-                total += float(ds["n_particles_unloaded"].isel(direction_strain=0).values)
+        # every particle of the sample (n_particles_sign is of the interior ones where an _all twin exists)
+        suffix = "_all" if ds is not None and "n_particles_sign_all" in ds else ""
+        if ds is not None and f"n_particles_sign{suffix}" in ds:
+            total = float(np.nansum(ds[f"n_particles_sign{suffix}"].isel(direction_strain=0).values))
+            if f"n_particles_unloaded{suffix}" in ds:
+                total += float(ds[f"n_particles_unloaded{suffix}"].isel(direction_strain=0).values)
             particles.append(int(total))
     size = f", {min(particles)}–{max(particles)} particles" if particles else ""
     edge_text = f"RVE edge {edge:g} d̄{size}" if edge else f"RVE{size}"
