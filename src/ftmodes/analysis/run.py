@@ -172,7 +172,7 @@ def state_statistics(raw: dict[str, np.ndarray], bins: int, value_range, bootstr
         weak = k_without_weakest(blocks, bins, value_range, bootstrap["weak_fraction"])
         out[name] = {"pdf": pdf, "mean": mean, "n": normalised.size, "below": below, "above": above,
                      "fit_mean": fits["fit_mean"], "n_fit": fits["n_fit"],
-                     "fraction_excluded": fits["fraction_excluded"], "samples": normalised, "positive": blocks}
+                     "fraction_excluded": fits["fraction_excluded"], "samples": normalised}
         for estimator in ESTIMATORS:
             out[name][estimator] = fits[estimator]
             out[name][f"{estimator}_ci_low"], out[name][f"{estimator}_ci_high"] = interval[estimator]
