@@ -861,8 +861,12 @@ def direction_rows(data: ReportData) -> list[Row]:
         else:
             row = Row(section, f"some particles in tension ({tag})", "some tensile")
             tensile = n[:, signs.index("tensile")] if "tensile" in signs else np.zeros(1)
-            row.ours = "tensile particles per snapshot: " + ", ".join(str(int(v)) for v in tensile
-                                                                      if math.isfinite(v))
+            row.ours = "tensile particles per snapshot (interior): " + ", ".join(str(int(v)) for v in tensile
+                                                                                 if math.isfinite(v))
+            without = cond.directions("_elastic")
+            if without is not None and "tensile" in without[4]:
+                row.ours += "; without dashpots: " + ", ".join(
+                    str(int(v)) for v in without[3][:, without[4].index("tensile")] if math.isfinite(v))
             row.tolerance = "> 0"
             row.result = "pass" if np.nanmax(tensile) > 0 else "fail"
             rows.append(row)
