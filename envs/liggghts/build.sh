@@ -184,8 +184,14 @@ if [ "$flavour" = serial ]; then
     built="$SRC/src/lmp_serial"
 else
     command -v mpic++ >/dev/null 2>&1 || compile_failed "--mpi needs mpic++ (apt-get install libopenmpi-dev openmpi-bin)"
-    make -j"$JOBS" mpi >>"$LOG" 2>&1 || compile_failed "compiling LIGGGHTS (OpenMPI) failed"
-    built="$SRC/src/lmp_mpi"
+    # The stock Makefile.mpi links VTK 6.2 (not in Debian 12) and adds -funroll-loops: build instead with the
+    # serial makefile's flags and OpenMPI's compiler wrapper, so both flavours compile the same code the same way.
+    sed -e 's/^CC =.*/CC =\t\tmpic++/' -e 's/^LINK =.*/LINK =\t\tmpic++/' \
+        -e 's/^MPI_INC =.*/MPI_INC =/' -e 's/^MPI_PATH =.*/MPI_PATH =/' -e 's/^MPI_LIB =.*/MPI_LIB =/' \
+        -e '1s/.*/# ftmodes_mpi = mpic++ with the serial flags, no VTK (written by ftmodes build.sh)/' \
+        MAKE/Makefile.serial >MAKE/Makefile.ftmodes_mpi
+    make -j"$JOBS" ftmodes_mpi >>"$LOG" 2>&1 || compile_failed "compiling LIGGGHTS (OpenMPI) failed"
+    built="$SRC/src/lmp_ftmodes_mpi"
 fi
 [ -x "$built" ] || compile_failed "make finished but $built is missing"
 
