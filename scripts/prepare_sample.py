@@ -1,5 +1,6 @@
 """Snakemake script of rule `prepare_sample`: a thin call into ftmodes.protocol.stages."""
 from ftmodes.protocol.stages import prepare_sample
+from ftmodes.solver import Launch
 
 prepare_sample(
     params=snakemake.params.sample,  # noqa: F821 (injected by Snakemake)
@@ -7,4 +8,5 @@ prepare_sample(
     outputs=dict(snakemake.output.items()),  # noqa: F821
     log=snakemake.log[0],  # noqa: F821
     extra=dict(snakemake.params.items()),  # noqa: F821
+    launch=Launch.from_resources(snakemake.resources),  # noqa: F821 (MPI ranks: resources tasks, mpi)
 )

@@ -1,5 +1,6 @@
 """Snakemake script of rule `wet_sample`: a thin call into ftmodes.protocol.stages."""
 from ftmodes.protocol.stages import wet_sample
+from ftmodes.solver import Launch
 
 wet_sample(
     params=snakemake.params.state,  # noqa: F821 (injected by Snakemake)
@@ -7,4 +8,5 @@ wet_sample(
     outputs=dict(snakemake.output.items()),  # noqa: F821
     log=snakemake.log[0],  # noqa: F821
     extra=dict(snakemake.params.items()),  # noqa: F821
+    launch=Launch.from_resources(snakemake.resources),  # noqa: F821 (MPI ranks: resources tasks, mpi)
 )

@@ -32,3 +32,12 @@ def liggghts_path():
     if _BINARY is None:
         pytest.skip(f"needs LIGGGHTS: {_REASON}")
     return _BINARY
+
+
+@pytest.fixture(scope="session")
+def liggghts_mpi_path():
+    """Absolute path of the project's OpenMPI LIGGGHTS binary (envs/liggghts/build.sh --mpi)."""
+    try:
+        return liggghts_binary("mpi")
+    except SolverError as err:
+        pytest.skip(f"needs the MPI LIGGGHTS build: {err}")

@@ -1,14 +1,20 @@
-"""Locate and run the project's LIGGGHTS binary.
+"""Locate and run the project's LIGGGHTS binary, on one MPI rank or several.
 
 LIGGGHTS traps SIGTERM, so a hung run ignores a plain ``timeout``: every run here has a hard SIGKILL time
 limit, and LIGGGHTS is also SIGKILLed by the kernel if its Python driver dies (even of ``kill -9``), so an
-orphaned solver can never keep writing into a run's files while a resumed session runs.
+orphaned solver can never keep writing into a run's files while a resumed session runs. On several ranks
+the same holds for the launcher (``mpirun`` or ``srun``) and, through ``setpriv --pdeathsig``, for every
+rank that ``mpirun`` starts; a time limit kills the launcher's whole process group.
 """
 
 from __future__ import annotations
 
 import os
+import shlex
+import shutil
+import signal
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -19,20 +25,113 @@ class SolverError(RuntimeError):
     """LIGGGHTS could not be found, failed, or was killed."""
 
 
-def liggghts_binary() -> Path:
-    """Path of the LIGGGHTS binary: $FTMODES_LIGGGHTS if set, else the project's cached build."""
-    env = os.environ.get("FTMODES_LIGGGHTS")
+# per flavour: the variable that overrides the cached build, the build script's flag, the make target
+FLAVOURS = {"serial": ("FTMODES_LIGGGHTS", [], "make liggghts"),
+            "mpi": ("FTMODES_LIGGGHTS_MPI", ["--mpi"], "make liggghts-mpi")}
+
+
+def liggghts_binary(flavour: str = "serial") -> Path:
+    """Path of the LIGGGHTS binary of ``flavour`` (serial or mpi): $FTMODES_LIGGGHTS (mpi:
+    $FTMODES_LIGGGHTS_MPI) if set, else the project's cached build."""
+    variable, flags, target = FLAVOURS[flavour]
+    env = os.environ.get(variable)
     if env:
         path = Path(env)
         if not (path.is_file() and os.access(path, os.X_OK)):
-            raise SolverError(f"FTMODES_LIGGGHTS={env} is not an executable file")
+            raise SolverError(f"{variable}={env} is not an executable file")
         return path
     if BUILD_SCRIPT.is_file():
-        out = subprocess.run(["bash", str(BUILD_SCRIPT), "--print-path", "--no-build"],
+        out = subprocess.run(["bash", str(BUILD_SCRIPT), *flags, "--print-path", "--no-build"],
                              capture_output=True, text=True)
         if out.returncode == 0 and out.stdout.strip():
             return Path(out.stdout.strip())
-    raise SolverError("no LIGGGHTS binary: run `make liggghts` (or set FTMODES_LIGGGHTS)")
+    raise SolverError(f"no {flavour} LIGGGHTS binary: run `{target}` (or set {variable})")
+
+
+def binary_flavour(binary: Path) -> str:
+    """"mpi" or "serial": the BUILD_INFO that envs/liggghts/build.sh writes next to bin/, else whether the
+    executable links an MPI library (a serial build links the MPI STUBS statically)."""
+    binary = Path(binary)
+    info = binary.resolve().parent.parent / "BUILD_INFO"
+    if info.is_file():
+        for line in info.read_text().splitlines():
+            if line.startswith("flavour="):
+                return line.split("=", 1)[1].strip()
+    with open(binary, "rb") as handle:
+        return "mpi" if b"libmpi.so" in handle.read() else "serial"
+
+
+@dataclass(frozen=True)
+class Launch:
+    """How many MPI ranks a LIGGGHTS run gets and what starts them.
+
+    ``launcher`` is the command that starts the ranks (the SLURM executor plugin's `mpi` resource, e.g.
+    "srun --mpi=pmix" where the site's SLURM speaks PMIx); None is OpenMPI's ``mpirun``, which also runs
+    inside a one-node SLURM job. One rank runs the binary itself, exactly as a serial run.
+    """
+
+    ranks: int = 1
+    launcher: str | None = None
+
+    def __post_init__(self):
+        if int(self.ranks) < 1:
+            raise SolverError(f"MPI ranks must be >= 1, got {self.ranks}")
+
+    @classmethod
+    def from_resources(cls, resources) -> "Launch":
+        """From a Snakemake job's resources: `tasks` ranks, started by the `mpi` resource if given."""
+        get = resources.get if hasattr(resources, "get") else (lambda k, d=None: getattr(resources, k, d))
+        launcher = get("mpi", None)
+        return cls(ranks=int(get("tasks", 1) or 1), launcher=str(launcher) if launcher else None)
+
+    def command(self, binary: Path, args: list[str]) -> list[str]:
+        """The command line running ``binary args`` on this many ranks."""
+        if self.ranks == 1:
+            return [str(binary), *args]
+        if binary_flavour(binary) != "mpi":
+            raise SolverError(
+                f"{self.ranks} MPI ranks requested but {binary} is a serial LIGGGHTS build (MPI STUBS): "
+                f"{self.ranks} copies would run the same input side by side. Build the OpenMPI flavour "
+                f"(envs/liggghts/build.sh --mpi; in the workflow: config liggghts_flavour: mpi) or run on 1 rank")
+        launcher = self.launcher or "mpirun"
+        words = shlex.split(launcher)
+        name = Path(words[0]).name
+        if shutil.which(words[0]) is None:
+            raise SolverError(f"MPI launcher '{words[0]}' not found (needed for {self.ranks} ranks)")
+        if name == "mpirun" or name == "mpiexec":
+            # no binding: runs side by side on one machine would all pin their ranks to the first cores;
+            # yield when idle: a rank waiting for another spins otherwise, which on cores shared with other
+            # work halved the steps per second (a 221-particle compression on 2 ranks: 925 against 500 /s)
+            words += ["-np", str(self.ranks), "--bind-to", "none", "--mca", "mpi_yield_when_idle", "1"]
+            if os.geteuid() == 0:
+                words.append("--allow-run-as-root")
+            if os.environ.get("SLURM_JOB_ID") and not os.environ.get("SLURM_JOB_NODELIST"):
+                # a SLURM job step whose SLURM_* variables were dropped (the executor plugin does that):
+                # OpenMPI's SLURM support would fail to read the allocation; the job has one node (the
+                # rules ask for nodes=1), so start the ranks here
+                words += ["--mca", "ras", "^slurm", "--mca", "plm", "^slurm"]
+            # mpirun's ranks are its children, not ours: each dies with its parent too
+            if shutil.which("setpriv"):
+                words += ["setpriv", "--pdeathsig", "KILL"]
+        elif name == "srun":
+            words += ["--ntasks", str(self.ranks)]
+        else:
+            words += ["-n", str(self.ranks)]
+        return [*words, str(binary), *args]
+
+
+SERIAL = Launch()
+
+
+def check_ranks(log_path: Path, ranks: int) -> None:
+    """The processor grids LIGGGHTS logged use ``ranks`` ranks: a launcher without MPI wiring (e.g. srun
+    without PMI) starts ``ranks`` independent 1-rank copies instead, which must not pass as a parallel run."""
+    grids = [line.split() for line in Path(log_path).read_text(errors="replace").splitlines()
+             if line.strip().endswith("MPI processor grid")]
+    used = {int(w[0]) * int(w[2]) * int(w[4]) for w in grids if len(w) >= 5 and w[1] == w[3] == "by"}
+    if used and used != {ranks}:
+        raise SolverError(f"{log_path}: LIGGGHTS ran on {sorted(used)} ranks, {ranks} were requested (is the MPI "
+                          f"launcher wired to this MPI library?)")
 
 
 def log_tail(log_path: Path, n_lines: int = 30) -> str:
@@ -49,17 +148,26 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
     libc.prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
 
 
-def run_hard_limited(cmd: list[str], cwd: Path, timeout_s: float) -> subprocess.CompletedProcess:
+def run_hard_limited(cmd: list[str], cwd: Path, timeout_s: float,
+                     own_group: bool = False) -> subprocess.CompletedProcess:
     """Run ``cmd`` (LIGGGHTS) with a SIGKILL time limit; the child dies with its parent (PR_SET_PDEATHSIG).
 
     This replaces ``timeout -s KILL``, whose child sits in another process group and is orphaned (and keeps
-    running) when the driver is killed. Returns the CompletedProcess; returncode -9 after a timeout.
+    running) when the driver is killed. ``own_group`` (an MPI launcher): the child leads a process group of
+    its own and the time limit SIGKILLs that whole group, ranks included. Returns the CompletedProcess;
+    returncode -9 after a timeout.
     """
     proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_die_with_parent if os.name == "posix" else None)
+                            preexec_fn=_die_with_parent if os.name == "posix" else None,
+                            start_new_session=own_group)
     try:
         out, err = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
+        if own_group:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
         proc.kill()  # SIGKILL: LIGGGHTS ignores SIGTERM
         out, err = proc.communicate()
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
@@ -67,24 +175,26 @@ def run_hard_limited(cmd: list[str], cwd: Path, timeout_s: float) -> subprocess.
 
 def run_liggghts(input_path: Path, workdir: Path, log_path: Path, timeout_s: float,
                  variables: dict[str, object] | None = None,
-                 binary: Path | None = None) -> subprocess.CompletedProcess:
-    """Run one LIGGGHTS input in ``workdir`` with a hard (SIGKILL) time limit.
+                 binary: Path | None = None, launch: Launch = SERIAL) -> subprocess.CompletedProcess:
+    """Run one LIGGGHTS input in ``workdir`` with a hard (SIGKILL) time limit, on ``launch.ranks`` ranks.
 
     ``variables`` become ``-var name value`` (index-style variables in the input).
     Raises SolverError with the log tail on a non-zero exit or a timeout.
     """
     binary = Path(binary) if binary else liggghts_binary()
-    cmd = [str(binary),
-           "-in", str(Path(input_path).resolve()), "-log", str(Path(log_path).resolve()),
-           "-echo", "none", "-screen", "none"]
+    args = ["-in", str(Path(input_path).resolve()), "-log", str(Path(log_path).resolve()),
+            "-echo", "none", "-screen", "none"]
     for name, value in (variables or {}).items():
-        cmd += ["-var", str(name), str(value)]
+        args += ["-var", str(name), str(value)]
+    cmd = launch.command(binary, args)
     workdir.mkdir(parents=True, exist_ok=True)
-    proc = run_hard_limited(cmd, workdir, timeout_s)
+    proc = run_hard_limited(cmd, workdir, timeout_s, own_group=launch.ranks > 1)
     if proc.returncode == 137 or proc.returncode == -9:
         raise SolverError(f"LIGGGHTS killed after {timeout_s:.0f} s (input {input_path}); "
                           f"log {log_path}:\n{log_tail(log_path)}")
     if proc.returncode != 0:
         raise SolverError(f"LIGGGHTS failed with exit code {proc.returncode} (input {input_path}); "
                           f"log {log_path}:\n{log_tail(log_path)}\n{proc.stderr[-2000:]}")
+    if launch.ranks > 1:
+        check_ranks(log_path, launch.ranks)
     return proc

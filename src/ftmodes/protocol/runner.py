@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import jinja2
@@ -26,6 +27,19 @@ TEMPLATE_DIR = Path(__file__).resolve().parents[3] / "workflow" / "templates"
 
 class BlowUpError(RuntimeError):
     """The simulation became unphysical; the message says how."""
+
+
+@dataclass(frozen=True)
+class Solver:
+    """The LIGGGHTS binary of a stage and the MPI ranks it runs on (solver.Launch; 1 rank = serial)."""
+
+    binary: Path
+    launch: solver.Launch = solver.SERIAL
+
+
+def solver_from_inputs(inputs: dict, launch: solver.Launch | None = None) -> Solver:
+    """The rule's binary (binary_from_inputs) on ``launch``'s ranks."""
+    return Solver(binary_from_inputs(inputs), launch or solver.SERIAL)
 
 
 def binary_from_inputs(inputs: dict) -> Path:
@@ -49,9 +63,10 @@ def render(template: str, values: dict) -> str:
     return env.get_template(template).render(**values)
 
 
-def run_input(template: str, values: dict, workdir: Path, name: str, binary: Path,
+def run_input(template: str, values: dict, workdir: Path, name: str, binary: Path | Solver,
               timeout_s: float) -> float:
-    """Render ``template`` into ``workdir/name.in`` and run it; return the wall time (s)."""
+    """Render ``template`` into ``workdir/name.in`` and run it (a Solver: on its ranks); return the wall
+    time (s). The rendered input does not depend on the ranks."""
     workdir.mkdir(parents=True, exist_ok=True)
     failure = workdir / "failure.txt"
     failure.unlink(missing_ok=True)
@@ -73,12 +88,13 @@ def run_input(template: str, values: dict, workdir: Path, name: str, binary: Pat
 
 
 def _run(input_path: Path, workdir: Path, log_path: Path, screen_path: Path, timeout_s: float,
-         binary: Path) -> None:
+         binary: Path | Solver) -> None:
     """Like ftmodes.solver.run_liggghts but with the screen going to a file: LIGGGHTS 3.8.0 writes
     mesh-reading messages with an unguarded fprintf(screen), so `-screen none` segfaults on STL walls."""
-    cmd = [str(binary), "-in", str(input_path.resolve()),
-           "-log", str(log_path.resolve()), "-echo", "none", "-screen", str(screen_path.resolve())]
-    proc = solver.run_hard_limited(cmd, workdir, timeout_s)
+    run = binary if isinstance(binary, Solver) else Solver(Path(binary))
+    cmd = run.launch.command(run.binary, ["-in", str(input_path.resolve()), "-log", str(log_path.resolve()),
+                                          "-echo", "none", "-screen", str(screen_path.resolve())])
+    proc = solver.run_hard_limited(cmd, workdir, timeout_s, own_group=run.launch.ranks > 1)
     if proc.returncode in (137, -9):
         raise solver.SolverError(f"LIGGGHTS killed after {timeout_s:.0f} s (input {input_path}); "
                                  f"log {log_path}:\n{solver.log_tail(log_path)}")
@@ -86,6 +102,8 @@ def _run(input_path: Path, workdir: Path, log_path: Path, screen_path: Path, tim
         raise solver.SolverError(f"LIGGGHTS failed with exit code {proc.returncode} (input {input_path}); "
                                  f"log {log_path}:\n{solver.log_tail(log_path)}\n"
                                  f"{solver.log_tail(screen_path, 10)}\n{proc.stderr[-2000:]}")
+    if run.launch.ranks > 1:
+        solver.check_ranks(log_path, run.launch.ranks)
 
 
 def read_keyvalues(path: Path) -> dict[str, float]:

@@ -1,6 +1,8 @@
 """The four LIGGGHTS stages of the study (paper 2.5, 3.1, 4.1), called by scripts/*.py.
 
-Signature of every stage: ``(params, inputs, outputs, log, extra)`` — see docs/data-contract.md.
+Signature of every stage: ``(params, inputs, outputs, log, extra, launch)`` — see docs/data-contract.md;
+``launch`` (ftmodes.solver.Launch, default one rank) says on how many MPI ranks LIGGGHTS runs: it changes
+neither the rendered inputs nor the shear's checkpoint key, so a shear may resume on another rank count.
 Each stage renders a template of workflow/templates/ into a work folder next to its outputs, runs it,
 checks the result and writes its outputs atomically (a failed stage leaves no complete-looking file).
 """
@@ -111,7 +113,7 @@ def _jam_stress(params: dict) -> float:
     return prep[key] * numerics.characteristic_stress(params)
 
 
-def _expand_once(params: dict, phi_guess: float, work: Path, binary: Path, logger) -> dict:
+def _expand_once(params: dict, phi_guess: float, work: Path, binary: runner.Solver, logger) -> dict:
     """One radius-expansion pass: N from ``phi_guess``; returns the jammed state (before rescaling)."""
     num = params["numerics"]
     prep = num["prep"]
@@ -171,7 +173,7 @@ def _expand_once(params: dict, phi_guess: float, work: Path, binary: Path, logge
             "jammed": jammed, "box": box, "classes": classes, "edge": edge}
 
 
-def prepare_sample(params, inputs, outputs, log=None, extra=None):
+def prepare_sample(params, inputs, outputs, log=None, extra=None, launch=None):
     """Radius expansion to jamming with the preparation friction, then friction reset (paper 2.5).
 
     Outputs ``restart`` (particles at the target PSD between fixed walls) and ``summary`` (JSON with
@@ -180,7 +182,7 @@ def prepare_sample(params, inputs, outputs, log=None, extra=None):
     logger = _logger(log)
     num = params["numerics"]
     prep = num["prep"]
-    binary = runner.binary_from_inputs(inputs)
+    binary = runner.solver_from_inputs(inputs, launch)
     work = _workdir(outputs["restart"], "prepare")
     width = params["psd_max_ratio"] - params["psd_min_ratio"]
     phi_guess = prep["solid_fraction_guess"][params["density"]] + prep["psd_solid_fraction_bonus"] * width
@@ -323,7 +325,7 @@ def _undamped_hold(state: dict) -> dict:
     return {"undamped_from_step": int(start), "undamped_steps": int(state["step"] - start)}
 
 
-def compress_sample(params, inputs, outputs, log=None, extra=None):
+def compress_sample(params, inputs, outputs, log=None, extra=None, launch=None):
     """Isotropic compression with stress-servo walls to the state's stress (paper 3.1 / 4.1).
 
     dimensionless: σ* of eq 14 (Hooke, direct) or eq 15 (Hertz, iterated on the measured mean overlap);
@@ -332,7 +334,7 @@ def compress_sample(params, inputs, outputs, log=None, extra=None):
     logger = _logger(log)
     num = params["numerics"]
     comp = num["compress"]
-    binary = runner.binary_from_inputs(inputs)
+    binary = runner.solver_from_inputs(inputs, launch)
     work = _workdir(outputs["restart"], "compress")
     prepared = json.loads(Path(inputs["summary"]).read_text())
     t0 = time.monotonic()
@@ -432,7 +434,7 @@ def _wet_measure(params: dict) -> str:
     return wetmod.measure_lines(params)
 
 
-def shear(params, inputs, outputs, log=None, extra=None):
+def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     """Triaxial shear at constant σ3 to ``shear.target_axial_strain`` with UFR control and checkpoints.
 
     Resumes from the newest checkpoint in ``extra['checkpoint_dir']`` when one exists.
@@ -442,7 +444,7 @@ def shear(params, inputs, outputs, log=None, extra=None):
     num = params["numerics"]
     sh = num["shear"]
     cfg_shear = params["shear"]
-    binary = runner.binary_from_inputs(inputs)
+    binary = runner.solver_from_inputs(inputs, launch)
     shear_dir = Path(outputs["macro"]).parent
     shear_dir.mkdir(parents=True, exist_ok=True)
     work = shear_dir / "work"
@@ -740,7 +742,7 @@ def _check_macro(path: Path, columns: list[str], target_strain: float, ufr_limit
 # ----------------------------------------------------------------------------------------------- wet
 
 
-def wet_sample(params, inputs, outputs, log=None, extra=None):
+def wet_sample(params, inputs, outputs, log=None, extra=None, launch=None):
     """Switch on the capillary model at the run's suction with the boundary stress held (paper 4.1).
 
     Equilibrates (stress within tolerance, UFR small, at least numerics.wet.min_steps); records the degree
@@ -748,7 +750,7 @@ def wet_sample(params, inputs, outputs, log=None, extra=None):
     """
     logger = _logger(log)
     num = params["numerics"]
-    binary = runner.binary_from_inputs(inputs)
+    binary = runner.solver_from_inputs(inputs, launch)
     work = _workdir(outputs["restart"], "wet")
     compressed = json.loads(Path(inputs["summary"]).read_text())
     t0 = time.monotonic()
