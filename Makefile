@@ -1,14 +1,24 @@
 # Front door. `make reproduce` runs the whole study on a fresh Debian 12 machine (Python env from the
 # pins, LIGGGHTS built from Debian's source package with our patches and capillary model, the DAG).
 # `make test` runs the test suite (what CI runs).
+# `make reproduce PROFILE=slurm` runs the study through profiles/slurm (SLURM executor, MPI LIGGGHTS).
 
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
+# a workflow profile under profiles/ (e.g. slurm); empty: this machine, --cores $(CORES)
+PROFILE ?=
+ifeq ($(PROFILE),)
+SNAKEMAKE_RUN := $(BIN)/snakemake --cores $(CORES)
+SOLVERS       := liggghts
+else
+SNAKEMAKE_RUN := $(BIN)/snakemake --workflow-profile profiles/$(PROFILE)
+SOLVERS       := liggghts liggghts-mpi
+endif
 STAMP  := $(VENV)/.installed
 
-.PHONY: env liggghts liggghts-path reproduce quick test lint report bench clean-quick
+.PHONY: env liggghts liggghts-mpi liggghts-path reproduce quick test lint report bench clean-quick
 
 $(STAMP): envs/requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -21,15 +31,21 @@ env: $(STAMP)
 liggghts:
 	bash envs/liggghts/build.sh
 
+# The OpenMPI flavour (Debian's openmpi-bin libopenmpi-dev; installed here when root and missing).
+liggghts-mpi:
+	@command -v mpic++ >/dev/null || [ "$$(id -u)" != 0 ] || ! command -v apt-get >/dev/null || \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends openmpi-bin libopenmpi-dev
+	bash envs/liggghts/build.sh --mpi
+
 # Prints the absolute path of the binary and nothing else (use with `make -s`).
 liggghts-path:
 	@bash envs/liggghts/build.sh --print-path
 
 # The solver path first, in a call of its own: after a recipe change Snakemake 9 runs only the rebuild and
 # leaves the jobs downstream of the ancient() solver input for the next call (snakemake/snakemake#4166).
-reproduce: env liggghts
-	$(BIN)/snakemake --cores 1 results/solver/liggghts.path
-	$(BIN)/snakemake --cores $(CORES)
+reproduce: env $(SOLVERS)
+	$(SNAKEMAKE_RUN) results/solver/liggghts.path
+	$(SNAKEMAKE_RUN)
 	$(BIN)/snakemake --cores $(CORES) --report results/report.html
 
 quick: env liggghts
@@ -43,7 +59,9 @@ report: env
 lint: env
 	$(BIN)/snakemake --lint
 
+# The MPI tests need the OpenMPI build; without it (no OpenMPI, not root) they skip and say why.
 test: env liggghts
+	$(MAKE) --no-print-directory liggghts-mpi || echo "make test: no MPI LIGGGHTS build, the MPI tests will skip"
 	$(BIN)/python -m pytest -ra
 
 bench: env liggghts

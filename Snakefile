@@ -15,6 +15,12 @@ include: "workflow/rules/analysis.smk"
 include: "workflow/rules/report.smk"
 
 
+# on the submitting machine (e.g. a cluster's login node): a cached build is instant, and compute nodes may
+# lack the compilers
+localrules:
+    build_liggghts,
+
+
 rule all:
     input:
         f"{RESULTS}/summary.csv",

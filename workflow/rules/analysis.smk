@@ -11,6 +11,9 @@ rule analyse_run:
     params:
         analysis=config["analysis"],
         psd=lambda w: config["psds"][RUNS[w.run_id].state.sample.psd],
+    threads: 1
+    resources:
+        **stage_resources("analyse", shear_params),
     log:
         f"{RESULTS}/logs/analyse_run/{{run_id}}.log",
     conda:
@@ -30,6 +33,9 @@ rule aggregate:
     params:
         runs=lambda w: [RUNS[r].describe() for r in RUNS],
         analysis=config["analysis"],
+    threads: 1
+    resources:
+        **stage_resources("aggregate"),
     log:
         f"{RESULTS}/logs/aggregate.log",
     conda:

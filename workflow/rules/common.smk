@@ -2,6 +2,7 @@
 import json
 
 from ftmodes import config as ftconfig
+from ftmodes.job_resources import LIGGGHTS_STAGES, job_resources
 
 try:
     # Validate (defaults filled in) before any job is planned; the message names the offending key.
@@ -77,3 +78,23 @@ def run_description(wildcards):
     (so adding a suction does not re-run the conversion of existing runs)."""
     return {**RUNS[wildcards.run_id].describe(),
             "config": json.dumps(shear_params(wildcards), sort_keys=True, default=str)}
+
+
+def stage_resources(stage, params_of=None):
+    """Resources of a stage's jobs (ftmodes.job_resources): time limit and memory from the run's size and
+    stage, MPI tasks = the rule's threads (1 unless raised, e.g. by profiles/slurm or --set-threads shear=4) at
+    one CPU each, and for several ranks the `mpi` resource that tells the SLURM executor plugin to leave the
+    launch (mpirun, or what a profile's set-resources names) to the job itself."""
+    def estimate(wildcards, threads, attempt=1):
+        return job_resources(stage, params_of(wildcards) if params_of else None, threads, attempt)
+
+    resources = dict(
+        runtime=lambda wildcards, threads, attempt: estimate(wildcards, threads, attempt)["runtime"],
+        mem_mb=lambda wildcards, threads: estimate(wildcards, threads)["mem_mb"],
+        tasks=lambda wildcards, threads: threads,
+        cpus_per_task=1,
+    )
+    if stage in LIGGGHTS_STAGES:
+        resources["mpi"] = lambda wildcards, threads: "mpirun" if threads > 1 else ""
+        resources["nodes"] = 1  # the ranks share one node (mpirun starts them there)
+    return resources

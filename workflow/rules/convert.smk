@@ -11,6 +11,9 @@ rule convert_run:
         particles=f"{RESULTS}/runs/{{run_id}}/particles.nc",
     params:
         run=run_description,
+    threads: 1
+    resources:
+        **stage_resources("convert", shear_params),
     log:
         f"{RESULTS}/logs/convert_run/{{run_id}}.log",
     conda:

@@ -42,6 +42,9 @@ rule report:
     params:
         runs=lambda w: [RUNS[r].describe() for r in RUNS],
         config=config,
+    threads: 1
+    resources:
+        **stage_resources("report"),
     log:
         f"{RESULTS}/logs/report.log",
     conda:

@@ -10,6 +10,9 @@ rule prepare_sample:
         summary=f"{RESULTS}/samples/{{sample_id}}/prepared.json",
     params:
         sample=sample_params,
+    threads: 1
+    resources:
+        **stage_resources("prepare", sample_params),
     log:
         f"{RESULTS}/logs/prepare_sample/{{sample_id}}.log",
     conda:
@@ -29,6 +32,9 @@ rule compress_sample:
         summary=f"{RESULTS}/states/{{compressed_id}}/compressed.json",
     params:
         state=compress_params,
+    threads: 1
+    resources:
+        **stage_resources("compress", compress_params),
     log:
         f"{RESULTS}/logs/compress_sample/{{compressed_id}}.log",
     conda:
@@ -50,6 +56,9 @@ rule wet_sample:
         suction_tag=r"[0-9.]+",
     params:
         state=wet_params,
+    threads: 1
+    resources:
+        **stage_resources("wet", wet_params),
     log:
         f"{RESULTS}/logs/wet_sample/{{compressed_id}}-s{{suction_tag}}kPa.log",
     conda:

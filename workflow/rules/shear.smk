@@ -13,6 +13,9 @@ rule shear:
     params:
         run=shear_params,
         checkpoint_dir=lambda w: f"{RESULTS}/runs/{w.run_id}/checkpoints",
+    threads: 1
+    resources:
+        **stage_resources("shear", shear_params),
     log:
         f"{RESULTS}/logs/shear/{{run_id}}.log",
     conda:

@@ -7,9 +7,11 @@ rule build_liggghts:
         LIGGGHTS_RECIPE,
     output:
         f"{RESULTS}/solver/liggghts.path",
+    params:
+        flavour_flag="--mpi" if config["liggghts_flavour"] == "mpi" else "",
     log:
         f"{RESULTS}/logs/build_liggghts.log",
     conda:
         "../../envs/ftmodes.yaml"
     shell:
-        "bash envs/liggghts/build.sh --print-path > {output} 2> {log}"
+        "bash envs/liggghts/build.sh {params.flavour_flag} --print-path > {output} 2> {log}"

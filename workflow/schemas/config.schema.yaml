@@ -24,6 +24,14 @@ properties:
     description: Where every output lands (relative to the working directory).
     type: string
     default: results
+  liggghts_flavour:
+    description: >
+      LIGGGHTS build the simulations use: serial (MPI stubs, one rank per run) or mpi (OpenMPI, needed
+      for a rule run on several ranks, e.g. `--set-threads shear=4`; profiles/slurm sets it). Switching
+      re-runs only the solver rule: finished simulations are kept.
+    type: string
+    enum: [serial, mpi]
+    default: serial
   material:
     type: object
     additionalProperties: false

@@ -1,0 +1,133 @@
+"""What a scheduler must know about each job of the workflow: MPI ranks, memory and a time limit.
+
+One function, :func:`job_resources`, used by every rule (workflow/rules/common.smk) and so by every
+executor: the local one ignores the runtime, SLURM's turns it into ``sbatch -t``. The estimates come from
+the run's size (particles from the RVE edge and the PSD) and stage (steps from the time step and the
+strain path), times the costs measured on the full-size runs of the study (docs/results/*/status.md,
+bench/bench_protocol.py, bench/bench_capillary.py); README.md, "Running on a cluster", tabulates them.
+
+A time limit that is too short kills the job, one that is too long only makes it wait longer in the
+queue: the limit is ``RUNTIME_MARGIN`` times the estimate, times Snakemake's attempt number (a retried
+job gets twice the time, and a killed shear resumes from its last checkpoint).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ftmodes.protocol import numerics
+
+# Solid fraction bound for the particle count (dense jammed packings are 0.60-0.64).
+SOLID_FRACTION_MAX = 0.65
+
+# Seconds per particle and time step on one core, per stage: the largest measured full-size cost of
+# each stage (docs/results/2026-12-16-hertz-dry/status.md: prepare 2.2-2.9e-7, compress 2.6-3.0e-7, wet
+# 1.8-2.3e-6 including the table build and the to_data pass). The shear's 3.2e-7 is the Hertz wide dense
+# shear (1 439 053 steps, 131.5 min, 17 139 particles); the narrow shears cost 7.7e-7-1.0e-6 on a VM
+# whose two cores also ran other studies, which the margin covers.
+COST_S_PER_PARTICLE_STEP = {"prepare": 2.9e-7, "compress": 3.0e-7, "wet": 2.3e-6, "shear": 3.2e-7}
+# a wet step costs 1.25-1.36 dry ones (bench/bench_capillary.py, envs/liggghts/README.md)
+WET_STEP_FACTOR = 1.36
+
+# Preparation steps: 1.31e5 + 2.48e-4 s / dt goes through the measured 265 100 (Hertz narrow dense, dt 1.84 ns)
+# and 1 265 000 (Hooke narrow dense, dt 0.22 ns); rounded up to 1.5e5 + 2.5e-4 s / dt it predicts 394 000 for
+# Hertz wide dense (measured 352 000).
+PREPARE_STEPS_FIXED = 1.5e5
+PREPARE_TIME_S = 2.5e-4
+# Compression steps: the most measured (Hertz narrow loose at 10 kPa, 180 500).
+COMPRESS_STEPS = 2.0e5
+# Shear: the adaptive rate averages this fraction of the inertial-number cap (lowest measured per stress
+# kind: Hertz wide dense at sigma* 0.001 with eq 15's first-guess stress, 0.115; Hooke narrow dense,
+# 3.0e6 steps, 0.145; the 10 kPa runs, about a fifth of the cap, docs/protocol.md "The 10 kPa chain").
+SHEAR_CAP_FRACTION = {("dimensionless", "hertz"): 0.115, ("dimensionless", "hooke"): 0.145,
+                      ("absolute", "hertz"): 0.185, ("absolute", "hooke"): 0.185}
+# Parallel efficiency assumed for several ranks (bench/bench_mpi_shear.py measures it on 2).
+PARALLEL_EFFICIENCY = 0.85
+RUNTIME_MARGIN = 2.0
+MIN_RUNTIME_MIN = 10
+
+# Memory: LIGGGHTS' baseline and per-particle share (atoms, neighbour lists, contact history, capillary
+# table), the Python driver's, and for the analysis the float64 rows of every contact snapshot (a wet
+# packing lists ~4 pairs per particle: 35 225 bridges for 9431 particles) held a few times over.
+LIGGGHTS_BASE_MB = 150
+LIGGGHTS_MB_PER_PARTICLE = 0.02
+PYTHON_DRIVER_MB = 400
+ROWS_PER_PARTICLE = 4.0
+CONTACT_COLUMNS = 22
+ANALYSIS_COPIES = 4
+PYTHON_STAGE_MB = {"convert": 1000, "analyse": 1500, "aggregate": 2000, "report": 3000}
+PYTHON_STAGE_MIN = {"convert": 20, "analyse": 30, "aggregate": 30, "report": 60}
+
+LIGGGHTS_STAGES = ("prepare", "compress", "wet", "shear")
+
+
+def particle_count(params: dict) -> int:
+    """Upper bound on the particles of a run: the RVE at SOLID_FRACTION_MAX over the PSD's mean volume
+    (uniform by weight: number density ∝ d⁻³ between the ratios, so ⟨d³⟩ = (b − a) / ((a⁻² − b⁻²) / 2))."""
+    a, b = float(params["psd_min_ratio"]), float(params["psd_max_ratio"])
+    mean_d3 = a ** 3 if b <= a else (b - a) / (0.5 * (a ** -2 - b ** -2))
+    edge = float(params["rve_edge_diameters"])
+    return int(math.ceil(SOLID_FRACTION_MAX * edge ** 3 / (math.pi / 6.0 * mean_d3)))
+
+
+def _shear_stress(params: dict) -> float:
+    if params["stress_kind"] == "absolute":
+        return 1e3 * float(params["stress_value"])
+    if params["contact_model"] == "hooke":
+        return numerics.hooke_stress(float(params["stress_value"]), params)
+    return numerics.hertz_stress_guess(float(params["stress_value"]), params)
+
+
+def stage_steps(stage: str, params: dict) -> float:
+    """Estimated time steps of one LIGGGHTS stage."""
+    dt = numerics.time_step(params)
+    if stage == "prepare":
+        return PREPARE_STEPS_FIXED + PREPARE_TIME_S / dt
+    if stage == "compress":
+        return COMPRESS_STEPS
+    if stage == "wet":
+        wet = params["numerics"]["wet"]
+        return max(float(wet["min_steps"]), 2e4) + params["numerics"]["compress"]["undamped_hold_steps"]
+    if stage == "shear":
+        cap_per_step = numerics.inertial_rate(params["numerics"]["shear"]["inertial_number_max"],
+                                              _shear_stress(params), params) * dt
+        fraction = SHEAR_CAP_FRACTION[(params["stress_kind"], params["contact_model"])]
+        return float(params["shear"]["target_axial_strain"]) / (fraction * cap_per_step)
+    raise ValueError(f"no step estimate for stage '{stage}'")
+
+
+def expected_seconds(stage: str, params: dict, ranks: int = 1) -> float:
+    """Expected wall time of one LIGGGHTS stage on ``ranks`` MPI ranks of free cores."""
+    cost = COST_S_PER_PARTICLE_STEP[stage]
+    if stage == "shear" and params.get("suction_kpa") is not None:
+        cost *= WET_STEP_FACTOR
+    serial = cost * particle_count(params) * stage_steps(stage, params)
+    return serial if ranks <= 1 else serial / (ranks * PARALLEL_EFFICIENCY)
+
+
+def _snapshot_mb(params: dict) -> float:
+    rows = ROWS_PER_PARTICLE * particle_count(params) * len(params["shear"]["snapshot_strains"])
+    return rows * CONTACT_COLUMNS * 8 / 2 ** 20
+
+
+def job_resources(stage: str, params: dict | None = None, ranks: int = 1, attempt: int = 1) -> dict:
+    """Resources of one job: ``runtime`` (minutes, the time limit), ``mem_mb`` (the whole job), ``tasks``
+    (MPI ranks) and ``cpus_per_task`` (1: the ranks are the parallelism; LIGGGHTS is not threaded).
+
+    ``stage``: prepare, compress, wet, shear (``params``: the rule's stage parameters) or convert, analyse
+    (``params``: the run's shear parameters), aggregate, report.
+    """
+    ranks, attempt = max(1, int(ranks)), max(1, int(attempt))
+    if stage in LIGGGHTS_STAGES:
+        minutes = RUNTIME_MARGIN * expected_seconds(stage, params, ranks) / 60.0
+        n = particle_count(params)
+        mem = PYTHON_DRIVER_MB + ranks * LIGGGHTS_BASE_MB + LIGGGHTS_MB_PER_PARTICLE * n
+    elif stage in ("convert", "analyse"):
+        minutes = PYTHON_STAGE_MIN[stage]
+        mem = PYTHON_STAGE_MB[stage] + ANALYSIS_COPIES * _snapshot_mb(params)
+    elif stage in PYTHON_STAGE_MB:
+        minutes, mem = PYTHON_STAGE_MIN[stage], PYTHON_STAGE_MB[stage]
+    else:
+        raise ValueError(f"no resource estimate for stage '{stage}'")
+    return {"runtime": int(math.ceil(max(MIN_RUNTIME_MIN, minutes) * attempt)),
+            "mem_mb": int(math.ceil(mem)), "tasks": ranks, "cpus_per_task": 1}

@@ -1,0 +1,72 @@
+"""ftmodes.job_resources against the measured full-size runs (docs/results/2026-12-16-hertz-dry/status.md):
+the estimates a scheduler gets must bound what the study's runs took, without being far off."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from ftmodes import config as ftconfig
+from ftmodes.job_resources import expected_seconds, job_resources, particle_count, stage_steps
+
+CONFIG = ftconfig.load_config(Path(__file__).resolve().parents[1] / "config" / "config.yaml")
+RUNS = ftconfig.run_table(CONFIG)
+
+
+def params_of(run_id: str, stage: str) -> dict:
+    run = RUNS[run_id]
+    s = run.state
+    params = {**ftconfig.sample_parameters(CONFIG, s.sample), "run": run.describe(), "stress_kind": s.stress_kind,
+              "stress_value": s.stress_value, "shear": CONFIG["shear"]}
+    if s.suction_kpa is not None:
+        params.update(suction_kpa=s.suction_kpa, capillary=CONFIG["capillary"])
+    return ftconfig.for_stage(params, stage)
+
+
+# measured: (particles, preparation steps, shear steps, shear minutes)
+MEASURED = {
+    "hertz-narrow-dense-dry-sstar0.001-seed1": (9431, 265100, 194808, 23.7),
+    "hertz-narrow-loose-dry-sstar0.001-seed1": (8959, 124500, 158677, 23.9),
+    "hertz-wide-dense-dry-sstar0.001-seed1": (17139, 352000, 1439053, 131.5),
+    "hertz-wide-loose-dry-sstar0.001-seed1": (16356, 165200, 453972, 64.2),
+    "hooke-narrow-dense-dry-sstar0.001-seed1": (9431, 1265000, 3.0e6, None),
+}
+
+
+@pytest.mark.parametrize("run_id", sorted(MEASURED))
+def test_estimates_bound_the_measured_runs(run_id):
+    particles, prep_steps, shear_steps, shear_min = MEASURED[run_id]
+    shear = params_of(run_id, "shear")
+    n = particle_count(shear)
+    assert particles <= n <= 1.15 * particles
+    assert prep_steps <= 1.1 * stage_steps("prepare", params_of(run_id, "prepare"))
+    assert shear_steps <= 1.01 * stage_steps("shear", shear)
+    if shear_min is not None:  # the time limit covers the measured wall time (a busy 2-core VM)
+        assert shear_min <= job_resources("shear", shear)["runtime"]
+
+
+def test_fitted_preparation_and_shear_steps_are_close():
+    # the preparation fit's two points (rounded up) and its prediction; the shear fraction's lowest measured runs
+    assert stage_steps("prepare", params_of("hertz-narrow-dense-dry-sstar0.001-seed1", "prepare")) == pytest.approx(265100, rel=0.1)
+    assert stage_steps("prepare", params_of("hooke-narrow-dense-dry-sstar0.001-seed1", "prepare")) == pytest.approx(1265000, rel=0.1)
+    assert stage_steps("prepare", params_of("hertz-wide-dense-dry-sstar0.001-seed1", "prepare")) == pytest.approx(352000, rel=0.15)
+    assert stage_steps("shear", params_of("hertz-wide-dense-dry-sstar0.001-seed1", "shear")) == pytest.approx(1439053, rel=0.02)
+    assert stage_steps("shear", params_of("hooke-narrow-dense-dry-sstar0.001-seed1", "shear")) == pytest.approx(3.0e6, rel=0.02)
+    # docs/protocol.md, "The 10 kPa chain": about 8.8e6 steps within the UFR bound
+    assert stage_steps("shear", params_of("hertz-narrow-dense-dry-p10kPa-seed1", "shear")) == pytest.approx(8.8e6, rel=0.05)
+
+
+def test_ranks_attempts_and_wet_shear():
+    shear = params_of("hertz-narrow-dense-dry-p10kPa-seed1", "shear")
+    wet = params_of("hertz-narrow-dense-wet-s20kPa-p10kPa-seed1", "shear")
+    one, four = job_resources("shear", shear, 1), job_resources("shear", shear, 4)
+    assert four["tasks"] == 4 and four["cpus_per_task"] == 1 and one["tasks"] == 1
+    assert four["runtime"] == pytest.approx(one["runtime"] / (4 * 0.85), rel=0.01)
+    assert four["mem_mb"] > one["mem_mb"]
+    assert job_resources("shear", shear, 4, attempt=2)["runtime"] == pytest.approx(2 * four["runtime"], abs=1)
+    assert expected_seconds("shear", wet) == pytest.approx(1.36 * expected_seconds("shear", shear))
+    assert job_resources("analyse", shear)["mem_mb"] > job_resources("analyse", params_of(
+        "hertz-narrow-dense-dry-p10kPa-seed1", "shear") | {"rve_edge_diameters": 6})["mem_mb"]
+    with pytest.raises(ValueError, match="no resource estimate"):
+        job_resources("nonsense", shear)
