@@ -3,7 +3,7 @@
 # (pinned in envs/requirements.txt). Times and memory come from each rule's resources, estimated per run
 # by ftmodes.job_resources from the run's size and stage (README.md, "Running on a cluster").
 executor: slurm
-jobs: 100                 # jobs queued or running at a time (the default study has 34)
+jobs: 100                 # jobs queued or running at a time (the default study has 60)
 latency-wait: 60          # shared file systems may show a job's outputs late
 retries: 1                # a retry gets twice the time limit; a shear resumes from its checkpoint
 rerun-incomplete: true
