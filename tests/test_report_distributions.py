@@ -6,45 +6,46 @@ import numpy as np
 import pytest
 from scipy import integrate, stats
 
+from ftmodes.analysis import fits
 from ftmodes.report import distributions as dist
 
 
 @pytest.mark.parametrize("k", [0.7, 1.0, 1.383, 2.0, 3.5])
 def test_normalised_eq17_is_a_mean_one_gamma_density(k):
-    area = integrate.quad(lambda f: dist.eq17_normalised(f, k), 0, np.inf)[0]
-    mean = integrate.quad(lambda f: f * dist.eq17_normalised(f, k), 0, np.inf)[0]
-    second = integrate.quad(lambda f: f * f * dist.eq17_normalised(f, k), 0, np.inf)[0]
+    area = integrate.quad(lambda f: fits.gamma_mean_one_density(f, k), 0, np.inf)[0]
+    mean = integrate.quad(lambda f: f * fits.gamma_mean_one_density(f, k), 0, np.inf)[0]
+    second = integrate.quad(lambda f: f * f * fits.gamma_mean_one_density(f, k), 0, np.inf)[0]
     assert area == pytest.approx(1.0, rel=1e-7)
     assert mean == pytest.approx(1.0, rel=1e-7)
     assert second - mean ** 2 == pytest.approx(1.0 / k, rel=1e-6)  # gamma(shape K, rate K)
     f = np.linspace(0.05, 4, 50)
-    np.testing.assert_allclose(dist.eq17_normalised(f, k), stats.gamma.pdf(f, a=k, scale=1 / k), rtol=1e-10)
+    np.testing.assert_allclose(fits.gamma_mean_one_density(f, k), stats.gamma.pdf(f, a=k, scale=1 / k), rtol=1e-10)
 
 
 @pytest.mark.parametrize("k", [0.7, 1.0, 1.383, 2.0, 3.5])
 def test_printed_eq17_integrates_to_gamma_of_k_with_mean_one(k):
-    area = integrate.quad(lambda f: dist.eq17_printed(f, k), 0, np.inf)[0]
-    first = integrate.quad(lambda f: f * dist.eq17_printed(f, k), 0, np.inf)[0]
+    area = integrate.quad(lambda f: fits.eq17_density(f, k), 0, np.inf)[0]
+    first = integrate.quad(lambda f: f * fits.eq17_density(f, k), 0, np.inf)[0]
     assert area == pytest.approx(math.gamma(k), rel=1e-7)
     assert first / area == pytest.approx(1.0, rel=1e-7)
     f = np.linspace(0.05, 4, 50)
-    np.testing.assert_allclose(dist.eq17_printed(f, k), k ** k * f ** (k - 1) * np.exp(-k * f), rtol=1e-12)
+    np.testing.assert_allclose(fits.eq17_density(f, k), k ** k * f ** (k - 1) * np.exp(-k * f), rtol=1e-12)
 
 
 def test_printed_eq17_is_a_density_only_for_k_one_and_two():
     for k in (1.0, 2.0):
-        assert integrate.quad(lambda f: dist.eq17_printed(f, k), 0, np.inf)[0] == pytest.approx(1.0)
+        assert integrate.quad(lambda f: fits.eq17_density(f, k), 0, np.inf)[0] == pytest.approx(1.0)
     # the narrow PSD's K of eq 18 (1.383): the printed curve holds only Γ(K) ≈ 0.888 of the probability
-    k = dist.eq18_k(0.9, 1.1, 1.0)
-    assert integrate.quad(lambda f: dist.eq17_printed(f, k), 0, np.inf)[0] == pytest.approx(0.8885, abs=1e-3)
-    np.testing.assert_allclose(dist.eq17_printed(np.array([0.5, 1.0]), 1.0), np.exp([-0.5, -1.0]))
+    k = fits.k_eq18(1.1, 0.9, 1.0)
+    assert integrate.quad(lambda f: fits.eq17_density(f, k), 0, np.inf)[0] == pytest.approx(0.8885, abs=1e-3)
+    np.testing.assert_allclose(fits.eq17_density(np.array([0.5, 1.0]), 1.0), np.exp([-0.5, -1.0]))
 
 
 def test_eq18_for_the_papers_psds():
-    assert dist.eq18_k(0.9, 1.1, 1.0) == pytest.approx(1.5 * (2 / 3) ** 0.2)
-    assert dist.eq18_k(0.5, 1.5, 1.0) == pytest.approx(1.0)  # wide PSD: exponential distribution
-    assert dist.eq18_k(1e-5, 1e-5, 2e-5) == pytest.approx(1.5)  # monodisperse
-    assert dist.eq18_k(0.9e-5 * 2, 1.1e-5 * 2, 2e-5) == pytest.approx(dist.eq18_k(0.9, 1.1, 1.0))
+    assert fits.k_eq18(1.1, 0.9, 1.0) == pytest.approx(1.5 * (2 / 3) ** 0.2)
+    assert fits.k_eq18(1.5, 0.5, 1.0) == pytest.approx(1.0)  # wide PSD: exponential distribution
+    assert fits.k_eq18(1e-5, 1e-5, 2e-5) == pytest.approx(1.5)  # monodisperse
+    assert fits.k_eq18(1.1e-5 * 2, 0.9e-5 * 2, 2e-5) == pytest.approx(fits.k_eq18(1.1, 0.9, 1.0))
 
 
 def _binned(cdf, edges):

@@ -22,7 +22,8 @@ from scipy import special, stats
 
 from ftmodes import config as ftconfig
 from ftmodes.report.data import ReportData, RunData
-from ftmodes.report.distributions import eq18_k, ks_distance_binned
+from ftmodes.analysis.fits import k_eq18
+from ftmodes.report.distributions import ks_distance_binned
 
 PAPER_PREP = {("narrow", "dense"): 0.63, ("narrow", "loose"): 0.73, ("wide", "dense"): 0.54,
               ("wide", "loose"): 0.63}
@@ -118,7 +119,7 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
         pdf[:, 1] *= (1 - below[:, 1])[:, None]
     d_min, d_max = cfg["psds"][desc["psd"]]["min_ratio"], cfg["psds"][desc["psd"]]["max_ratio"]
     d_mean = 2e-5
-    k18 = eq18_k(d_min, d_max, 1.0)
+    k18 = k_eq18(d_max, d_min, 1.0)
     k_fit = np.array([[2.2, 1.0 / sd ** 2 / 4, 1.0 / sd ** 2 / 5],
                       [crit["overlap"], crit["normal_force"], crit["tangential_force"]]])
 

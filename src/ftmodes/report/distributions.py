@@ -1,6 +1,7 @@
 """Closed forms of the paper's force distributions and small statistics on binned PDFs and P(θ).
 
-Eq 17 is printed as P(f) = K^K f^(K−1) exp(−K f). That is the gamma density of shape K and rate K
+The laws themselves (eq 17 as printed and normalised, eq 18) live in ``ftmodes.analysis.fits``. Eq 17 is
+printed as P(f) = K^K f^(K−1) exp(−K f). That is the gamma density of shape K and rate K
 (mean 1, as a normalised force must have) *without* its 1/Γ(K): ∫₀^∞ P df = Γ(K), which is 1 only
 for K = 1 and K = 2 (eq 16, the q-model of Liu et al., carries the 1/(C−1)!). The figures draw both
 curves; the mean ∫ f P df / ∫ P df is 1 for either.
@@ -12,25 +13,6 @@ import math
 
 import numpy as np
 from scipy.special import gammaln, polygamma
-
-
-def eq17_printed(f, k: float):
-    """Eq 17 exactly as printed: K^K f^(K−1) exp(−K f)."""
-    f = np.asarray(f, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.exp(k * math.log(k) + (k - 1.0) * np.log(f) - k * f)
-
-
-def eq17_normalised(f, k: float):
-    """Eq 17 normalised to a probability density: K^K f^(K−1) exp(−K f) / Γ(K) (gamma, shape K, mean 1)."""
-    f = np.asarray(f, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.exp(k * math.log(k) - gammaln(k) + (k - 1.0) * np.log(f) - k * f)
-
-
-def eq18_k(d_min: float, d_max: float, d_mean: float) -> float:
-    """Eq 18: K = 3/2 (2/3)^((d_max − d_min)/d̄)."""
-    return 1.5 * (2.0 / 3.0) ** ((d_max - d_min) / d_mean)
 
 
 def bin_widths(bin_lower, bin_upper) -> np.ndarray:

@@ -19,6 +19,8 @@ from matplotlib.ticker import MaxNLocator
 from ftmodes.analysis.aggregate import PEAK_WINDOW_STRAIN, running_mean
 from ftmodes.analysis.packing import INTERIOR_MARGIN_DIAMETERS
 
+from ftmodes.analysis import fits as force_laws
+
 from . import distributions as dist
 from .data import Condition, ReportData
 from .style import (DENSITY_LINESTYLES, DRY_COLOUR, MODEL_COLOURS, MODEL_NAMES, QUANTITY_LABELS,
@@ -316,7 +318,7 @@ def paper_k_eq18(data: ReportData, conds: Sequence[Condition], psd: str) -> tupl
     paper = float(np.mean(nominal)) if nominal else math.nan
     if not math.isfinite(paper) and psd in data.config.get("psds", {}):
         spec = data.config["psds"][psd]
-        paper = dist.eq18_k(spec["min_ratio"], spec["max_ratio"], 1.0)
+        paper = force_laws.k_eq18(spec["max_ratio"], spec["min_ratio"], 1.0)
     sample = [c.mean_scalar("K_eq18") for c in conds]
     sample = [v for v in sample if math.isfinite(v)]
     sample_k = float(np.mean(sample)) if sample else math.nan
@@ -368,9 +370,9 @@ def figure_critical_eq17(data: ReportData, out_dir: Path) -> list[Path]:
                         va="top", fontsize=6.2, color="0.45")
             k18, k18_sample = paper_k_eq18(data, conds, psd)
             if math.isfinite(k18):
-                ax.plot(f, dist.eq17_normalised(f, k18), color="0.1", lw=1.6,
+                ax.plot(f, force_laws.gamma_mean_one_density(f, k18), color="0.1", lw=1.6,
                         label=rf"eq 17 / $\Gamma(K)$ (normalised), K$_{{eq18}}$ = {k18:.3f}")
-                ax.plot(f, dist.eq17_printed(f, k18), color="0.1", lw=1.2, ls=(0, (5, 2)),
+                ax.plot(f, force_laws.eq17_density(f, k18), color="0.1", lw=1.2, ls=(0, (5, 2)),
                         label=rf"eq 17 as printed, K$_{{eq18}}$ = {k18:.3f} (area $\Gamma(K)$ = "
                               f"{math.gamma(k18):.3f})")
                 if math.isfinite(k18_sample) and abs(k18_sample - k18) > 5e-3:
@@ -379,11 +381,11 @@ def figure_critical_eq17(data: ReportData, out_dir: Path) -> list[Path]:
             kg_mean = np.nanmean(k_gamma) if np.isfinite(k_gamma).any() else math.nan
             kp_mean = np.nanmean(k_printed) if np.isfinite(k_printed).any() else math.nan
             if math.isfinite(kg_mean):
-                ax.plot(f, dist.eq17_normalised(f, kg_mean), color="0.55", lw=1.2, ls=":",
+                ax.plot(f, force_laws.gamma_mean_one_density(f, kg_mean), color="0.55", lw=1.2, ls=":",
                         label=rf"eq 17 / $\Gamma(K)$, mean fitted K$_\gamma$ = {kg_mean:.3f} "
                               r"(max. likelihood; F$_n$ and F$_t$ of all runs)")
             if math.isfinite(kp_mean):
-                ax.plot(f, dist.eq17_printed(f, kp_mean), color="0.55", lw=1.0, ls="-.",
+                ax.plot(f, force_laws.eq17_density(f, kp_mean), color="0.55", lw=1.0, ls="-.",
                         label=rf"eq 17 as printed, mean fitted K$_{{17}}$ = {kp_mean:.3f} "
                               r"(least squares; F$_n$ and F$_t$ of all runs)")
             if not any(line is not None for line in drawn):
