@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import tarfile
+import time
 from pathlib import Path
 
 import pytest
@@ -89,6 +90,17 @@ def test_restore_plans_only_unfinished_work(tmp_path):
         assert counts.get(upstream, 0) == 0, out.stdout
     assert counts["shear"] == 11  # the finished run plans nothing, the partial one resumes
     assert counts["analyse_run"] == 11 and counts["convert_run"] == 11
+
+    # an edited thin script re-runs no finished stage (profiles/default: no code rerun trigger)
+    script = Path("scripts/prepare_sample.py")
+    before = script.stat()
+    try:
+        future = time.time() + 3600
+        os.utime(script, (future, future))
+        again = job_counts((lambda o: o.stdout + o.stderr)(plan(results_dir=str(fresh))))
+    finally:
+        os.utime(script, ns=(before.st_atime_ns, before.st_mtime_ns))
+    assert again.get("prepare_sample", 0) == 0 and again["shear"] == 11
 
 
 def test_save_is_deterministic_and_incremental(tmp_path):

@@ -30,3 +30,5 @@ set-threads:
 #     mpi: "srun --mpi=pmix"
 # Without SLURM accounting (sacct says "accounting storage is disabled") poll with squeue instead:
 # slurm-status-command: squeue
+# as profiles/default: edits of thin scripts or environment files never re-run finished DEM stages
+rerun-triggers: [mtime, params, input]
