@@ -65,8 +65,10 @@ def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
                         {"macro": out / "macro.txt", "snapshots": out / "snapshots.json"}, tmp_path / "log",
                         {"checkpoint_dir": tmp_path / "run" / "ck"})
     lines = (out / "macro.txt").read_text().splitlines()
-    assert lines[0].split()[1:] == stages.MACRO_COLUMNS
+    # a Hertz shear records the largest overlap its contact-stiffness step rests on, and stays below the limit
+    assert lines[0].split()[1:] == stages.MACRO_COLUMNS + [stages.MAX_OVERLAP_COLUMN]
     macro = read_macro(out / "macro.txt")
+    assert 0 < macro[stages.MAX_OVERLAP_COLUMN].max() <= meta["time_step"]["overlap_limit_m"]
     assert macro["axial_strain"].iloc[-1] >= 0.03 - 1e-9
     assert np.all(np.diff(macro["step"]) > 0)
     # UFR bound: a row above the limit is always followed by a paused interval
