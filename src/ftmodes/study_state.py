@@ -119,7 +119,7 @@ def _run_items(results: Path, run_dir: Path) -> list[Item]:
         keep.append(ckdir / "time_step.json")
     shear = run_dir / "shear"
     keep += sorted((shear / "work").glob("shear_*.in"))
-    strain = _last_strain(ckdir / "macro.partial")
+    strain = _last_strain(ckdir / "macro.partial", int(ck["sstep"]))
     items = [Item("run", run_id, "shear-partial", tuple(_rel(results, p) for p in keep),
                   {"shear_step": int(ck["sstep"]), "axial_strain": strain})]
     by_step: dict[int, list[Path]] = {}
@@ -132,13 +132,13 @@ def _run_items(results: Path, run_dir: Path) -> list[Item]:
     return items
 
 
-def _last_strain(macro_partial: Path) -> float | None:
-    """Axial strain of the partial macro series' last row (column named in its header)."""
+def _last_strain(macro_partial: Path, up_to_step: int) -> float | None:
+    """Axial strain of the partial macro series at its checkpoint (rows after it are dropped on resume)."""
     header, last = None, None
     for line in macro_partial.read_text().splitlines():
         if line.startswith("#"):
             header = line[1:].split()
-        elif line.strip():
+        elif line.strip() and float(line.split()[0]) <= up_to_step + 0.5:
             last = line
     if header is None or last is None or "axial_strain" not in header:
         return None
