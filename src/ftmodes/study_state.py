@@ -160,10 +160,14 @@ def _content_digest(results: Path, files: tuple[str, ...]) -> str:
     for name in sorted(files):
         path = results / name
         digest.update(name.encode() + b"\0" + str(path.stat().st_mtime_ns).encode() + b"\0")
-        with open(path, "rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
+        _hash_into(digest, path)
     return digest.hexdigest()
+
+
+def _hash_into(digest, path: Path) -> None:
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
 
 
 def _write_archive(results: Path, files: tuple[str, ...], target: Path) -> None:
@@ -234,9 +238,7 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
 
 def _file_sha256(path: Path) -> str:
     digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
+    _hash_into(digest, path)
     return digest.hexdigest()
 
 
