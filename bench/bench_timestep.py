@@ -69,12 +69,10 @@ def main() -> int:
                 try:
                     held = stability.held_state_energy(params, restart, dt, steps, max(1, steps // 40),
                                                        work / f"hold_{factor:g}", binary)
-                    energy = held["kinetic_energy_j"]
-                    quarter = max(1, len(energy) // 4)
-                    last = float(energy[-quarter:].mean())
+                    last = held["last_quarter_j"]
                     reference = last if reference is None else reference
-                    print(f"{factor:6.2f}  {dt:.4e}  {steps:7d}  {energy[:quarter].mean():15.4e}  {last:14.4e}"
-                          f"  {energy.max():10.4e}  {last / reference:7.3g}  {held['final_ufr']:9.3g}"
+                    print(f"{factor:6.2f}  {dt:.4e}  {steps:7d}  {held['first_quarter_j']:15.4e}  {last:14.4e}"
+                          f"  {held['kinetic_energy_j'].max():10.4e}  {last / reference:7.3g}  {held['final_ufr']:9.3g}"
                           f"  {held['wall_time_s']:7.1f}", flush=True)
                 except runner.BlowUpError as err:
                     print(f"{factor:6.2f}  {dt:.4e}  {steps:7d}  blew up: {str(err).splitlines()[0][:80]}", flush=True)

@@ -38,6 +38,7 @@ def held_state_energy(params: dict, restart: str | Path, dt: float, steps: int, 
     rows = np.loadtxt([ln for ln in energy_out.read_text().splitlines() if ln and not ln.startswith("#")], ndmin=2)
     energy = rows[:, 1] + rows[:, 2]
     quarter = max(1, len(energy) // 4)
-    growth = float(energy[-quarter:].mean() / max(energy[:quarter].mean(), 1e-300))
+    first, last = float(energy[:quarter].mean()), float(energy[-quarter:].mean())
     return {"dt": dt, "steps": int(steps), "step": rows[:, 0], "kinetic_energy_j": energy, "ufr": rows[:, 3],
-            "growth": growth, "final_ufr": float(rows[-1, 3]), "wall_time_s": wall_time}
+            "first_quarter_j": first, "last_quarter_j": last, "growth": last / max(first, 1e-300),
+            "final_ufr": float(rows[-1, 3]), "wall_time_s": wall_time}
