@@ -295,7 +295,8 @@ def _compress_to(params, restart_in, box, target, work, binary, tag, logger, wet
         mass = float(numerics.sphere_mass(params["material"]["mean_diameter_m"], params["material"]["particle_density_kg_m3"]))
         viscous_gamma = mass / (comp["damping_time_steps"] * float(values["dt"]))
     values.update(viscous_gamma=f"{viscous_gamma:.9e}" if viscous_gamma else None,
-                  undamped_hold_steps=int(comp["undamped_hold_steps"]))
+                  undamped_hold_steps=int(comp["undamped_hold_steps"]),
+                  creep_tolerance=f"{comp['creep_tolerance']:.9e}" if viscous_gamma and comp["undamped_hold_steps"] else None)
     values.update(read_restart=str(Path(restart_in).resolve()) if restart_in else None, walls=walls, pos=pos, ids=ids,
                   target_stress=f"{target:.9e}", check_every=comp["check_every"],
                   tolerance=comp["stress_tolerance"], ufr_limit=comp["ufr_limit"],
@@ -318,11 +319,15 @@ def _compress_to(params, restart_in, box, target, work, binary, tag, logger, wet
 
 
 def _undamped_hold(state: dict) -> dict:
-    """Where the damping went off and how long the undamped criteria then took (None: no damping)."""
+    """Where the damping went off, how long the undamped criteria then took, how many undamped windows
+    drifted beyond the creep tolerance, and the accepted window's drift (None: no damping)."""
     start = state.get("undamped_from", -1)
     if start is None or start < 0:
-        return {"undamped_from_step": None, "undamped_steps": None}
-    return {"undamped_from_step": int(start), "undamped_steps": int(state["step"] - start)}
+        return {"undamped_from_step": None, "undamped_steps": None, "creep_windows": None,
+                "accepted_window_from_step": None, "accepted_window_drift": None}
+    return {"undamped_from_step": int(start), "undamped_steps": int(state["step"] - start),
+            "creep_windows": int(state["creep_windows"]), "accepted_window_from_step": int(state["window_from"]),
+            "accepted_window_drift": float(state["window_drift"])}
 
 
 def compress_sample(params, inputs, outputs, log=None, extra=None, launch=None):
