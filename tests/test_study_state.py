@@ -27,11 +27,11 @@ def _write(path: Path, text: str, mtime: float) -> None:
     os.utime(path, (mtime, mtime))
 
 
-def _checkpoint(results: Path, run_id: str, step: int, mtime: float) -> None:
+def _checkpoint(results: Path, run_id: str, step: int, mtime: float, key: str = "key") -> None:
     ck = results / "runs" / run_id / "checkpoints"
     _write(ck / f"ckpt.{step}.restart", f"restart at {step}", mtime)
     _write(ck / f"ckpt.{step}.state", CHECKPOINT_STATE.format(step=step), mtime)
-    _write(ck / "checkpoint_key.txt", "key\n", mtime)
+    _write(ck / "checkpoint_key.txt", f"{key}\n", mtime)
     _write(ck / "macro.partial", f"# step time axial_strain\n{step} 0.1 0.0123\n", mtime)
     _write(ck / "snapshots.log", "index=0 step=0 axial_strain=0\n", mtime)
     _write(results / "runs" / run_id / "shear" / "snapshots" / "contacts.0.bin", "dump", mtime)
@@ -174,3 +174,26 @@ def test_a_finished_run_replaces_its_checkpoint_and_snapshots(tmp_path):
     entry = study_state.read_manifest(state_dir)["items"][f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"]
     assert entry["status"] == "finished"
     assert sorted(entry["files"]) == sorted(f"runs/{PARTIAL}/{n}" for n in study_state.FINISHED_RUN_FILES)
+
+
+def test_a_shear_started_afresh_drops_the_snapshots_of_its_old_start(tmp_path):
+    source, state_dir = tmp_path / "results", tmp_path / "study-state"
+    _study(source)
+    _write(source / "runs" / PARTIAL / "shear" / "snapshots" / "contacts.15000.bin", "old dump", 1.7e9 + 50)
+    study_state.save(source, state_dir)
+    old_snapshot = state_dir / f"runs/{PARTIAL}.snapshots/15000{study_state.ARCHIVE_SUFFIX}"
+    assert old_snapshot.is_file()
+    # the input state was re-made: the shear deleted its checkpoints and began again under a new key
+    (source / "runs" / PARTIAL / "shear" / "snapshots" / "contacts.15000.bin").unlink()
+    for stale in (source / "runs" / PARTIAL / "checkpoints").glob("ckpt.*"):
+        stale.unlink()
+    _checkpoint(source, PARTIAL, 10000, 1.7e9 + 300, key="new key")
+    lines = study_state.save(source, state_dir)
+    assert any(line.startswith("removed") and "15000" in line for line in lines)
+    assert not old_snapshot.exists()
+    manifest = study_state.read_manifest(state_dir)["items"]
+    assert f"runs/{PARTIAL}.snapshots/0{study_state.ARCHIVE_SUFFIX}" in manifest  # re-saved from the new start
+    assert manifest[f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"]["checkpoint_key"] == "new key"
+    # a save of the same start keeps its snapshots
+    again = study_state.save(source, state_dir)
+    assert not any(line.startswith("removed") for line in again)

@@ -120,8 +120,9 @@ def _run_items(results: Path, run_dir: Path) -> list[Item]:
     shear = run_dir / "shear"
     keep += sorted((shear / "work").glob("shear_*.in"))
     strain = _last_strain(ckdir / "macro.partial", int(ck["sstep"]))
+    key = (ckdir / "checkpoint_key.txt").read_text().strip()
     items = [Item("run", run_id, "shear-partial", tuple(_rel(results, p) for p in keep),
-                  {"shear_step": int(ck["sstep"]), "axial_strain": strain})]
+                  {"shear_step": int(ck["sstep"]), "axial_strain": strain, "checkpoint_key": key})]
     by_step: dict[int, list[Path]] = {}
     for path in sorted(p for p in (shear / "snapshots").glob("*.*.*") if p.is_file()):
         step = path.name.split(".")[1]
@@ -217,6 +218,9 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
         del manifest["items"][name]
         lines.append(f"removed   {name} (its run is finished)")
     for item in items:
+        if item.kind == "run" and item.status == "shear-partial":
+            lines += _drop_superseded_snapshots(state_dir, manifest, item)
+    for item in items:
         digest = _content_digest(results, item.files)
         entry = manifest["items"].get(item.archive_name, {})
         target = state_dir / item.archive_name
@@ -233,6 +237,36 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
         lines.append(f"saved     {item.archive_name} ({item.status}, {target.stat().st_size / 1e6:.2f} MB)")
     manifest["items"] = dict(sorted(manifest["items"].items()))
     runner.atomic_write_text(state_dir / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    return lines
+
+
+def _saved_checkpoint_key(state_dir: Path, entry: dict) -> str | None:
+    """The checkpoint key of a saved partial shear (recorded in the manifest, or read from its archive)."""
+    if "checkpoint_key" in entry:
+        return entry["checkpoint_key"]
+    name = next((f for f in entry["files"] if f.endswith("/checkpoint_key.txt")), None)
+    archive = state_dir / f"runs/{entry['id']}{ARCHIVE_SUFFIX}"
+    if name is None or not archive.is_file():
+        return None
+    with tarfile.open(archive, mode="r:xz") as tar:
+        return tar.extractfile(name).read().decode().strip()
+
+
+def _drop_superseded_snapshots(state_dir: Path, manifest: dict, item: Item) -> list[str]:
+    """A shear that started afresh (new parameters or a re-made input state: another checkpoint key) makes
+    the snapshots saved from its old start meaningless: drop their archives before saving the new ones."""
+    entry = manifest["items"].get(item.archive_name)
+    if entry is None or entry["status"] != "shear-partial":
+        return []
+    old_key = _saved_checkpoint_key(state_dir, entry)
+    if old_key is None or old_key == item.detail["checkpoint_key"]:
+        return []
+    lines = []
+    for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"
+                 and e["id"].split("/")[0] == item.item_id]:
+        (state_dir / name).unlink(missing_ok=True)
+        del manifest["items"][name]
+        lines.append(f"removed   {name} (its run started afresh under another checkpoint key)")
     return lines
 
 
