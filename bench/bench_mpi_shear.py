@@ -6,7 +6,8 @@ N ranks, printed as the speedup of the LIGGGHTS loop (goal >= 1.7 on 2 ranks).
 
 The shear is the study's own stage (ftmodes.protocol.stages.shear, workflow template, servo, measurements
 every check_every steps) at a fixed axial rate (the inertial-number cap), with no UFR pause, no snapshots
-and no checkpoints, to the strain that takes exactly --steps steps: every rank count runs the same steps.
+and no checkpoints, to the strain that --steps steps of the stage's own step take at that rate (the run
+may take more or fewer: the servo sets the true axial rate); every rank count runs the same steps.
 1 rank uses the serial build, N ranks the OpenMPI build (envs/liggghts/build.sh --mpi). Meaningful only
 on otherwise idle cores: the script prints the load average and refuses to time when it exceeds
 --max-load (pass --max-load inf to time anyway).
@@ -48,11 +49,22 @@ def shear_params(state_id: str, config_path: Path) -> dict:
     return ftconfig.for_stage(params, "shear")
 
 
-def fixed_steps(params: dict, sigma3: float, steps: int) -> dict:
-    """The shear at the cap's fixed rate for exactly ``steps`` steps, no pauses, snapshots or checkpoints."""
+def shear_step(params: dict, restart: Path, work: Path) -> float:
+    """The step the shear stage will take on this state (the contact-stiffness rule probes the state)."""
+    classes = stages._classes_from_params(params)
+    values = stages._common_values(params, stages._stage_friction(params), classes)
+    work.mkdir(parents=True, exist_ok=True)
+    rule = stages._shear_time_step(params, restart, stages._state_summary(restart)["box"], values, work, work,
+                                   liggghts_binary("serial"), resumed=False, logger=stages._logger(None))
+    return float(rule["dt"])
+
+
+def fixed_steps(params: dict, sigma3: float, steps: int, dt: float) -> dict:
+    """The shear at the cap's fixed rate for about ``steps`` steps of ``dt``, no pauses, snapshots or
+    checkpoints."""
     sh = dict(params["numerics"]["shear"], adaptive=False, fixed_rate_fraction=1.0, checkpoint_every=10 ** 9,
               lateral_tolerance=0)
-    rate_per_step = numerics.inertial_rate(sh["inertial_number_max"], sigma3, params) * numerics.time_step(params)
+    rate_per_step = numerics.inertial_rate(sh["inertial_number_max"], sigma3, params) * dt
     shear = dict(params["shear"], snapshot_strains=[], ufr_limit=1e9,
                  target_axial_strain=(steps - 0.5) * rate_per_step)
     return {**params, "numerics": {**params["numerics"], "shear": sh}, "shear": shear}
@@ -87,10 +99,12 @@ def main() -> None:
     params = shear_params(args.state.name, args.config)
     summary = json.loads(restart.with_suffix(".json").read_text())
     sigma3 = float(summary.get("target_stress_pa", summary.get("stress_reached_pa")))
-    params = fixed_steps(params, sigma3, args.steps)
     work = Path(args.workdir or tempfile.mkdtemp(prefix="bench_mpi_shear_"))
+    dt = shear_step(params, restart, work / "step_probe")
+    params = fixed_steps(params, sigma3, args.steps, dt)
     ranks = [int(r) for r in args.ranks.split(",")]
-    print(f"{args.state.name}: {summary.get('n_particles', particle_count(params))} particles, {args.steps} steps")
+    print(f"{args.state.name}: {summary.get('n_particles', particle_count(params))} particles, {args.steps} steps "
+          f"of {dt:.4e} s")
     best: dict[int, float] = {}
     for repeat in range(args.repeats):
         for n in ranks:
