@@ -62,7 +62,7 @@ def test_ranks_attempts_and_wet_shear():
     wet = params_of("hertz-narrow-dense-wet-s20kPa-p10kPa-seed1", "shear")
     one, four = job_resources("shear", shear, 1), job_resources("shear", shear, 4)
     assert four["tasks"] == 4 and four["cpus_per_task"] == 1 and one["tasks"] == 1
-    assert four["runtime"] == pytest.approx(one["runtime"] / (4 * 0.85), rel=0.01)
+    assert four["runtime"] == pytest.approx(one["runtime"] / (4 * 0.77), rel=0.01)
     assert four["mem_mb"] > one["mem_mb"]
     assert job_resources("shear", shear, 4, attempt=2)["runtime"] == pytest.approx(2 * four["runtime"], abs=1)
     assert expected_seconds("shear", wet) == pytest.approx(1.36 * expected_seconds("shear", shear))

@@ -41,8 +41,9 @@ COMPRESS_STEPS = 2.0e5
 # 3.0e6 steps, 0.145; the 10 kPa runs, about a fifth of the cap, docs/protocol.md "The 10 kPa chain").
 SHEAR_CAP_FRACTION = {("dimensionless", "hertz"): 0.115, ("dimensionless", "hooke"): 0.145,
                       ("absolute", "hertz"): 0.185, ("absolute", "hooke"): 0.185}
-# Parallel efficiency assumed for several ranks (bench/bench_mpi_shear.py measures it on 2).
-PARALLEL_EFFICIENCY = 0.85
+# Parallel efficiency for several ranks: measured on 2 (bench/bench_mpi_shear.py, full-size Hertz narrow
+# dense 10 kPa shear on idle cores: speedup 1.53); more ranks are assumed to do no worse.
+PARALLEL_EFFICIENCY = 0.77
 RUNTIME_MARGIN = 2.0
 MIN_RUNTIME_MIN = 10
 
