@@ -12,7 +12,8 @@ quick config uses the real placement, so its data files are the real ones.
 
 Compared with ``tests/golden_inputs/<config>/``: each rendered input (``<path of its work folder>/<name>.in``,
 absolute paths of the test's folder written ``<TMP>``), ``manifest.json`` (sha256 of each data/STL file an
-input names, each shear's checkpoint key) and ``params.json`` (the params of every rule that runs a stage or
+input names, each shear's checkpoint key), ``summaries.json`` (what each stage returns and writes as its
+summary, less wall times) and ``params.json`` (the params of every rule that runs a stage or
 carries the run's configuration). A change of one byte fails with a diff.
 
 To change the golden set deliberately (a change that is meant to alter what the solver sees, which restarts
@@ -85,6 +86,13 @@ def rule_params(config: dict) -> dict:
 # ------------------------------------------------------------------------------------- the fake solver
 
 
+def _dump_text(step: int, rows: list[str], edge: float, columns: str) -> str:
+    """A LIGGGHTS `write_dump custom` file."""
+    bounds = f"{-edge:.16e} {edge:.16e}\n" * 3
+    return (f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{len(rows)}\nITEM: BOX BOUNDS ff ff ff\n{bounds}"
+            f"ITEM: ATOMS {columns}\n" + "\n".join(rows) + "\n")
+
+
 class FakeSolver:
     """Stands in for LIGGGHTS: records each rendered input and writes what the stage reads next."""
 
@@ -95,6 +103,12 @@ class FakeSolver:
         self.params: dict = {}
         self.values: dict = {}
         self.interrupt = False
+        self.summaries: dict[str, dict] = {}
+
+    def summary(self, name: str, summary: dict) -> None:
+        """A stage's returned summary, less its wall times and with the test's folder written <TMP>."""
+        kept = {k: v for k, v in summary.items() if "wall_time" not in k}
+        self.summaries[name] = json.loads(self.normalise(json.dumps(kept, sort_keys=True, default=str)))
 
     def normalise(self, text: str) -> str:
         return text.replace(str(self.root.resolve()), "<TMP>").replace(str(self.root), "<TMP>")
@@ -136,8 +150,7 @@ class FakeSolver:
         grow = (PHI_JAMMED[self.params["density"]] * edge ** 3 / np.sum(math.pi / 6 * atoms[:, 2] ** 3)) ** (1.0 / 3.0)
         rows = [f"{int(a[0])} {int(a[1])} {grow * a[2] / 2:.16e} {a[4]:.16e} {a[5]:.16e} {a[6]:.16e}"
                 for a in atoms]
-        (work / "jammed.dump").write_text("ITEM: TIMESTEP\n41000\nITEM: NUMBER OF ATOMS\n"
-                                          f"{len(rows)}\nITEM: ATOMS id type radius x y z\n" + "\n".join(rows) + "\n")
+        (work / "jammed.dump").write_text(_dump_text(41000, rows, edge, "id type radius x y z"))
         (work / "jammed.txt").write_text("step=41000 pwall=1.5e3 vsolid=1e-12 coord=4.1 ufr=0.02 sxx=1.4e3 "
                                          "syy=1.5e3 szz=1.6e3\n")
 
@@ -185,8 +198,7 @@ class FakeSolver:
                     k += 1
                     r = 0.5 * d * (1.0 + 0.01 * (k % 5))
                     rows.append(f"{k} {r:.17g} {(i - 1) * d:.17g} {(j - 1) * d:.17g} {(m - 1) * d:.17g}")
-        Path(values["dump_out"]).write_text("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n27\n"
-                                            "ITEM: ATOMS id radius x y z\n" + "\n".join(rows) + "\n")
+        Path(values["dump_out"]).write_text(_dump_text(0, rows, 4 * d, "id radius x y z"))
 
     def _shear(self, work: Path, values: dict) -> None:
         macro = Path(values["macro"])
@@ -251,20 +263,23 @@ def render_study(name: str, root: Path, monkeypatch) -> FakeSolver:
     for sid, sp in params["prepare"].items():
         fake.params = sp
         out = results / "samples" / sid
-        stages.prepare_sample(sp, dict(solver), {"restart": out / "prepared.restart", "summary": out / "prepared.json"})
+        fake.summary(f"prepare/{sid}", stages.prepare_sample(
+            sp, dict(solver), {"restart": out / "prepared.restart", "summary": out / "prepared.json"}))
     runs, states = ftconfig.run_table(config), ftconfig.compressed_table(config)
     for cid, cp in params["compress"].items():
         fake.params = cp
         sample = results / "samples" / states[cid].sample.sample_id
         out = results / "states" / cid
-        stages.compress_sample(cp, {**solver, "restart": sample / "prepared.restart", "summary": sample / "prepared.json"},
-                               {"restart": out / "compressed.restart", "summary": out / "compressed.json"})
+        fake.summary(f"compress/{cid}", stages.compress_sample(
+            cp, {**solver, "restart": sample / "prepared.restart", "summary": sample / "prepared.json"},
+            {"restart": out / "compressed.restart", "summary": out / "compressed.json"}))
     for sid, wp in params["wet"].items():
         fake.params = wp
         cid = sid.rsplit("-s", 1)[0]
         src, out = results / "states" / cid, results / "states" / sid
-        stages.wet_sample(wp, {**solver, "restart": src / "compressed.restart", "summary": src / "compressed.json"},
-                          {"restart": out / "wetted.restart", "summary": out / "wetted.json"})
+        fake.summary(f"wet/{sid}", stages.wet_sample(
+            wp, {**solver, "restart": src / "compressed.restart", "summary": src / "compressed.json"},
+            {"restart": out / "wetted.restart", "summary": out / "wetted.json"}))
     for rid, shp in params["shear"].items():
         fake.params = shp
         restart = root / params["shear_restart"][rid]
@@ -277,13 +292,15 @@ def render_study(name: str, root: Path, monkeypatch) -> FakeSolver:
             with pytest.raises(runner.BlowUpError, match="without reaching the target strain"):
                 stages.shear(*args, extra=extra)
             fake.interrupt = False
-        stages.shear(*args, extra=extra)
+        fake.summary(f"shear/{rid}", stages.shear(*args, extra=extra))
         wet = shp.get("suction_kpa") is not None
         fake.manifest.setdefault("checkpoint_keys", {})[rid] = stages._checkpoint_key(shp, restart, wet)
     # the stability bench's hold (ftmodes.protocol.stability) on the first run's state
     rid, shp = next(iter(params["shear"].items()))
     fake.params = shp
-    stability.held_state_energy(shp, root / params["shear_restart"][rid], 1e-9, 200, 100, root / "hold", solver_file)
+    held = stability.held_state_energy(shp, root / params["shear_restart"][rid], 1e-9, 200, 100, root / "hold",
+                                       solver_file)
+    fake.summary("hold", {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in held.items()})
     fake.params = params
     return fake
 
@@ -299,6 +316,7 @@ def test_rendered_inputs_match_the_golden_set(name, tmp_path, monkeypatch):
     fake = render_study(name, tmp_path, monkeypatch)
     actual = dict(fake.files)
     actual["manifest.json"] = json.dumps(fake.manifest, indent=1, sort_keys=True) + "\n"
+    actual["summaries.json"] = json.dumps(fake.summaries, indent=1, sort_keys=True) + "\n"
     actual["params.json"] = json.dumps(fake.params, indent=1, sort_keys=True, default=str) + "\n"
     golden = GOLDEN / name
     if REGENERATE:
