@@ -22,6 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
 from ftmodes import config as ftconfig  # noqa: E402
+from ftmodes.io.dumps import read_dump  # noqa: E402
 from ftmodes.protocol import numerics, runner, stability, stages  # noqa: E402
 
 
@@ -54,7 +55,7 @@ def main() -> int:
                       f"{rule['max_pair_overlap_m']:.3e} m (pairs), {rule['max_wall_overlap_m']:.3e} m (walls)")
                 no_growth = {**params, "numerics": {**params["numerics"], "shear": {
                     **params["numerics"]["shear"], "dt_overlap_growth": 1.0}}}
-                atoms = runner.read_dump_atoms(work / "state_positions.dump")
+                atoms = read_dump(work / "state_positions.dump").table
                 bare = numerics.hertz_state_time_step(no_growth, atoms["radius"].to_numpy(),
                                                       atoms[["x", "y", "z"]].to_numpy(),
                                                       stages._state_summary(restart)["box"],

@@ -265,7 +265,7 @@ def render_study(name: str, root: Path, monkeypatch) -> FakeSolver:
         out = results / "samples" / sid
         fake.summary(f"prepare/{sid}", stages.prepare_sample(
             sp, dict(solver), {"restart": out / "prepared.restart", "summary": out / "prepared.json"}))
-    runs, states = ftconfig.run_table(config), ftconfig.compressed_table(config)
+    states = ftconfig.compressed_table(config)
     for cid, cp in params["compress"].items():
         fake.params = cp
         sample = results / "samples" / states[cid].sample.sample_id

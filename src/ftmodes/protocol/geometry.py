@@ -134,15 +134,17 @@ def write_walls(directory: Path, box: dict[str, float], extent: float) -> dict[s
 
 
 def write_data_file(path: Path, positions: np.ndarray, diameters: np.ndarray, density: float,
-                    domain: dict[str, float], n_types: int = 2) -> None:
-    """LIGGGHTS `read_data` file, atom_style granular: id type diameter density x y z."""
+                    domain: dict[str, float], n_types: int = 2, types: np.ndarray | None = None) -> None:
+    """LIGGGHTS `read_data` file, atom_style granular: id type diameter density x y z (type 1 unless
+    ``types`` gives each particle's)."""
     lines = ["LIGGGHTS data file written by ftmodes.protocol", "",
              f"{len(diameters)} atoms", f"{n_types} atom types", "",
              f"{domain['xlo']:.12e} {domain['xhi']:.12e} xlo xhi",
              f"{domain['ylo']:.12e} {domain['yhi']:.12e} ylo yhi",
              f"{domain['zlo']:.12e} {domain['zhi']:.12e} zlo zhi", "", "Atoms", ""]
-    for i, (p, d) in enumerate(zip(positions, diameters), start=1):
-        lines.append(f"{i} 1 {d:.12e} {density:.6e} {p[0]:.12e} {p[1]:.12e} {p[2]:.12e}")
+    types = np.ones(len(diameters), dtype=int) if types is None else types
+    for i, (p, d, t) in enumerate(zip(positions, diameters, types), start=1):
+        lines.append(f"{i} {int(t)} {d:.12e} {density:.6e} {p[0]:.12e} {p[1]:.12e} {p[2]:.12e}")
     Path(path).write_text("\n".join(lines) + "\n")
 
 

@@ -194,12 +194,23 @@ def hooke_stress(sigma_star: float, params: dict) -> float:
     return sigma_star * params["contact"]["kn_n_per_m"] / mean_radius(params)
 
 
+def hooke_sigma_star(sigma_pa: float, params: dict) -> float:
+    """Eq 14: σ* = σ R̄ / k_n."""
+    return sigma_pa * mean_radius(params) / params["contact"]["kn_n_per_m"]
+
+
 def hertz_sigma_star(sigma_pa: float, mean_overlap_m: float, params: dict) -> float:
     """Eq 15: σ* = σ R̄ / ((4/3) E* sqrt(R̄ δ̄n / 2))."""
     contact = params["contact"]
     e_star = effective_youngs_modulus(contact["youngs_modulus_pa"], contact["poisson_ratio"])
     r = mean_radius(params)
     return sigma_pa * r / (4.0 / 3.0 * e_star * math.sqrt(0.5 * r * mean_overlap_m))
+
+
+def hertz_overlap(force_n: float, r_eff_m: float, youngs_pa: float, poisson: float) -> float:
+    """The Hertz law F = 4/3 E* sqrt(R*) δ^1.5 solved for the overlap δ (m)."""
+    e_star = effective_youngs_modulus(youngs_pa, poisson)
+    return (force_n / (4.0 / 3.0 * e_star * math.sqrt(r_eff_m))) ** (2.0 / 3.0)
 
 
 def hertz_stress_guess(sigma_star: float, params: dict) -> float:

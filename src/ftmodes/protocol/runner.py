@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import subprocess
 import tempfile
 import time
 from dataclasses import dataclass
@@ -18,7 +17,6 @@ from pathlib import Path
 
 import jinja2
 import numpy as np
-import pandas as pd
 
 from ftmodes import solver
 
@@ -106,10 +104,10 @@ def _run(input_path: Path, workdir: Path, log_path: Path, screen_path: Path, tim
         solver.check_ranks(log_path, run.launch.ranks)
 
 
-def read_keyvalues(path: Path) -> dict[str, float]:
-    """`key=value` tokens written by LIGGGHTS `print`."""
+def parse_keyvalues(text: str) -> dict[str, float]:
+    """The `key=value` tokens of a line (or text) printed by LIGGGHTS `print`: numbers as floats."""
     out: dict[str, float] = {}
-    for token in Path(path).read_text().split():
+    for token in text.split():
         if "=" in token:
             key, value = token.split("=", 1)
             try:
@@ -119,15 +117,9 @@ def read_keyvalues(path: Path) -> dict[str, float]:
     return out
 
 
-def read_dump_atoms(path: Path) -> pd.DataFrame:
-    """A LIGGGHTS `dump custom` / `write_dump custom` file (one snapshot)."""
-    lines = Path(path).read_text().splitlines()
-    for i, line in enumerate(lines):
-        if line.startswith("ITEM: ATOMS"):
-            cols = line.split()[2:]
-            data = np.loadtxt(lines[i + 1:], ndmin=2) if i + 1 < len(lines) else np.empty((0, len(cols)))
-            return pd.DataFrame(data, columns=cols)
-    raise ValueError(f"{path}: no ITEM: ATOMS section")
+def read_keyvalues(path: Path) -> dict[str, float]:
+    """`key=value` tokens written by LIGGGHTS `print` to a file."""
+    return parse_keyvalues(Path(path).read_text())
 
 
 def atomic_write_text(path: Path, text: str) -> None:

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ftmodes.protocol import geometry, runner, stages
+from ftmodes.protocol import geometry, numerics, runner
+from ftmodes.protocol.common import common_values, servo_walls, stage_friction, state_summary
 
 
 def held_state_energy(params: dict, restart: str | Path, dt: float, steps: int, every: int, work: Path,
@@ -21,15 +22,13 @@ def held_state_energy(params: dict, restart: str | Path, dt: float, steps: int, 
     Returns the series and its verdict: ``growth`` = mean energy over the last quarter / mean energy over
     the first quarter (a held damped state decays: growth < 1; heating: growth >> 1).
     """
-    summary = stages._state_summary(restart)
-    box = summary["box"]
-    classes = stages._classes_from_params(params)
-    values = stages._common_values(params, stages._stage_friction(params), classes,
-                                   wall_damping_scale=float(params["numerics"]["shear"]["wall_damping_scale"]))
+    box = state_summary(restart)["box"]
+    values = common_values(params, stage_friction(params), numerics.size_classes(params),
+                           wall_damping_scale=float(params["numerics"]["shear"]["wall_damping_scale"]))
     work = Path(work)
     work.mkdir(parents=True, exist_ok=True)
-    walls, pos, ids = stages._servo_walls(box, work, "hold", params, 0.0, 0.0, {},
-                                          kinds={w: "fixed" for w in geometry.WALLS})
+    walls, pos, ids = servo_walls(box, work, "hold", params, 0.0, 0.0, {},
+                                  kinds={w: "fixed" for w in geometry.WALLS})
     energy_out = work / "energy.txt"
     energy_out.unlink(missing_ok=True)
     values.update(dt=f"{dt:.9e}", read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids,

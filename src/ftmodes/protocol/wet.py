@@ -1,39 +1,50 @@
-"""Capillary (wet) settings for the LIGGGHTS templates: the project's `capillary/toroidal` cohesion model.
-
-Usage and the water-volume / bridge-count expressions follow envs/liggghts/README.md (the model fills the
-per-atom properties `capillaryVolume` (half the volume of each bridge) and `capillaryBridges`).
-"""
+"""Stage 3, wetting (paper 4.1): the compressed state read back with the capillary model on at the run's
+suction and equilibrated at the boundary stress of its compression (the compression loop, compress.in)."""
 
 from __future__ import annotations
 
+import json
+import time
+from pathlib import Path
 
-def cohesion_values(params: dict, n_types: int) -> dict:
-    cap = params["capillary"]
-    suction_pa = 1e3 * float(params["suction_kpa"])
-    angles = " ".join([f"{cap['contact_angle_deg']:.6f}"] * n_types)
-    fixes = "\n".join([
-        f"fix             cap_S all property/global matricSuction scalar {suction_pa:.9e}",
-        f"fix             cap_T all property/global surfaceTension scalar {cap['surface_tension_n_per_m']:.9e}",
-        f"fix             cap_theta all property/global contactAngle peratomtype {angles}",
-    ])
-    return {"cohesion": "capillary/toroidal", "cohesion_fixes": fixes}
+import numpy as np
+
+from ftmodes.protocol import runner
+from ftmodes.protocol.common import stage_logger, work_folder
+from ftmodes.protocol.compress import compress_to, undamped_hold
 
 
-def measure_lines(params: dict) -> str:
-    """v_saturation (water volume / void volume between the walls), v_nbridges, and the wet UFR scale.
+def wet_sample(params, inputs, outputs, log=None, extra=None, launch=None):
+    """Switch on the capillary model at the run's suction with the boundary stress held (paper 4.1).
 
-    The UFR's mean contact force (_measure.in) comes from the trace of the pair virial, which in a wet
-    sample also holds the bridges' attraction (-F r each, pairs apart included). At 10 kPa and 20 kPa
-    suction a bridge pulls about as hard as a contact pushes, so that net scale shrinks and the UFR looks
-    twice as unbalanced as the contact network is. Adding back the model's `capillaryVirial` (sum = sum of
-    F r over bridges) leaves the contact forces, the same scale as in a dry sample.
+    Equilibrates (stress within tolerance, UFR small, at least numerics.wet.min_steps); records the degree
+    of saturation (water volume / void volume), number of bridges and the void-ratio change.
     """
-    return "\n".join([
-        "compute         cap_vw all reduce sum f_capillaryVolume",
-        "compute         cap_nb2 all reduce sum f_capillaryBridges",
-        "compute         cap_vir all reduce sum f_capillaryVirial",
-        "variable        nbridges equal c_cap_nb2/2",
-        "variable        watervolume equal c_cap_vw",
-        "variable        saturation equal c_cap_vw/(v_vbox-v_vsolid)",
-        "variable        fcontact equal (c_red[2]+c_cap_vir)/(c_red[3]+1e-300)",
-    ])
+    logger = stage_logger(log)
+    num = params["numerics"]
+    binary = runner.solver_from_inputs(inputs, launch)
+    work = work_folder(outputs["restart"], "wet")
+    compressed = json.loads(Path(inputs["summary"]).read_text())
+    t0 = time.monotonic()
+    target = float(compressed["target_stress_pa"])
+    params = {**params, "numerics": {**num, "compress": {**num["compress"], "max_steps": num["wet"]["max_steps"]}}}
+    state = compress_to(params, inputs["restart"], compressed["box"], target, work, binary, "wet", logger,
+                        wet=True, min_steps=num["wet"]["min_steps"])
+    stresses = [state["sxx"], state["syy"], state["szz"]]
+    summary = {
+        "stage": "wet", "suction_kpa": float(params["suction_kpa"]), "target_stress_pa": target,
+        "stress_reached_pa": float(np.mean(stresses)), "stresses_pa": stresses,
+        "max_stress_deviation": float(max(abs(s / target - 1) for s in stresses)),
+        "degree_of_saturation": state["saturation"], "n_bridges": int(round(state["nbridges"])),
+        "water_volume_m3": state["watervolume"], "void_ratio": state["voidratio"],
+        "void_ratio_dry": compressed["void_ratio"], "void_ratio_change": state["voidratio"] - compressed["void_ratio"],
+        "ufr": state["ufr"], "coordination_number": state["coord"], "mean_overlap_m": state["mean_overlap"],
+        "n_particles": compressed["n_particles"], "box": state["box"], "steps": int(state["step"]),
+        "wall_time_s": time.monotonic() - t0, "timestep_s": state["dt"],
+        "capillary": params["capillary"], **undamped_hold(state),
+    }
+    runner.atomic_copy(state["restart"], Path(outputs["restart"]))
+    runner.atomic_write_json(Path(outputs["summary"]), summary)
+    logger.info("wetted: Sr=%.4f bridges=%d de=%.4e", summary["degree_of_saturation"], summary["n_bridges"],
+                summary["void_ratio_change"])
+    return summary

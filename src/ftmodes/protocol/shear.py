@@ -1,0 +1,260 @@
+"""Stage 4, conventional triaxial shear at constant σ3 (paper 3.1 / 4.1) to ``shear.target_axial_strain``
+under the UFR bound, with checkpoints (template shear.in; its control loop is in the template, the lateral
+servo's design in ftmodes.protocol.servo, the checkpoint logic in ftmodes.protocol.checkpoint)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ftmodes.io.dumps import DumpFormatError, read_dump, read_macro
+from ftmodes.protocol import capillary_inputs, checkpoint, geometry, numerics, runner, servo
+from ftmodes.protocol.common import (box_dims, common_values, length_limits, servo_walls, stage_friction,
+                                     stage_logger, state_summary)
+
+MACRO_COLUMNS = ["step", "time", "axial_strain", "volumetric_strain", "sigma1", "sigma2", "sigma3", "p", "q",
+                 "stress_ratio", "void_ratio", "ufr", "coordination_number", "loading",
+                 "sigma2_interval_mean", "sigma3_interval_mean"]
+WET_COLUMNS = ["degree_of_saturation", "n_bridges"]
+# shears whose step rests on the largest overlap (numerics.shear.hertz_dt = contact_stiffness) record it
+MAX_OVERLAP_COLUMN = "max_overlap"
+CONTACT_COLUMNS = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "periodic", "fx", "fy", "fz",
+                   "fnx", "fny", "fnz", "ftx", "fty", "ftz", "delta", "cpx", "cpy", "cpz"]
+WALL_COLUMNS = ["cpx", "cpy", "cpz", "x_i", "y_i", "z_i", "mesh_id", "tri_id", "id_i", "fx", "fy", "fz",
+                "fnx", "fny", "fnz", "ftx", "fty", "ftz"]
+PARTICLE_COLUMNS = ["id", "type", "radius", "x", "y", "z", "fx", "fy", "fz"]
+
+
+def state_step_rule(params: dict) -> bool:
+    """True if this shear's step comes from its state's contact stiffness (Hertz only: a Hooke contact's
+    stiffness does not depend on the state)."""
+    return params["contact_model"] == "hertz" and params["numerics"]["shear"]["hertz_dt"] == "contact_stiffness"
+
+
+def macro_columns(params: dict) -> list[str]:
+    """The columns shear.in prints to the run's macro series."""
+    wet = params.get("suction_kpa") is not None
+    return MACRO_COLUMNS + (WET_COLUMNS if wet else []) + ([MAX_OVERLAP_COLUMN] if state_step_rule(params) else [])
+
+
+def shear_time_step(params: dict, restart: str | Path, box: dict, values: dict, work: Path, ckdir: Path,
+                    binary: Path, resumed: bool, logger) -> dict:
+    """The shear's time step and what it rests on (``numerics.hertz_state_time_step``), fixed for the run.
+
+    The step of a fresh run is stored beside its checkpoints; a resumed run keeps that step even if the rule
+    would now give another one (a shear must not change its integrator mid-run), and says so in the log.
+    """
+    if not state_step_rule(params):
+        return {"dt": float(values["dt"]), "rule": "rayleigh" if params["contact_model"] == "hertz" else "hooke"}
+    stored = ckdir / "time_step.json"
+    dump = work / "state_positions.dump"
+    runner.run_input("state_positions.in", {**values, "read_restart": str(Path(restart).resolve()),
+                                            "dump_out": str(dump.resolve())},
+                     work, "state_positions", binary, params["numerics"]["timeout_s"])
+    atoms = read_dump(dump).table
+    rule = numerics.hertz_state_time_step(params, atoms["radius"].to_numpy(), atoms[["x", "y", "z"]].to_numpy(),
+                                          box, float(params["numerics"]["shear"]["wall_damping_scale"]))
+    rule["rule"] = "contact_stiffness"
+    if resumed and stored.is_file():
+        kept = json.loads(stored.read_text())
+        if abs(kept["dt"] - rule["dt"]) > 1e-12 * rule["dt"]:
+            logger.info("shear: the step rule now gives dt=%.4e s; the run keeps its own dt=%.4e s", rule["dt"],
+                        kept["dt"])
+        return kept
+    runner.atomic_write_json(stored, rule)
+    logger.info("shear: dt=%.4e s from the contact stiffness (%.2f x the Rayleigh step; stability limit %.4e s, "
+                "%s mode; largest overlap %.3e m, valid up to %.3e m)", rule["dt"], rule["dt"] / rule["dt_rayleigh"],
+                rule["stability_limit"], rule["limiting_mode"], rule["max_pair_overlap_m"], rule["overlap_limit_m"])
+    return rule
+
+
+def local_snapshot(snapdir: Path, kind: str, step: int) -> str:
+    """A `dump local` snapshot's path in snapshots.json: shear.in writes binary (.bin, patch 0005); a
+    session run before that wrote "%g" text (.dump), which the converter still reads."""
+    binary = f"{kind}.{step}.bin"
+    if (snapdir / binary).is_file() or not (snapdir / f"{kind}.{step}.dump").is_file():
+        return f"snapshots/{binary}"
+    return f"snapshots/{kind}.{step}.dump"
+
+
+def lateral_deviation(macro, sigma3: float, suffix: str = "") -> float:
+    """The largest |σ2/σ3_target − 1|, |σ3/σ3_target − 1| of the series."""
+    lateral = macro[[f"sigma2{suffix}", f"sigma3{suffix}"]].to_numpy()
+    return float(np.max(np.abs(lateral / sigma3 - 1.0)))
+
+
+def check_macro(path: Path, columns: list[str], target_strain: float):
+    """The finished shear's macro series, checked: expected columns, steps increasing, target strain reached."""
+    try:  # the shared reader checks the header, the row widths and finiteness, naming file and line
+        macro = read_macro(path)
+    except DumpFormatError as err:
+        raise runner.BlowUpError(f"{path}: unusable macro series: {err}") from err
+    if list(macro.columns) != columns:
+        raise runner.BlowUpError(f"{path}: columns {list(macro.columns)} differ from the expected {columns}")
+    if np.any(np.diff(macro["step"].to_numpy()) <= 0):
+        raise runner.BlowUpError(f"{path}: steps not strictly increasing (duplicate rows after a resume?)")
+    if macro["axial_strain"].iloc[-1] < target_strain - 1e-9:
+        raise runner.BlowUpError(f"{path}: axial strain {macro['axial_strain'].iloc[-1]} < target {target_strain}")
+    return macro
+
+
+def _folders(outputs: dict, extra: dict) -> dict:
+    shear_dir = Path(outputs["macro"]).parent
+    shear_dir.mkdir(parents=True, exist_ok=True)
+    folders = {"work": shear_dir / "work", "snapdir": shear_dir / "snapshots",
+               "ckdir": Path(extra.get("checkpoint_dir") or shear_dir / "checkpoints")}
+    for folder in folders.values():
+        folder.mkdir(parents=True, exist_ok=True)
+    folders.update(macro_part=folders["ckdir"] / "macro.partial", snaplog=folders["ckdir"] / "snapshots.log")
+    return folders
+
+
+def _start(params: dict, ck: dict | None, folders: dict, state0: dict, rate_cap0: float, snaps: list[float],
+           restart0, logger) -> tuple[dict, dict, str | Path]:
+    """The loop state shear.in starts from, its box and restart: fresh from the compressed state, or the
+    checkpoint's (the partial series cut back to it)."""
+    sh = params["numerics"]["shear"]
+    macro_part, snaplog = folders["macro_part"], folders["snaplog"]
+    if ck is None:
+        for stale in (macro_part, snaplog):
+            stale.unlink(missing_ok=True)
+        runner.atomic_write_text(macro_part, "# " + " ".join(macro_columns(params)) + "\n")
+        fraction = sh["initial_rate_fraction"] if sh["adaptive"] else sh["fixed_rate_fraction"]
+        box0 = state0["box"]
+        loop = {"rate": fraction * rate_cap0, "loading": 1, "npaused": 0, "snap_index": 0,
+                "next_snap": snaps[0] if snaps else 1e9, "next_ckpt": sh["checkpoint_every"],
+                "pos_zlo": box0["zlo"], "pos_zhi": box0["zhi"], "step_start": None}
+        logger.info("shear: fresh start from %s, sigma3=%.4e Pa", restart0, float(
+            state0.get("target_stress_pa", state0.get("stress_reached_pa"))))
+        return loop, dict(box0), restart0
+    sstep = ck["sstep"]
+    checkpoint.truncate_rows(macro_part, lambda ln: float(ln.split()[0]) <= sstep + 0.5)
+    checkpoint.truncate_rows(snaplog, lambda ln: runner.parse_keyvalues(ln)["step"] < sstep - 0.5)
+    loop = {k: ck[k] for k in ("rate", "loading", "npaused", "snap_index", "next_snap", "pos_zlo", "pos_zhi")}
+    loop.update(next_ckpt=sstep + sh["checkpoint_every"], step_start=int(ck["step_start"]))
+    box = {"xlo": ck["xlo"], "xhi": ck["xhi"], "ylo": ck["ylo"], "yhi": ck["yhi"],
+           "zlo": ck["pos_zlo"], "zhi": ck["pos_zhi"]}
+    logger.info("shear: resuming from checkpoint %s (shear step %d)", ck["restart"], sstep)
+    return loop, box, ck["restart"]
+
+
+def _servo_speed_limit(params: dict, rate_cap0: float, lz0: float, values: dict, dt: float) -> float:
+    """The lateral walls' speed limit, checked against what LIGGGHTS' servo accepts (skin / 2 dt)."""
+    sh = params["numerics"]["shear"]
+    vel_max = sh["servo_speed_factor"] * rate_cap0 * 0.5 * lz0
+    skin = float(values["skin"])
+    if vel_max >= skin / (2.0 * dt):  # LIGGGHTS' servo refuses this; say which keys make it so, before running
+        raise numerics.NumericsError(
+            f"lateral servo speed limit {vel_max:.3g} m/s >= skin/(2 dt) = {skin / (2 * dt):.3g} m/s: lower "
+            f"numerics.shear.servo_speed_factor ({sh['servo_speed_factor']}) or numerics.shear.inertial_number_max "
+            f"({sh['inertial_number_max']}), or raise numerics.skin_diameters")
+    return vel_max
+
+
+def _loop_values(params: dict, loop: dict, folders: dict, sigma3: float, box0: dict, snaps: list[float],
+                 step_rule: dict, dt: float) -> dict:
+    """shear.in's values for the control loop, the measurements, snapshots and checkpoints."""
+    sh = params["numerics"]["shear"]
+    dims0 = box_dims(box0)
+    lz0, vbox0 = float(dims0[2]), float(np.prod(dims0))
+    target_strain = float(params["shear"]["target_axial_strain"])
+    ufr_limit = float(params["shear"]["ufr_limit"])
+    wet = params.get("suction_kpa") is not None
+    max_len, min_len = length_limits(box0, params)
+    fmt = lambda v: f"{v:.15g}"  # noqa: E731
+    # lateral_tolerance 0 switches the lateral rate cut off: a threshold no deviation reaches
+    lateral_tolerance = sh["lateral_tolerance"] if sh["lateral_tolerance"] > 0 else 1e9
+    return dict(
+        wet=wet, wet_measure=capillary_inputs.measure_lines(params) if wet else "",
+        step_start=loop["step_start"], dt=fmt(dt), sigma3=fmt(sigma3), lz0=fmt(lz0), vbox0=fmt(vbox0),
+        inertial_max=fmt(sh["inertial_number_max"]), rho=fmt(params["material"]["particle_density_kg_m3"]),
+        d_mean=fmt(params["material"]["mean_diameter_m"]), rate=fmt(loop["rate"]),
+        loading=int(loop["loading"]), npaused=int(loop["npaused"]), snap_index=int(loop["snap_index"]),
+        next_snap=fmt(loop["next_snap"]), next_ckpt=int(loop["next_ckpt"]), pos_zlo=fmt(loop["pos_zlo"]),
+        pos_zhi=fmt(loop["pos_zhi"]), check_every=sh["check_every"], target_strain=fmt(target_strain),
+        macro=str(folders["macro_part"].resolve()), max_len=fmt(max_len), min_len=fmt(min_len),
+        max_evol=fmt(sh["max_volumetric_strain"]), ufr_limit=fmt(ufr_limit),
+        resume_ufr=fmt(sh["resume_below"] * ufr_limit), up_ufr=fmt(sh["rate_up_below"] * ufr_limit),
+        rate_up=fmt(sh["rate_up"]), rate_min_fraction=fmt(sh["rate_min_fraction"]), rate_down=fmt(sh["rate_down"]),
+        lateral_rate_down=fmt(sh["lateral_rate_down"]), adaptive=bool(sh["adaptive"]),
+        max_paused=sh["max_paused_checks"], snapdir=str(folders["snapdir"].resolve()),
+        snaplog=str(folders["snaplog"].resolve()), snapshot_strains=[fmt(s) for s in snaps],
+        ckdir=str(folders["ckdir"].resolve()), checkpoint_every=sh["checkpoint_every"],
+        lateral_tolerance=fmt(lateral_tolerance), up_lateral=fmt(sh["rate_up_below"] * lateral_tolerance),
+        overlap_limit=fmt(step_rule["overlap_limit_m"]) if step_rule.get("overlap_limit_m") else None)
+
+
+def _snapshots(snaplog: Path, snapdir: Path, snaps: list[float]) -> list[dict]:
+    """The snapshots shear.in logged, as snapshots.json lists them."""
+    snapshots = []
+    for line in snaplog.read_text().splitlines() if snaplog.is_file() else []:
+        kv = runner.parse_keyvalues(line)
+        step = int(kv["step"])
+        snapshots.append({"target_strain": snaps[int(kv["index"])], "axial_strain": kv["axial_strain"],
+                          "step": step, "contacts": local_snapshot(snapdir, "contacts", step),
+                          "walls": local_snapshot(snapdir, "walls", step),
+                          "particles": f"snapshots/particles.{step}.dump",
+                          "box": {w: kv[w] for w in geometry.WALLS}})
+    return snapshots
+
+
+def shear(params, inputs, outputs, log=None, extra=None, launch=None):
+    """Triaxial shear at constant σ3 to ``shear.target_axial_strain`` with UFR control and checkpoints.
+
+    Resumes from the newest checkpoint in ``extra['checkpoint_dir']`` when one exists.
+    """
+    logger = stage_logger(log)
+    sh = params["numerics"]["shear"]
+    binary = runner.solver_from_inputs(inputs, launch)
+    folders = _folders(outputs, extra or {})
+    work, ckdir = folders["work"], folders["ckdir"]
+    state0 = state_summary(inputs["restart"])
+    wet = params.get("suction_kpa") is not None
+    sigma3 = float(state0.get("target_stress_pa", state0.get("stress_reached_pa")))
+    box0 = state0["box"]
+    dims0 = box_dims(box0)
+    rate_cap0 = numerics.inertial_rate(sh["inertial_number_max"], sigma3, params)
+    snaps = sorted(float(s) for s in params["shear"]["snapshot_strains"])
+    t_start = time.monotonic()
+
+    key = checkpoint.checkpoint_key(params, inputs["restart"], wet)
+    ck = checkpoint.claim(ckdir, key, (folders["macro_part"], folders["snaplog"]))
+    loop, box, restart = _start(params, ck, folders, state0, rate_cap0, snaps, inputs["restart"], logger)
+    session = len(list(work.glob("shear_*.in")))
+    values = common_values(params, stage_friction(params), numerics.size_classes(params),
+                           wall_damping_scale=float(sh["wall_damping_scale"]))
+    step_rule = shear_time_step(params, inputs["restart"], box0, values, work, ckdir, binary,
+                                resumed=ck is not None, logger=logger)
+    values["dt"] = f"{step_rule['dt']:.9e}"
+    dt = float(values["dt"])
+    vel_max = _servo_speed_limit(params, rate_cap0, float(dims0[2]), values, dt)
+    design, servo_kp, servo_ki = servo.lateral_servo(params, state0, sigma3, float(dims0[0]), dt, vel_max)
+    logger.info("lateral servo: %s, kp=%.4g ki=%.4g 1/s, vel_max=%.4g m/s", design, servo_kp, servo_ki, vel_max)
+    kinds = {w: ("moving" if w.startswith("z") else "servo") for w in geometry.WALLS}
+    walls, pos, ids = servo_walls(box, work, f"{session}", params, vel_max, servo_kp, {"x": "tx", "y": "ty"},
+                                  kinds=kinds, velocity={"zlo": "vzlo", "zhi": "vzhi"}, ki=servo_ki)
+    values.update(read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids,
+                  **_loop_values(params, loop, folders, sigma3, box0, snaps, step_rule, dt))
+    (work / "finished.txt").unlink(missing_ok=True)
+    wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary, params["numerics"]["timeout_s"])
+    if not (work / "finished.txt").is_file():
+        raise runner.BlowUpError(f"shear ended without reaching the target strain (log {work})")
+    macro = check_macro(folders["macro_part"], macro_columns(params), float(params["shear"]["target_axial_strain"]))
+    snapshots = _snapshots(folders["snaplog"], folders["snapdir"], snaps)
+    meta = {"snapshots": snapshots, "contact_columns": CONTACT_COLUMNS, "wall_columns": WALL_COLUMNS,
+            "particle_columns": PARTICLE_COLUMNS,
+            "moisture": "wet" if wet else "dry", "box_at_snapshot": [s["box"] for s in snapshots],
+            "run": params.get("run", {}), "sigma3_target_pa": sigma3, "timestep_s": dt,
+            "steps": int(macro["step"].iloc[-1]), "wall_time_s_last_session": wall_time,
+            "sessions": session + 1, "lateral_stress_max_deviation": lateral_deviation(macro, sigma3),
+            "lateral_stress_max_deviation_interval_mean": lateral_deviation(macro, sigma3, "_interval_mean"),
+            "lateral_servo": design, "lateral_tolerance": float(sh["lateral_tolerance"]), "time_step": step_rule,
+            "ufr_limit": float(params["shear"]["ufr_limit"])}
+    runner.atomic_copy(folders["macro_part"], Path(outputs["macro"]))
+    runner.atomic_write_json(Path(outputs["snapshots"]), meta)
+    logger.info("shear done: %d steps, %.1f s (this session), max |s3/target-1|=%.4f", meta["steps"],
+                time.monotonic() - t_start, meta["lateral_stress_max_deviation"])
+    return meta
