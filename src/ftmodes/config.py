@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import copy
 from dataclasses import asdict, dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import jsonschema
 import yaml
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+# package data (pyproject.toml): the one copy of the schema, which the workflow validates against too
+SCHEMA_PATH = Path(str(resources.files("ftmodes") / "config.schema.yaml"))
 
 
 class ConfigError(ValueError):

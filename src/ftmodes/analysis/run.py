@@ -198,7 +198,7 @@ def window_statistics(blocks_by_quantity: dict[str, list[np.ndarray]], bins: int
     return out
 
 
-#: analysis-config defaults (workflow/schemas/config.schema.yaml, section analysis, holds the same values)
+#: analysis-config defaults (src/ftmodes/config.schema.yaml, section analysis, holds the same values)
 ANALYSIS_DEFAULTS = {"pdf_bins": 60, "pdf_range": [0.0, 3.0], "critical_window_strain": 0.05, "peak_strain": 0.02,
                      "direction_bins": 18, "interior_margin_diameters": INTERIOR_MARGIN_DIAMETERS,
                      "bootstrap_replicates": 400, "bootstrap_seed": 2017, "confidence": 0.95,

@@ -2,5 +2,5 @@
 
 `stages` holds the four stage functions the Snakemake scripts call; `geometry` generates the particle
 list and wall meshes; `numerics` derives time steps, contact parameters and reduced stresses;
-`runner` renders the input templates (workflow/templates/*.in) and runs LIGGGHTS with blow-up checks.
+`runner` renders the input templates (templates/*.in, package data) and runs LIGGGHTS with blow-up checks.
 """

@@ -1,7 +1,7 @@
 """Derived numerics: size classes, contact-parameter matrices, time step, reduced stresses, rates.
 
 Every tunable number lives in ``params['numerics']`` (schema ``numerics`` in
-workflow/schemas/config.schema.yaml); this module only derives quantities from them and from the
+src/ftmodes/config.schema.yaml); this module only derives quantities from them and from the
 physical parameters, and documents the mappings (docs/protocol.md).
 """
 
@@ -96,7 +96,7 @@ def restitution_for_damping_scale(restitution: float, scale: float) -> float:
 
 def contact_template_values(params: dict, friction: float, classes: SizeClasses,
                             wall_damping_scale: float = 1.0) -> dict:
-    """Values for workflow/templates/_contact.in: property/global matrices for particles + a wall type.
+    """Values for templates/_contact.in: property/global matrices for particles + a wall type.
 
     wall_damping_scale: the particle-wall contacts' damping coefficient as a fraction of the particles' own (0:
     elastic wall contacts, Hertz restitution 1 and Hooke gamma 0; 1: the same damping).

@@ -1,4 +1,5 @@
-"""Render LIGGGHTS inputs from workflow/templates and run them with blow-up detection.
+"""Render LIGGGHTS inputs from the package's templates (ftmodes/protocol/templates) and run them with
+blow-up detection.
 
 The in-script loops (templates) write a ``failure.txt`` with a diagnostic and ``quit`` when they detect a
 blow-up (NaN, a wall leaving the domain, an exploding sample, a UFR that never recovers); LIGGGHTS
@@ -13,6 +14,7 @@ import shutil
 import tempfile
 import time
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import jinja2
@@ -20,7 +22,8 @@ import numpy as np
 
 from ftmodes import solver
 
-TEMPLATE_DIR = Path(__file__).resolve().parents[3] / "workflow" / "templates"
+# package data (pyproject.toml); a Path: the shear's checkpoint key hashes two of these files
+TEMPLATE_DIR = Path(str(resources.files("ftmodes.protocol") / "templates"))
 
 
 class BlowUpError(RuntimeError):
