@@ -25,7 +25,7 @@ def control_text(template: str) -> str:
     return "\n".join(out)
 
 
-def checkpoint_key(params: dict, restart: str | Path, wet_run: bool) -> str:
+def checkpoint_key(params: dict, restart: str | Path, wet: bool) -> str:
     """sha256 of the params, the control law and the input restart file.
 
     Every byte hashed here is part of a running study's checkpoints: changing what goes in (or its order)
@@ -35,7 +35,7 @@ def checkpoint_key(params: dict, restart: str | Path, wet_run: bool) -> str:
     # run must not switch to another one mid-shear
     digest.update(control_text((runner.TEMPLATE_DIR / "shear.in").read_text()).encode())
     digest.update((runner.TEMPLATE_DIR / "_measure.in").read_bytes())
-    if wet_run:
+    if wet:
         digest.update(capillary_inputs.measure_lines(params).encode())
     with open(restart, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
