@@ -54,29 +54,18 @@ PATH_WORD = re.compile(r"<TMP>/[^\s'\"]+")
 
 
 def rule_params(config: dict) -> dict:
-    """The params of the stage rules as workflow/rules/common.smk builds them (keep the two in step)."""
+    """The params of the rules that run a stage or carry the run's configuration (workflow/rules/*.smk)."""
     runs = ftconfig.run_table(config)
-    states = ftconfig.state_table(config)
-    compressed = ftconfig.compressed_table(config)
-    samples = ftconfig.sample_table(config)
-
-    def state_params(state, stage, **more):
-        return ftconfig.for_stage({**ftconfig.sample_parameters(config, state.sample),
-                                   "stress_kind": state.stress_kind, "stress_value": state.stress_value,
-                                   **more}, stage)
-
-    shear = {rid: ftconfig.shear_parameters(config, run) for rid, run in runs.items()}
     return {
-        "prepare": {sid: ftconfig.for_stage(ftconfig.sample_parameters(config, s), "prepare")
-                    for sid, s in samples.items()},
-        "compress": {cid: state_params(s, "compress") for cid, s in compressed.items()},
-        "wet": {sid: state_params(s, "wet", suction_kpa=s.suction_kpa, capillary=config["capillary"])
-                for sid, s in states.items() if s.suction_kpa is not None},
-        "shear": shear,
+        "prepare": {sid: ftconfig.prepare_parameters(config, s) for sid, s in ftconfig.sample_table(config).items()},
+        "compress": {cid: ftconfig.compress_parameters(config, s)
+                     for cid, s in ftconfig.compressed_table(config).items()},
+        "wet": {sid: ftconfig.wet_parameters(config, s) for sid, s in ftconfig.state_table(config).items()
+                if s.suction_kpa is not None},
+        "shear": {rid: ftconfig.shear_parameters(config, run) for rid, run in runs.items()},
         "shear_restart": {rid: str(ftconfig.shear_start_restart(config["results_dir"], run))
                           for rid, run in runs.items()},
-        "convert": {rid: {**run.describe(), "config": json.dumps(shear[rid], sort_keys=True, default=str)}
-                    for rid, run in runs.items()},
+        "convert": {rid: ftconfig.run_description(config, run) for rid, run in runs.items()},
         "analyse": {rid: {"analysis": config["analysis"], "psd": config["psds"][run.state.sample.psd]}
                     for rid, run in runs.items()},
         "report": {"runs": [run.describe() for run in runs.values()], "config": config},

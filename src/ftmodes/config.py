@@ -10,6 +10,7 @@ The matrix has three levels, each shared by everything above it, so identical up
 from __future__ import annotations
 
 import copy
+import json
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
@@ -17,6 +18,8 @@ from typing import Any
 
 import jsonschema
 import yaml
+
+from ftmodes import layout
 
 # package data (pyproject.toml): the one copy of the schema, which the workflow validates against too
 SCHEMA_PATH = Path(str(resources.files("ftmodes") / "config.schema.yaml"))
@@ -137,11 +140,6 @@ def load_config(path: str | Path) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------- matrix
 
 
-def _number_tag(value: float) -> str:
-    """Short, filename-safe, unambiguous number: 20 -> '20', 0.5 -> '0.5', 1e-3 -> '0.001'."""
-    return f"{value:g}"
-
-
 @dataclass(frozen=True)
 class Sample:
     """A prepared sample: depends only on what changes the packing."""
@@ -153,7 +151,7 @@ class Sample:
 
     @property
     def sample_id(self) -> str:
-        return f"{self.contact_model}-{self.psd}-{self.density}-seed{self.seed}"
+        return layout.sample_id(self.contact_model, self.psd, self.density, self.seed)
 
 
 @dataclass(frozen=True)
@@ -167,19 +165,17 @@ class State:
 
     @property
     def stress_tag(self) -> str:
-        if self.stress_kind == "dimensionless":
-            return f"sstar{_number_tag(self.stress_value)}"
-        return f"p{_number_tag(self.stress_value)}kPa"
+        return layout.stress_tag(self.stress_kind, self.stress_value)
 
     @property
     def compressed_id(self) -> str:
-        return f"{self.sample.sample_id}-{self.stress_tag}"
+        return layout.compressed_id(self.sample.sample_id, self.stress_tag)
 
     @property
     def state_id(self) -> str:
         if self.suction_kpa is None:
             return self.compressed_id
-        return f"{self.compressed_id}-s{_number_tag(self.suction_kpa)}kPa"
+        return layout.wet_state_id(self.compressed_id, layout.suction_tag(self.suction_kpa))
 
     @property
     def moisture(self) -> str:
@@ -196,9 +192,8 @@ class Run:
     @property
     def run_id(self) -> str:
         s = self.state
-        moisture = "dry" if s.suction_kpa is None else f"wet-s{_number_tag(s.suction_kpa)}kPa"
-        return (f"{s.sample.contact_model}-{s.sample.psd}-{s.sample.density}-{moisture}-"
-                f"{s.stress_tag}-seed{s.sample.seed}")
+        return layout.run_id(s.sample.contact_model, s.sample.psd, s.sample.density, s.suction_kpa, s.stress_tag,
+                             s.sample.seed)
 
     def describe(self) -> dict[str, Any]:
         """Flat description of the run (stored in every output file's attributes)."""
@@ -294,6 +289,37 @@ def sample_parameters(config: dict[str, Any], sample: Sample) -> dict[str, Any]:
     }
 
 
+def prepare_parameters(config: dict[str, Any], sample: Sample) -> dict[str, Any]:
+    """The prepare_sample rule's params."""
+    return for_stage(sample_parameters(config, sample), "prepare")
+
+
+def compress_parameters(config: dict[str, Any], state: State) -> dict[str, Any]:
+    """The compress_sample rule's params (``state``: a dry compressed state)."""
+    return for_stage({
+        **sample_parameters(config, state.sample),
+        "stress_kind": state.stress_kind,
+        "stress_value": state.stress_value,
+    }, "compress")
+
+
+def wet_parameters(config: dict[str, Any], state: State) -> dict[str, Any]:
+    """The wet_sample rule's params (``state``: a wetted state)."""
+    return for_stage({
+        **sample_parameters(config, state.sample),
+        "stress_kind": state.stress_kind,
+        "stress_value": state.stress_value,
+        "suction_kpa": state.suction_kpa,
+        "capillary": config["capillary"],
+    }, "wet")
+
+
+def run_description(config: dict[str, Any], run: Run) -> dict[str, Any]:
+    """Run metadata for the netCDF attributes (the convert_run rule's params): the run's own full
+    configuration, nothing of other runs (so adding a suction does not re-run the conversion of existing runs)."""
+    return {**run.describe(), "config": json.dumps(shear_parameters(config, run), sort_keys=True, default=str)}
+
+
 def shear_parameters(config: dict[str, Any], run: Run) -> dict[str, Any]:
     """Everything the shear of ``run`` reads (the shear rule's params; benchmarks use the same)."""
     state = run.state
@@ -308,5 +334,5 @@ def shear_start_restart(results_dir: str | Path, run: Run) -> Path:
     """The restart file a run shears from: its compressed state, or the wetted version of it."""
     state = run.state
     if state.suction_kpa is None:
-        return Path(results_dir) / "states" / state.compressed_id / "compressed.restart"
-    return Path(results_dir) / "states" / state.state_id / "wetted.restart"
+        return Path(layout.compressed_restart(results_dir, state.compressed_id))
+    return Path(layout.wetted_restart(results_dir, state.state_id))

@@ -3,11 +3,11 @@
 
 rule analyse_run:
     input:
-        macro=f"{RESULTS}/runs/{{run_id}}/macro.nc",
-        contacts=f"{RESULTS}/runs/{{run_id}}/contacts.nc",
-        particles=f"{RESULTS}/runs/{{run_id}}/particles.nc",
+        macro=layout.run_file(RESULTS, "{run_id}", "macro.nc"),
+        contacts=layout.run_file(RESULTS, "{run_id}", "contacts.nc"),
+        particles=layout.run_file(RESULTS, "{run_id}", "particles.nc"),
     output:
-        f"{RESULTS}/runs/{{run_id}}/analysis.nc",
+        layout.run_file(RESULTS, "{run_id}", "analysis.nc"),
     params:
         analysis=config["analysis"],
         psd=lambda w: config["psds"][RUNS[w.run_id].state.sample.psd],
@@ -15,7 +15,7 @@ rule analyse_run:
     resources:
         **stage_resources("analyse", shear_params),
     log:
-        f"{RESULTS}/logs/analyse_run/{{run_id}}.log",
+        layout.log_file(RESULTS, "analyse_run", "{run_id}"),
     conda:
         "../../envs/ftmodes.yaml"
     script:
@@ -24,14 +24,14 @@ rule analyse_run:
 
 rule aggregate:
     input:
-        analyses=expand(f"{RESULTS}/runs/{{run_id}}/analysis.nc", run_id=RUNS),
-        macros=expand(f"{RESULTS}/runs/{{run_id}}/macro.nc", run_id=RUNS),
+        analyses=expand(layout.run_file(RESULTS, "{run_id}", "analysis.nc"), run_id=RUNS),
+        macros=expand(layout.run_file(RESULTS, "{run_id}", "macro.nc"), run_id=RUNS),
         # the shears' target stress, UFR bound and steps for the test-quality columns (their logs: core-hours)
-        shears=expand(f"{RESULTS}/runs/{{run_id}}/shear/snapshots.json", run_id=RUNS),
+        shears=expand(layout.shear_snapshots(RESULTS, "{run_id}"), run_id=RUNS),
     output:
-        summary=f"{RESULTS}/summary.csv",
-        conditions=f"{RESULTS}/summary_by_condition.csv",
-        pdfs=f"{RESULTS}/aggregate/pdfs.nc",
+        summary=layout.results_file(RESULTS, "summary.csv"),
+        conditions=layout.results_file(RESULTS, "summary_by_condition.csv"),
+        pdfs=layout.results_file(RESULTS, "aggregate/pdfs.nc"),
     params:
         runs=lambda w: [RUNS[r].describe() for r in RUNS],
         analysis=config["analysis"],
@@ -39,7 +39,7 @@ rule aggregate:
     resources:
         **stage_resources("aggregate"),
     log:
-        f"{RESULTS}/logs/aggregate.log",
+        layout.log_file(RESULTS, "aggregate"),
     conda:
         "../../envs/ftmodes.yaml"
     script:

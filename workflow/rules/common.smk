@@ -1,7 +1,7 @@
 # Helpers shared by every rule: the validated config and the run matrix.
-import json
 
 from ftmodes import config as ftconfig
+from ftmodes import layout
 from ftmodes.job_resources import LIGGGHTS_STAGES, job_resources
 
 try:
@@ -27,31 +27,19 @@ wildcard_constraints:
 
 
 def sample_params(wildcards):
-    return ftconfig.for_stage(ftconfig.sample_parameters(config, SAMPLES[wildcards.sample_id]), "prepare")
+    return ftconfig.prepare_parameters(config, SAMPLES[wildcards.sample_id])
 
 
 def compress_params(wildcards):
-    state = COMPRESSED[wildcards.compressed_id]
-    return ftconfig.for_stage({
-        **ftconfig.sample_parameters(config, state.sample),
-        "stress_kind": state.stress_kind,
-        "stress_value": state.stress_value,
-    }, "compress")
+    return ftconfig.compress_parameters(config, COMPRESSED[wildcards.compressed_id])
 
 
 def wet_state_id(wildcards):
-    return f"{wildcards.compressed_id}-s{wildcards.suction_tag}kPa"
+    return layout.wet_state_id(wildcards.compressed_id, wildcards.suction_tag)
 
 
 def wet_params(wildcards):
-    state = STATES[wet_state_id(wildcards)]
-    return ftconfig.for_stage({
-        **ftconfig.sample_parameters(config, state.sample),
-        "stress_kind": state.stress_kind,
-        "stress_value": state.stress_value,
-        "suction_kpa": state.suction_kpa,
-        "capillary": config["capillary"],
-    }, "wet")
+    return ftconfig.wet_parameters(config, STATES[wet_state_id(wildcards)])
 
 
 def state_restart(run_id):
@@ -64,10 +52,7 @@ def shear_params(wildcards):
 
 
 def run_description(wildcards):
-    """Run metadata for the netCDF attributes: the run's own full configuration, nothing of other runs
-    (so adding a suction does not re-run the conversion of existing runs)."""
-    return {**RUNS[wildcards.run_id].describe(),
-            "config": json.dumps(shear_params(wildcards), sort_keys=True, default=str)}
+    return ftconfig.run_description(config, RUNS[wildcards.run_id])
 
 
 def stage_resources(stage, params_of=None):

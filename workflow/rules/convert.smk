@@ -3,19 +3,19 @@
 
 rule convert_run:
     input:
-        macro=f"{RESULTS}/runs/{{run_id}}/shear/macro.txt",
-        snapshots=f"{RESULTS}/runs/{{run_id}}/shear/snapshots.json",
+        macro=layout.shear_macro(RESULTS, "{run_id}"),
+        snapshots=layout.shear_snapshots(RESULTS, "{run_id}"),
     output:
-        macro=f"{RESULTS}/runs/{{run_id}}/macro.nc",
-        contacts=f"{RESULTS}/runs/{{run_id}}/contacts.nc",
-        particles=f"{RESULTS}/runs/{{run_id}}/particles.nc",
+        macro=layout.run_file(RESULTS, "{run_id}", "macro.nc"),
+        contacts=layout.run_file(RESULTS, "{run_id}", "contacts.nc"),
+        particles=layout.run_file(RESULTS, "{run_id}", "particles.nc"),
     params:
         run=run_description,
     threads: 1
     resources:
         **stage_resources("convert", shear_params),
     log:
-        f"{RESULTS}/logs/convert_run/{{run_id}}.log",
+        layout.log_file(RESULTS, "convert_run", "{run_id}"),
     conda:
         "../../envs/ftmodes.yaml"
     script:

@@ -7,15 +7,15 @@ report: "../report/workflow.rst"
 
 rule capillary_comparison:
     output:
-        table=f"{RESULTS}/report/capillary_toroidal_vs_exact.csv",
-        figure=report(f"{RESULTS}/report/figures/capillary_toroidal_vs_exact.png",
+        table=layout.results_file(RESULTS, "report/capillary_toroidal_vs_exact.csv"),
+        figure=report(layout.results_file(RESULTS, "report/figures/capillary_toroidal_vs_exact.png"),
                       caption="../report/capillary.rst", category="Capillary model"),
     params:
         mean_diameter_m=config["material"]["mean_diameter_m"],
         capillary=config["capillary"],
         suctions_kpa=config["suctions_kpa"],
     log:
-        f"{RESULTS}/logs/capillary_comparison.log",
+        layout.log_file(RESULTS, "capillary_comparison"),
     conda:
         "../../envs/ftmodes.yaml"
     script:
@@ -24,20 +24,20 @@ rule capillary_comparison:
 
 rule report:
     input:
-        summary=f"{RESULTS}/summary.csv",
-        conditions=f"{RESULTS}/summary_by_condition.csv",
-        pdfs=f"{RESULTS}/aggregate/pdfs.nc",
-        macros=expand(f"{RESULTS}/runs/{{run_id}}/macro.nc", run_id=RUNS),
-        analyses=expand(f"{RESULTS}/runs/{{run_id}}/analysis.nc", run_id=RUNS),
-        capillary=f"{RESULTS}/report/capillary_toroidal_vs_exact.csv",
+        summary=layout.results_file(RESULTS, "summary.csv"),
+        conditions=layout.results_file(RESULTS, "summary_by_condition.csv"),
+        pdfs=layout.results_file(RESULTS, "aggregate/pdfs.nc"),
+        macros=expand(layout.run_file(RESULTS, "{run_id}", "macro.nc"), run_id=RUNS),
+        analyses=expand(layout.run_file(RESULTS, "{run_id}", "analysis.nc"), run_id=RUNS),
+        capillary=layout.results_file(RESULTS, "report/capillary_toroidal_vs_exact.csv"),
     output:
-        replication=f"{RESULTS}/report/replication.md",
-        replication_csv=f"{RESULTS}/report/replication.csv",
-        replication_html=report(f"{RESULTS}/report/replication.html", caption="../report/replication.rst",
+        replication=layout.results_file(RESULTS, "report/replication.md"),
+        replication_csv=layout.results_file(RESULTS, "report/replication.csv"),
+        replication_html=report(layout.results_file(RESULTS, "report/replication.html"), caption="../report/replication.rst",
                                 category="Tables"),
-        summary_html=report(f"{RESULTS}/report/summary.html", caption="../report/summary.rst",
+        summary_html=report(layout.results_file(RESULTS, "report/summary.html"), caption="../report/summary.rst",
                             category="Tables"),
-        figures=report(directory(f"{RESULTS}/report/figures/paper"),
+        figures=report(directory(layout.results_file(RESULTS, "report/figures/paper")),
                        patterns=["{name}.png"], caption="../report/figures.rst", category="Figures"),
     params:
         runs=lambda w: [RUNS[r].describe() for r in RUNS],
@@ -46,7 +46,7 @@ rule report:
     resources:
         **stage_resources("report"),
     log:
-        f"{RESULTS}/logs/report.log",
+        layout.log_file(RESULTS, "report"),
     conda:
         "../../envs/ftmodes.yaml"
     script:

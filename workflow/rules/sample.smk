@@ -6,15 +6,15 @@ rule prepare_sample:
         # ancient: a rebuilt solver (same or new key) does not invalidate finished simulations; see README
         solver=ancient(rules.build_liggghts.output),
     output:
-        restart=f"{RESULTS}/samples/{{sample_id}}/prepared.restart",
-        summary=f"{RESULTS}/samples/{{sample_id}}/prepared.json",
+        restart=layout.prepared_restart(RESULTS, "{sample_id}"),
+        summary=layout.prepared_summary(RESULTS, "{sample_id}"),
     params:
         sample=sample_params,
     threads: 1
     resources:
         **stage_resources("prepare", sample_params),
     log:
-        f"{RESULTS}/logs/prepare_sample/{{sample_id}}.log",
+        layout.log_file(RESULTS, "prepare_sample", "{sample_id}"),
     conda:
         "../../envs/ftmodes.yaml"
     script:
@@ -25,18 +25,18 @@ rule compress_sample:
     input:
         # ancient: a rebuilt solver (same or new key) does not invalidate finished simulations; see README
         solver=ancient(rules.build_liggghts.output),
-        restart=lambda w: f"{RESULTS}/samples/{COMPRESSED[w.compressed_id].sample.sample_id}/prepared.restart",
-        summary=lambda w: f"{RESULTS}/samples/{COMPRESSED[w.compressed_id].sample.sample_id}/prepared.json",
+        restart=lambda w: layout.prepared_restart(RESULTS, COMPRESSED[w.compressed_id].sample.sample_id),
+        summary=lambda w: layout.prepared_summary(RESULTS, COMPRESSED[w.compressed_id].sample.sample_id),
     output:
-        restart=f"{RESULTS}/states/{{compressed_id}}/compressed.restart",
-        summary=f"{RESULTS}/states/{{compressed_id}}/compressed.json",
+        restart=layout.compressed_restart(RESULTS, "{compressed_id}"),
+        summary=layout.compressed_summary(RESULTS, "{compressed_id}"),
     params:
         state=compress_params,
     threads: 1
     resources:
         **stage_resources("compress", compress_params),
     log:
-        f"{RESULTS}/logs/compress_sample/{{compressed_id}}.log",
+        layout.log_file(RESULTS, "compress_sample", "{compressed_id}"),
     conda:
         "../../envs/ftmodes.yaml"
     script:
@@ -47,11 +47,11 @@ rule wet_sample:
     input:
         # ancient: a rebuilt solver (same or new key) does not invalidate finished simulations; see README
         solver=ancient(rules.build_liggghts.output),
-        restart=f"{RESULTS}/states/{{compressed_id}}/compressed.restart",
-        summary=f"{RESULTS}/states/{{compressed_id}}/compressed.json",
+        restart=layout.compressed_restart(RESULTS, "{compressed_id}"),
+        summary=layout.compressed_summary(RESULTS, "{compressed_id}"),
     output:
-        restart=f"{RESULTS}/states/{{compressed_id}}-s{{suction_tag}}kPa/wetted.restart",
-        summary=f"{RESULTS}/states/{{compressed_id}}-s{{suction_tag}}kPa/wetted.json",
+        restart=layout.wetted_restart(RESULTS, layout.wet_state_id("{compressed_id}", "{suction_tag}")),
+        summary=layout.wetted_summary(RESULTS, layout.wet_state_id("{compressed_id}", "{suction_tag}")),
     wildcard_constraints:
         suction_tag=r"[0-9.]+",
     params:
@@ -60,7 +60,7 @@ rule wet_sample:
     resources:
         **stage_resources("wet", wet_params),
     log:
-        f"{RESULTS}/logs/wet_sample/{{compressed_id}}-s{{suction_tag}}kPa.log",
+        layout.log_file(RESULTS, "wet_sample", layout.wet_state_id("{compressed_id}", "{suction_tag}")),
     conda:
         "../../envs/ftmodes.yaml"
     script:

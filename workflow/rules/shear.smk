@@ -8,16 +8,16 @@ rule shear:
         solver=ancient(rules.build_liggghts.output),
         restart=lambda w: state_restart(w.run_id),
     output:
-        macro=f"{RESULTS}/runs/{{run_id}}/shear/macro.txt",
-        snapshots=f"{RESULTS}/runs/{{run_id}}/shear/snapshots.json",
+        macro=layout.shear_macro(RESULTS, "{run_id}"),
+        snapshots=layout.shear_snapshots(RESULTS, "{run_id}"),
     params:
         run=shear_params,
-        checkpoint_dir=lambda w: f"{RESULTS}/runs/{w.run_id}/checkpoints",
+        checkpoint_dir=lambda w: layout.checkpoint_dir(RESULTS, w.run_id),
     threads: 1
     resources:
         **stage_resources("shear", shear_params),
     log:
-        f"{RESULTS}/logs/shear/{{run_id}}.log",
+        layout.log_file(RESULTS, "shear", "{run_id}"),
     conda:
         "../../envs/ftmodes.yaml"
     script:

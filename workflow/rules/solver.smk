@@ -6,11 +6,11 @@ rule build_liggghts:
     input:
         LIGGGHTS_RECIPE,
     output:
-        f"{RESULTS}/solver/liggghts.path",
+        layout.solver_path(RESULTS),
     params:
         flavour_flag="--mpi" if config["liggghts_flavour"] == "mpi" else "",
     log:
-        f"{RESULTS}/logs/build_liggghts.log",
+        layout.log_file(RESULTS, "build_liggghts"),
     conda:
         "../../envs/ftmodes.yaml"
     shell:

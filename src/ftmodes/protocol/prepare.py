@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ftmodes import layout
 from ftmodes.analysis import packing
 from ftmodes.io.dumps import read_dump
 from ftmodes.protocol import geometry, numerics, runner
@@ -108,7 +109,7 @@ def _summary(params: dict, result: dict, settled: dict, passes: list, total_step
     margin = packing.INTERIOR_MARGIN_DIAMETERS * d_mean
     edge = float(box_dims(box).mean())
     return {
-        "stage": "prepare", "sample_id": f"{params['contact_model']}-{params['psd']}-{params['density']}-seed{params['seed']}",
+        "stage": "prepare", "sample_id": layout.sample_id_of(params),
         "void_ratio": void_ratio, "void_ratio_lammps": kv["voidratio"],
         "void_ratio_interior": packing.interior_void_ratio(settled["positions"], diameters / 2.0, box, margin),
         "interior_margin_m": margin,

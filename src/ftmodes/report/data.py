@@ -18,6 +18,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from ftmodes import layout
+
 from .style import suction_of
 
 log = logging.getLogger("ftmodes.report")
@@ -219,8 +221,7 @@ class ReportData:
     # -- stage JSON ------------------------------------------------------------------------------------
     def stage_json(self, kind: str, identifier: str) -> dict | None:
         """``samples/<id>/prepared.json``, ``states/<id>/compressed.json`` or ``states/<id>/wetted.json``."""
-        folder = "samples" if kind == "prepared" else "states"
-        path = self.results_dir / folder / str(identifier) / f"{kind}.json"
+        path = Path(layout.stage_summary(self.results_dir, kind, str(identifier)))
         try:
             return json.loads(path.read_text())
         except FileNotFoundError:

@@ -11,23 +11,30 @@ stress deviation from σ3 (raw maximum, 95th percentile and after a 20-check mov
 from __future__ import annotations
 
 import argparse
+import glob
 import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from ftmodes import layout
 from ftmodes.io.dumps import read_macro
 
 PAPER_PREP_VOID_RATIO = {("narrow", "dense"): 0.63, ("narrow", "loose"): 0.73,
                          ("wide", "dense"): 0.54, ("wide", "loose"): 0.63}
 
 
+def _found(pattern: str) -> list[Path]:
+    return sorted(Path(p) for p in glob.glob(pattern))
+
+
 def samples(results: Path) -> pd.DataFrame:
     rows = []
-    for path in sorted(results.glob("samples/*/prepared.json")):
+    for path in _found(layout.prepared_summary(results, "*")):
         s = json.loads(path.read_text())
-        model, psd, density = path.parent.name.split("-")[:3]
+        sample = layout.parse_sample_id(path.parent.name)
+        psd, density = sample["psd"], sample["density"]
         rows.append({"sample": path.parent.name, "n_particles": s["n_particles"],
                      "edge_d": round(s["edge_diameters"], 2), "prep_friction": s["prep_friction"],
                      "e_prepared": round(s["void_ratio"], 3),
@@ -39,8 +46,8 @@ def samples(results: Path) -> pd.DataFrame:
 
 def states(results: Path) -> pd.DataFrame:
     rows = []
-    for pattern in ("states/*/compressed.json", "states/*/wetted.json"):
-        for path in sorted(results.glob(pattern)):
+    for pattern in (layout.compressed_summary(results, "*"), layout.wetted_summary(results, "*")):
+        for path in _found(pattern):
             s = json.loads(path.read_text())
             rows.append({"state": path.parent.name, "stage": s["stage"],
                          "stress_pa": float(np.mean(s["stresses_pa"])), "max_stress_dev": s["max_stress_deviation"],
@@ -55,7 +62,7 @@ def states(results: Path) -> pd.DataFrame:
 
 def shears(results: Path) -> pd.DataFrame:
     rows = []
-    for path in sorted(results.glob("runs/*/shear/snapshots.json")):
+    for path in _found(layout.shear_snapshots(results, "*")):
         meta = json.loads(path.read_text())
         macro = read_macro(path.parent / "macro.txt")
         sigma3 = meta["sigma3_target_pa"]

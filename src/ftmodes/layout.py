@@ -1,0 +1,147 @@
+"""Run ids and the results layout: the one place that spells them.
+
+Ids (``hertz-narrow-dense-seed1`` a prepared sample, ``hertz-narrow-dense-seed1-p10kPa`` a compressed
+state, ``...-p10kPa-s20kPa`` its wetted version, ``hertz-narrow-dense-wet-s20kPa-p10kPa-seed1`` a run) are
+formatted here and parsed back here; config.py's matrix, the rules, the stages, the status tool and the
+report use these functions. Every path is relative to the results folder (``results_dir`` of the config),
+given as the first argument; an id may be a Snakemake wildcard such as ``"{run_id}"``, so the rules' patterns
+come from the same functions as the concrete paths.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+# ---------------------------------------------------------------------------------------------------- ids
+
+
+def number_tag(value: float) -> str:
+    """Short, filename-safe, unambiguous number: 20 -> '20', 0.5 -> '0.5', 1e-3 -> '0.001'."""
+    return f"{value:g}"
+
+
+def sample_id(contact_model: str, psd: str, density: str, seed: int | str) -> str:
+    return f"{contact_model}-{psd}-{density}-seed{seed}"
+
+
+def sample_id_of(params: dict) -> str:
+    """The sample id of a stage's params (which carry contact_model, psd, density and seed)."""
+    return sample_id(params["contact_model"], params["psd"], params["density"], params["seed"])
+
+
+def stress_tag(stress_kind: str, stress_value: float) -> str:
+    """``sstar<σ*>`` (eq 14/15, dimensionless) or ``p<kPa>kPa`` (absolute)."""
+    if stress_kind == "dimensionless":
+        return f"sstar{number_tag(stress_value)}"
+    return f"p{number_tag(stress_value)}kPa"
+
+
+def compressed_id(sample: str, stress: str) -> str:
+    return f"{sample}-{stress}"
+
+
+def suction_tag(suction_kpa: float) -> str:
+    return number_tag(suction_kpa)
+
+
+def wet_state_id(compressed: str, suction: str) -> str:
+    """A wetted state's id from its compressed state and its suction tag (a number, or a wildcard)."""
+    return f"{compressed}-s{suction}kPa"
+
+
+def moisture_tag(suction_kpa: float | None) -> str:
+    return "dry" if suction_kpa is None else f"wet-s{suction_tag(suction_kpa)}kPa"
+
+
+def run_id(contact_model: str, psd: str, density: str, suction_kpa: float | None, stress: str,
+           seed: int | str) -> str:
+    return f"{contact_model}-{psd}-{density}-{moisture_tag(suction_kpa)}-{stress}-seed{seed}"
+
+
+_SAMPLE = re.compile(r"^(?P<contact_model>[^-]+)-(?P<psd>[^-]+)-(?P<density>[^-]+)-seed(?P<seed>\d+)")
+
+
+def parse_sample_id(identifier: str) -> dict:
+    """contact_model, psd, density and seed of a sample id (or of a state id, which starts with one)."""
+    match = _SAMPLE.match(identifier)
+    if match is None:
+        raise ValueError(f"not a sample id: {identifier!r} (expected <model>-<psd>-<density>-seed<n>)")
+    return {**match.groupdict(), "seed": int(match["seed"])}
+
+
+# ------------------------------------------------------------------------------------------------ layout
+
+
+def _join(results: str | Path, *parts: str) -> str:
+    return "/".join([str(results), *parts])
+
+
+def sample_dir(results, sample: str) -> str:
+    return _join(results, "samples", sample)
+
+
+def prepared_restart(results, sample: str) -> str:
+    return _join(results, "samples", sample, "prepared.restart")
+
+
+def prepared_summary(results, sample: str) -> str:
+    return _join(results, "samples", sample, "prepared.json")
+
+
+def compressed_restart(results, compressed: str) -> str:
+    return _join(results, "states", compressed, "compressed.restart")
+
+
+def compressed_summary(results, compressed: str) -> str:
+    return _join(results, "states", compressed, "compressed.json")
+
+
+def wetted_restart(results, state: str) -> str:
+    return _join(results, "states", state, "wetted.restart")
+
+
+def wetted_summary(results, state: str) -> str:
+    return _join(results, "states", state, "wetted.json")
+
+
+def stage_summary(results, kind: str, identifier: str) -> str:
+    """``kind``: prepared (a sample), compressed or wetted (a state)."""
+    folder = "samples" if kind == "prepared" else "states"
+    return _join(results, folder, identifier, f"{kind}.json")
+
+
+def run_dir(results, run: str) -> str:
+    return _join(results, "runs", run)
+
+
+def run_file(results, run: str, name: str) -> str:
+    """A file of a run's folder: ``shear/macro.txt``, ``shear/snapshots.json``, ``macro.nc``, ``analysis.nc``..."""
+    return _join(results, "runs", run, name)
+
+
+def shear_macro(results, run: str) -> str:
+    return run_file(results, run, "shear/macro.txt")
+
+
+def shear_snapshots(results, run: str) -> str:
+    return run_file(results, run, "shear/snapshots.json")
+
+
+def checkpoint_dir(results, run: str) -> str:
+    return run_file(results, run, "checkpoints")
+
+
+def log_file(results, rule: str, name: str | None = None) -> str:
+    """The log of a rule's job (``logs/<rule>/<name>.log``), or of a rule with one job (``logs/<rule>.log``)."""
+    return _join(results, "logs", f"{rule}.log") if name is None else _join(results, "logs", rule, f"{name}.log")
+
+
+def results_file(results, name: str) -> str:
+    """A study-wide output: ``summary.csv``, ``report/replication.md``, ``solver/liggghts.path``..."""
+    return _join(results, name)
+
+
+def solver_path(results) -> str:
+    """The file holding the LIGGGHTS binary's path (the solver rule's output, every LIGGGHTS rule's input)."""
+    return _join(results, "solver", "liggghts.path")
