@@ -1,6 +1,7 @@
 # The study of Wang (2017), "Force transmission modes of non-cohesive and cohesive materials at the
 # critical state", Materials 10:1014. Every value below is the paper's (sections 2.5, 3.1, 4.1; Table 1).
-# Keys left out take the defaults of src/ftmodes/config.schema.yaml (which are the same values).
+# Keys left out take the defaults of src/ftmodes/config.schema.yaml (which are the same values); config/README.md
+# explains every key.
 
 # Matric suctions of the wet study (kPa): one wet run per suction and density. Add one to extend the study.
 suctions_kpa: [20]

@@ -125,3 +125,16 @@ def test_stage_params_ignore_other_stages_numerics():
     assert ftconfig.for_stage(ftconfig.sample_parameters(cfg, sample), "prepare") != base
     with pytest.raises(ftconfig.ConfigError, match="unknown stage"):
         ftconfig.for_stage(base, "sinter")
+
+
+def test_config_readme_explains_every_top_and_second_level_key():
+    """config/README.md names every key of the schema's first two levels (as `key` in its tables)."""
+    schema = ftconfig.load_schema()["properties"]
+    text = (REPO / "config" / "README.md").read_text()
+    missing = []
+    for key, sub in schema.items():
+        if f"`{key}`" not in text:
+            missing.append(key)
+        entries = sub.get("properties") or (sub.get("additionalProperties") or {}).get("properties") or {}
+        missing += [f"{key}.{name}" for name in entries if f"`{name}`" not in text]
+    assert not missing, f"config/README.md does not explain: {missing}"
