@@ -72,9 +72,10 @@ lint: env
 	$(BIN)/snakemake --lint
 
 # The MPI tests need the OpenMPI build; without it (no OpenMPI, not root) they skip and say why.
+# --durations: the suite must stay fast, so every run names its slowest tests.
 test: env liggghts
 	$(MAKE) --no-print-directory liggghts-mpi || echo "make test: no MPI LIGGGHTS build, the MPI tests will skip"
-	$(BIN)/python -m pytest -ra
+	$(BIN)/python -m pytest -ra --durations=25
 
 bench: env liggghts
 	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
