@@ -7,6 +7,8 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
+# pytest-xdist workers of `make test`: the quick-profile run (itself on all cores) and the rest beside it
+TEST_WORKERS ?= 2
 # a workflow profile under profiles/ (e.g. slurm); empty: this machine, --cores $(CORES)
 PROFILE ?=
 ifeq ($(PROFILE),)
@@ -72,10 +74,11 @@ lint: env
 	$(BIN)/snakemake --lint
 
 # The MPI tests need the OpenMPI build; without it (no OpenMPI, not root) they skip and say why.
-# --durations: the suite must stay fast, so every run names its slowest tests.
+# --durations: the suite must stay fast, so every run names its slowest tests. --dist loadfile keeps a
+# file's tests (and its module fixtures, some of which run LIGGGHTS) on one worker.
 test: env liggghts
 	$(MAKE) --no-print-directory liggghts-mpi || echo "make test: no MPI LIGGGHTS build, the MPI tests will skip"
-	$(BIN)/python -m pytest -ra --durations=25
+	$(BIN)/python -m pytest -ra --durations=25 -n $(TEST_WORKERS) --dist loadfile
 
 bench: env liggghts
 	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

@@ -22,7 +22,13 @@ analysis:
 # an axial-rate cap of inertial number 1e-2 instead of 1e-3 in shear (the UFR bound still holds; the
 # lateral servo's speed limit scales with the cap, so it tracks the faster dilation in proportion).
 numerics:
-  prep: {slow_inertial_number: 0.05, jam_relax_steps: 500}
+  # a 6 d̄ cube jams looser than 20 d̄ (wall layers): 0.53/0.50 lands every quick sample within the edge
+  # tolerance in one radius-expansion pass, where the study's 0.60/0.57 needed a second pass for 7 of 8.
+  # Slow growth at I = 0.1 jams the quick Hooke wide samples at the solid fraction of I = 0.05 (0.5157 and
+  # 0.5156 dense, 0.5107 and 0.5102 loose) in half the steps.
+  prep: {slow_inertial_number: 0.1, jam_relax_steps: 500, solid_fraction_guess: {dense: 0.53, loose: 0.50}}
+  # a 10x faster servo wall cap: the P servo's approach and its closing both scale with it
+  compress: {inertial_number: 1.0e-2}
   wet: {min_steps: 5000}
 # Lateral servo: the full study's wave-crossing design (stable by construction; the older per-step design
 # lost a quick Hooke wide dense sample in CI). The lateral walls of a 6 d̄ RVE carry ~40 contacts each and

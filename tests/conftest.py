@@ -1,4 +1,5 @@
-"""Shared pytest setup: tests marked `liggghts` skip (with the reason) when no project binary exists."""
+"""Shared pytest setup: tests marked `liggghts` skip (with the reason) when no project binary exists;
+`slow` tests are collected first."""
 
 from __future__ import annotations
 
@@ -18,6 +19,9 @@ _BINARY, _REASON = _binary_or_reason()
 
 
 def pytest_collection_modifyitems(config, items):
+    # Longest first: `make test` runs the files on parallel workers (pytest-xdist, --dist loadfile), which
+    # take them in this order, so the quick-profile run starts at once and the rest runs beside it.
+    items.sort(key=lambda item: "slow" not in item.keywords)
     if _BINARY is not None:
         return
     skip = pytest.mark.skip(reason=f"needs LIGGGHTS: {_REASON}")

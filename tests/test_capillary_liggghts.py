@@ -155,7 +155,7 @@ def test_bridge_force_matches_reference(pull_run):
 
 @pytest.mark.timeout(300)
 def test_rupture_at_reference_distance_and_no_reforming(pull_run):
-    thermo, (n1, n2, n3) = pull_run["thermo"], pull_run["n"]
+    thermo, n1 = pull_run["thermo"], pull_run["n"][0]
     d_rup, travel = pull_run["d_rup"], pull_run["travel"]
     out = thermo[thermo.step <= n1]
     assert out.gap.iloc[0] < 0 and out.nb.iloc[0] == 2  # bridged from the first evaluation (initial overlap)

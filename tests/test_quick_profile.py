@@ -6,6 +6,7 @@ conversion to netCDF, analysis, aggregation and the report.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -27,12 +28,12 @@ def test_quick_profile_end_to_end(tmp_path):
     results = tmp_path / "quick"
     started = time.monotonic()
     proc = subprocess.run(
-        [sys.executable, "-m", "snakemake", "--cores", "2", "--configfile", "config/quick.yaml",
+        [sys.executable, "-m", "snakemake", "--cores", "all", "--configfile", "config/quick.yaml",
          "--config", f"results_dir={results}", "--quiet", "rules"],
         cwd=REPO, capture_output=True, text=True, timeout=2900)
     elapsed = time.monotonic() - started
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
-    print(f"quick profile: {elapsed:.0f} s wall on 2 cores")
+    print(f"quick profile: {elapsed:.0f} s wall on {os.cpu_count()} cores")
 
     summary = pd.read_csv(results / "summary.csv")
     assert len(summary) == 12

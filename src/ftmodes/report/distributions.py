@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import gammaln, polygamma
+from scipy.special import polygamma
 
 
 def bin_widths(bin_lower, bin_upper) -> np.ndarray:

@@ -24,8 +24,7 @@ from ftmodes.analysis import fits as force_laws
 from . import distributions as dist
 from .data import Condition, ReportData
 from .style import (DENSITY_LINESTYLES, DRY_COLOUR, MODEL_COLOURS, MODEL_NAMES, QUANTITY_LABELS,
-                    QUANTITY_SHORT, STATE_NAMES, condition_label, moisture_label, report_style,
-                    save_figure, suction_colours, suction_of)
+                    STATE_NAMES, condition_label, report_style, save_figure, suction_colours, suction_of)
 
 log = logging.getLogger("ftmodes.report")
 
