@@ -75,10 +75,11 @@ lint: env
 
 # The MPI tests need the OpenMPI build; without it (no OpenMPI, not root) they skip and say why.
 # --durations: the suite must stay fast, so every run names its slowest tests. --dist loadfile keeps a
-# file's tests (and its module fixtures, some of which run LIGGGHTS) on one worker.
+# file's tests (and its module fixtures, some of which run LIGGGHTS) on one worker; --no-loadscope-reorder keeps
+# the collection order (conftest.py puts the slow quick-profile run first) instead of the most tests first.
 test: env liggghts
 	$(MAKE) --no-print-directory liggghts-mpi || echo "make test: no MPI LIGGGHTS build, the MPI tests will skip"
-	$(BIN)/python -m pytest -ra --durations=25 -n $(TEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest -ra --durations=25 -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 bench: env liggghts
 	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
