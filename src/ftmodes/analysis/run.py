@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ from ftmodes.io.netcdf import run_attributes, write_atomic
 STATES = ("initial", "critical")
 #: solid-fraction profile near the walls: shells of this width (in d̄) down to this depth
 PROFILE_SHELL_DIAMETERS, PROFILE_DEPTH_DIAMETERS = 0.25, 3.0
+PROFILE_SHELLS = int(round(PROFILE_DEPTH_DIAMETERS / PROFILE_SHELL_DIAMETERS))
 SIGNS = ("compressive", "tensile")
 
 
@@ -209,17 +211,185 @@ REGIONS = {"": "interior", "_all": "all"}
 FORCE_VARIANTS = {"": "total", "_elastic": "elastic"}
 
 
-def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd: dict[str, Any] | None,
-                out) -> xr.Dataset:
-    """Compute every per-run statistic of the paper and write ``out`` (analysis.nc) atomically."""
+def analysis_settings(analysis_config: dict[str, Any] | None) -> tuple[dict[str, Any], int, tuple, dict[str, Any]]:
+    """(the analysis config with its defaults, pdf bins, pdf range, bootstrap settings); checks the confidence."""
     cfg = {**ANALYSIS_DEFAULTS, **(analysis_config or {})}
     bins, value_range = int(cfg["pdf_bins"]), tuple(float(v) for v in cfg["pdf_range"])
     bootstrap = {"seed": int(cfg["bootstrap_seed"]), "replicates": int(cfg["bootstrap_replicates"]),
                  "confidence": float(cfg["confidence"]), "weak_fraction": float(cfg["weak_force_fraction"])}
     if not 0 < bootstrap["confidence"] < 1:
         raise ValueError(f"analysis.confidence = {bootstrap['confidence']}: must lie in (0, 1)")
+    return cfg, bins, value_range, bootstrap
+
+
+def load_run(macro, contacts, particles) -> tuple[xr.Dataset, xr.Dataset, xr.Dataset]:
+    """The run's macro, contacts and particles files, loaded into memory (the files are closed again)."""
     with xr.open_dataset(macro) as m, xr.open_dataset(contacts) as c, xr.open_dataset(particles) as p:
-        m, c, p = m.load(), c.load(), p.load()
+        return m.load(), c.load(), p.load()
+
+
+def wall_boxes(particles: xr.Dataset, source: str, n_snapshots: int) -> list[dict]:
+    """The walls' box at every snapshot (attribute ``box_at_snapshot``)."""
+    boxes = json.loads(particles.attrs.get("box_at_snapshot", "[]"))
+    if len(boxes) < n_snapshots:
+        raise ValueError(f"{source}: attribute 'box_at_snapshot' records {len(boxes)} wall boxes for "
+                         f"{n_snapshots} snapshots; the interior statistics need the walls of every snapshot")
+    return boxes
+
+
+class SnapshotData:
+    """(contacts, particles, force parts, interior particle mask) of a snapshot, computed once each."""
+
+    def __init__(self, contacts: xr.Dataset, particles: xr.Dataset, boxes: list[dict], margin: float,
+                 law: ContactLaw):
+        self.contacts, self.particles, self.boxes, self.margin, self.law = contacts, particles, boxes, margin, law
+        self._cache: dict[int, tuple] = {}
+
+    def __call__(self, snapshot: int) -> tuple:
+        if snapshot not in self._cache:
+            contact = snapshot_contacts(self.contacts, snapshot)
+            particle = snapshot_particles(self.particles, snapshot)
+            interior = interior_particles(particle["position"], self.boxes[snapshot], self.margin)
+            self._cache[snapshot] = (contact, particle, snapshot_forces(contact, particle, self.law, interior),
+                                     interior)
+        return self._cache[snapshot]
+
+
+def region_mask(forces: dict[str, np.ndarray], suffix: str) -> np.ndarray:
+    """The interactions of a region (REGIONS): the interior ones for "", every one for "_all"."""
+    return forces["interior"] if suffix == "" else np.ones(forces["total"].shape, dtype=bool)
+
+
+def per_state_statistics(snapshot_data: SnapshotData, snapshots: dict[str, int], bins: int, value_range,
+                         bootstrap: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]]:
+    """``state_statistics`` at the initial and critical states, interior and all, keyed (state, suffix)."""
+    per_state = {}
+    for region_index, suffix in enumerate(REGIONS):
+        for state_index, state in enumerate(STATES):
+            contact, _, forces, _ = snapshot_data(snapshots[state])
+            raw = region_samples(contact, forces, region_mask(forces, suffix))
+            per_state[state, suffix] = state_statistics(raw, bins, value_range, bootstrap,
+                                                        (region_index, state_index))
+    return per_state
+
+
+def critical_window_snapshots(macro_strain: np.ndarray, snapshot_strain: np.ndarray, window_strain: float,
+                              critical: int) -> list[int]:
+    """Every snapshot written within the critical window's strain span (else the critical snapshot alone)."""
+    window_start = float(macro_strain.max()) - float(window_strain)
+    return [k for k, strain in enumerate(snapshot_strain) if strain >= window_start] or [critical]
+
+
+def pooled_window_statistics(snapshot_data: SnapshotData, window_snapshots: list[int], bins: int, value_range,
+                             bootstrap: dict[str, Any]) -> dict[str, dict[str, dict[str, float]]]:
+    """``window_statistics`` of the critical window's snapshots pooled, per region suffix."""
+    per_window = {}
+    for region_index, suffix in enumerate(REGIONS):
+        blocks = {q: [] for q in QUANTITIES}
+        for snapshot in window_snapshots:
+            contact, _, forces, _ = snapshot_data(snapshot)
+            raw = region_samples(contact, forces, region_mask(forces, suffix))
+            for q in QUANTITIES:
+                blocks[q].append(fit_sample(raw[q]).normalised)
+        per_window[suffix] = window_statistics(blocks, bins, value_range, bootstrap, (region_index, len(STATES)))
+    return per_window
+
+
+def viscous_share_series(snapshot_data: SnapshotData, n_snapshots: int) -> dict[str, np.ndarray]:
+    """The dashpot's part of the normal force, every snapshot: per region suffix an array (snapshot x
+    [viscous-dominant fraction, viscous force share, solid particle-particle contacts])."""
+    shares = {suffix: np.full((n_snapshots, 3), np.nan) for suffix in REGIONS}
+    for snapshot in range(n_snapshots):
+        _, _, forces, _ = snapshot_data(snapshot)
+        for suffix in REGIONS:
+            use = forces["solid_pair"] & region_mask(forces, suffix)
+            dominant, share = viscous_shares(forces["elastic"][use], forces["viscous"][use], forces["total"][use])
+            shares[suffix][snapshot] = (dominant, share, use.sum())
+    return shares
+
+
+def macro_critical_state(macro: xr.Dataset, window_strain: float) -> tuple[dict[str, Any], float, float]:
+    """(critical state with its stationarity check, mean coordination number, mean degree of saturation (NaN:
+    dry)) over the critical window of the macro series."""
+    strain = macro["axial_strain"].values
+    crit = critical_state(strain, macro["stress_ratio"].values, macro["void_ratio"].values, float(window_strain))
+    window = strain >= strain.max() - float(window_strain)
+    coordination = float(macro["coordination_number"].values[window].mean())
+    saturation = (float(macro["degree_of_saturation"].values[window].mean())
+                  if "degree_of_saturation" in macro else float("nan"))
+    return crit, coordination, saturation
+
+
+def principal_direction_statistics(snapshot_data: SnapshotData, direction_snapshots: list[int],
+                                   n_theta: int) -> dict[str, Any]:
+    """Particle stresses and principal directions (``direction_statistics``) at the ``direction_snapshots``:
+    interior and all particles, from the total forces and from the forces without their dashpot part; each
+    of p_theta, n_sign, n_unloaded, mean_particle_stress keyed (force variant, region suffix)."""
+    variants = [(v, r) for v in FORCE_VARIANTS for r in REGIONS]
+    n_strains = len(direction_snapshots)
+    p_theta = {key: np.full((n_strains, len(SIGNS), n_theta), np.nan) for key in variants}
+    n_sign = {key: np.zeros((n_strains, len(SIGNS)), dtype=np.int64) for key in variants}
+    n_unloaded = {key: np.zeros(n_strains, dtype=np.int64) for key in variants}
+    mean_particle_stress = {key: np.full(n_strains, np.nan) for key in variants}
+    for k, snapshot in enumerate(direction_snapshots):
+        contact, particle, forces, interior = snapshot_data(snapshot)
+        for variant in FORCE_VARIANTS:
+            sigma = particle_stresses(contact, particle, None if variant == "" else forces["static_force_on_i"])
+            for region in REGIONS:
+                use = interior if region == "" else np.ones(len(sigma), dtype=bool)
+                (p_theta[variant, region][k], n_sign[variant, region][k], n_unloaded[variant, region][k],
+                 mean_particle_stress[variant, region][k]) = direction_statistics(sigma, use, n_theta)
+    return {"variants": variants, "p_theta": p_theta, "n_sign": n_sign, "n_unloaded": n_unloaded,
+            "mean_particle_stress": mean_particle_stress,
+            "n_interior": np.array([int(snapshot_data(snapshot)[3].sum()) for snapshot in direction_snapshots])}
+
+
+def critical_contact_counts(contacts: xr.Dataset, particles: xr.Dataset, critical: int) -> dict[str, Any]:
+    """Touching contacts, capillary-only bridges and particles of the critical snapshot (the contacts'
+    own coordination number, a cross-check of the macro series)."""
+    crit_contacts = snapshot_contacts(contacts, critical)
+    return {"touching": (crit_contacts["kind"] == 0).sum(), "bridges": (crit_contacts["kind"] == 1).sum(),
+            "n_particles": len(snapshot_particles(particles, critical)["id"])}
+
+
+@dataclass
+class RunStatistics:
+    """Every statistic of one run, before it is laid out as analysis.nc (``analysis_dataset``)."""
+
+    cfg: dict[str, Any]
+    psd: dict[str, Any] | None
+    bins: int
+    value_range: tuple
+    bootstrap: dict[str, Any]
+    law: ContactLaw
+    run_description: dict[str, Any]
+    target_strain: np.ndarray
+    snapshot_axial_strain: np.ndarray
+    snapshots: dict[str, int]
+    size: dict[str, float]
+    margin: float
+    per_state: dict
+    window_snapshots: list[int]
+    per_window: dict
+    shares: dict[str, np.ndarray]
+    k18: float
+    k18_nominal: float
+    crit: dict[str, Any]
+    coordination: float
+    saturation: float
+    direction_snapshots: list[int]
+    n_theta: int
+    directions: dict[str, Any]
+    e_interior: dict[str, float]
+    wall_profile: np.ndarray
+    critical_contacts: dict[str, Any]
+
+
+def run_statistics(macro, contacts, particles, analysis_config: dict[str, Any] | None,
+                   psd: dict[str, Any] | None) -> RunStatistics:
+    """Compute every per-run statistic of the paper from the run's macro, contacts and particles files."""
+    cfg, bins, value_range, bootstrap = analysis_settings(analysis_config)
+    m, c, p = load_run(macro, contacts, particles)
     target = c["target_strain"].values
     snapshots = {"initial": nearest_snapshot(target, 0.0), "critical": len(target) - 1}
     law = ContactLaw.from_run_config(_run_config(c, str(contacts)), f"{contacts}: attribute 'config'")
@@ -229,278 +399,292 @@ def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd
     d_ref = _configured_mean_diameter(p)
     d_unit = d_ref if np.isfinite(d_ref) else size["d_mean"]
     margin = float(cfg["interior_margin_diameters"]) * d_unit
-    boxes = json.loads(p.attrs.get("box_at_snapshot", "[]"))
-    if len(boxes) < len(target):
-        raise ValueError(f"{particles}: attribute 'box_at_snapshot' records {len(boxes)} wall boxes for "
-                         f"{len(target)} snapshots; the interior statistics need the walls of every snapshot")
+    boxes = wall_boxes(p, str(particles), len(target))
+    snapshot_data = SnapshotData(c, p, boxes, margin, law)
 
-    cache: dict[int, tuple] = {}
-
-    def snapshot_data(snap: int):
-        """(contacts, particles, force parts, interior particle mask) of a snapshot, computed once."""
-        if snap not in cache:
-            contact, particle = snapshot_contacts(c, snap), snapshot_particles(p, snap)
-            interior = interior_particles(particle["position"], boxes[snap], margin)
-            cache[snap] = (contact, particle, snapshot_forces(contact, particle, law, interior), interior)
-        return cache[snap]
-
-    def keep_mask(forces, suffix):
-        return forces["interior"] if suffix == "" else np.ones(forces["total"].shape, dtype=bool)
-
-    # --- PDFs and K fits at the initial and critical states, interior and all
-    per_state = {}
-    for region_index, suffix in enumerate(REGIONS):
-        for state_index, state in enumerate(STATES):
-            contact, _, forces, _ = snapshot_data(snapshots[state])
-            raw = region_samples(contact, forces, keep_mask(forces, suffix))
-            per_state[state, suffix] = state_statistics(raw, bins, value_range, bootstrap,
-                                                        (region_index, state_index))
-
-    # --- the critical window pooled: every snapshot written within its strain span
-    window_start = float(m["axial_strain"].values.max()) - float(cfg["critical_window_strain"])
-    window_snaps = [k for k, strain in enumerate(c["axial_strain"].values) if strain >= window_start] or \
-        [snapshots["critical"]]
-    per_window = {}
-    for region_index, suffix in enumerate(REGIONS):
-        blocks = {q: [] for q in QUANTITIES}
-        for snap in window_snaps:
-            contact, _, forces, _ = snapshot_data(snap)
-            raw = region_samples(contact, forces, keep_mask(forces, suffix))
-            for q in QUANTITIES:
-                part = fit_sample(raw[q])
-                blocks[q].append(part.normalised)
-        per_window[suffix] = window_statistics(blocks, bins, value_range, bootstrap, (region_index, len(STATES)))
-
-    # --- the dashpot's part of the normal force, every snapshot
-    shares = {suffix: np.full((len(target), 3), np.nan) for suffix in REGIONS}
-    for snap in range(len(target)):
-        _, _, forces, _ = snapshot_data(snap)
-        for suffix in REGIONS:
-            use = forces["solid_pair"] & keep_mask(forces, suffix)
-            dominant, share = viscous_shares(forces["elastic"][use], forces["viscous"][use], forces["total"][use])
-            shares[suffix][snap] = (dominant, share, use.sum())
-
-    shape = (len(STATES), len(QUANTITIES))
-
-    def table(key, suffix=""):
-        return np.array([[per_state[s, suffix][q][key] for q in QUANTITIES] for s in STATES],
-                        dtype=float).reshape(shape)
-
-    edges = bin_edges(bins, value_range)
-    pdf = {suffix: np.array([[per_state[s, suffix][q]["pdf"] for q in QUANTITIES] for s in STATES])
-           for suffix in REGIONS}
-
+    per_state = per_state_statistics(snapshot_data, snapshots, bins, value_range, bootstrap)
+    window_snapshots = critical_window_snapshots(m["axial_strain"].values, c["axial_strain"].values,
+                                                 cfg["critical_window_strain"], snapshots["critical"])
+    per_window = pooled_window_statistics(snapshot_data, window_snapshots, bins, value_range, bootstrap)
+    shares = viscous_share_series(snapshot_data, len(target))
     # --- sizes (eq 18 from the sample's actual diameters)
     k18 = k_eq18(size["d_max"], size["d_min"], size["d_mean"])
     k18_nominal = (k_eq18(psd["max_ratio"], psd["min_ratio"], 1.0) if psd and "max_ratio" in psd
                    else float("nan"))
-
-    # --- macro: critical state with its stationarity check
-    strain = m["axial_strain"].values
-    crit = critical_state(strain, m["stress_ratio"].values, m["void_ratio"].values,
-                          float(cfg["critical_window_strain"]))
-    window = strain >= strain.max() - float(cfg["critical_window_strain"])
-    coordination = float(m["coordination_number"].values[window].mean())
-    saturation = (float(m["degree_of_saturation"].values[window].mean())
-                  if "degree_of_saturation" in m else float("nan"))
-
-    # --- particle stresses and principal directions at 0, peak and critical: interior and all particles,
-    # from the total forces and from the forces without their dashpot part
+    crit, coordination, saturation = macro_critical_state(m, cfg["critical_window_strain"])
+    # --- particle stresses and principal directions at 0, peak and critical
     direction_snapshots = [nearest_snapshot(target, 0.0), nearest_snapshot(target, cfg["peak_strain"]),
                            len(target) - 1]
     n_theta = int(cfg["direction_bins"])
-    variants = [(v, r) for v in FORCE_VARIANTS for r in REGIONS]
-    p_theta = {key: np.full((3, 2, n_theta), np.nan) for key in variants}
-    n_sign = {key: np.zeros((3, 2), dtype=np.int64) for key in variants}
-    n_unloaded = {key: np.zeros(3, dtype=np.int64) for key in variants}
-    mean_particle_stress = {key: np.full(3, np.nan) for key in variants}
-    for k, snap in enumerate(direction_snapshots):
-        contact, particle, forces, interior = snapshot_data(snap)
-        for variant in FORCE_VARIANTS:
-            sigma = particle_stresses(contact, particle, None if variant == "" else forces["static_force_on_i"])
-            for region in REGIONS:
-                use = interior if region == "" else np.ones(len(sigma), dtype=bool)
-                (p_theta[variant, region][k], n_sign[variant, region][k], n_unloaded[variant, region][k],
-                 mean_particle_stress[variant, region][k]) = direction_statistics(sigma, use, n_theta)
-    n_interior = np.array([int(snapshot_data(snap)[3].sum()) for snap in direction_snapshots])
-    theta_edges = np.linspace(0, np.pi, n_theta + 1)
-
+    directions = principal_direction_statistics(snapshot_data, direction_snapshots, n_theta)
     # --- void ratio away from the wall layers (the whole-cell e of the macro series includes them)
-    n_shells = int(round(PROFILE_DEPTH_DIAMETERS / PROFILE_SHELL_DIAMETERS))
-    wall_layer = {s: snapshot_wall_layer(p, snapshots[s], boxes, d_unit, n_shells, margin) for s in STATES}
-    e_interior = {s: wall_layer[s][0] for s in STATES}
-    profile = np.array([wall_layer[s][1] for s in STATES])
-
-    # --- coordination number of the critical snapshot from the contacts themselves (cross-check)
-    crit_contacts = snapshot_contacts(c, snapshots["critical"])
-    n_particles_crit = len(snapshot_particles(p, snapshots["critical"])["id"])
-    touching = (crit_contacts["kind"] == 0).sum()
-    bridges = (crit_contacts["kind"] == 1).sum()
-
-    ds = xr.Dataset(
-        coords={
-            "state": ("state", list(STATES), {"description": "initial: snapshot nearest 0 strain; critical: last"}),
-            "quantity": ("quantity", list(QUANTITIES),
-                         {"description": "overlap delta/mean; normal force Fn/mean; tangential force Ft/mean; "
-                                         "normal_force_elastic: Fn without its dashpot part / its mean"}),
-            "quantity_units": ("quantity", [QUANTITY_UNITS[q] for q in QUANTITIES],
-                               {"description": "units of mean_value per quantity"}),
-            "bin": ("bin", np.arange(bins)),
-            "bin_lower": ("bin", edges[:-1], {"units": "1", "description": "lower edge (normalised value)"}),
-            "bin_upper": ("bin", edges[1:], {"units": "1", "description": "upper edge (normalised value)"}),
-            "bin_center": ("bin", 0.5 * (edges[:-1] + edges[1:]), {"units": "1", "description": "bin centre"}),
-            "state_snapshot_strain": ("state", [float(c["axial_strain"].values[snapshots[s]]) for s in STATES],
-                                      {"units": "1", "description": "axial strain of the snapshot used"}),
-            "direction_strain": ("direction_strain", [float(target[i]) for i in direction_snapshots],
-                                 {"units": "1", "description": "requested strain of the snapshot used "
-                                                               "(nearest to 0, peak_strain, and the last)"}),
-            "direction_axial_strain": ("direction_strain", [float(c["axial_strain"].values[i])
-                                                            for i in direction_snapshots],
-                                       {"units": "1", "description": "axial strain when that snapshot was written"}),
-            "direction_role": ("direction_strain", ["initial", "peak", "critical"]),
-            "snapshot": ("snapshot", np.arange(len(target))),
-            "snapshot_target_strain": ("snapshot", np.asarray(target, dtype=float),
-                                       {"units": "1", "description": "requested strain of each snapshot"}),
-            "snapshot_axial_strain": ("snapshot", np.asarray(c["axial_strain"].values, dtype=float),
-                                      {"units": "1", "description": "axial strain when the snapshot was written"}),
-            "sign": ("sign", list(SIGNS), {"description": "compressive: mean particle stress > 0; tensile: < 0"}),
-            "wall_distance": ("wall_distance", (np.arange(n_shells) + 0.5) * PROFILE_SHELL_DIAMETERS,
-                              {"units": "1", "description": "distance from the nearest wall in d̄ "
-                                                            "(material.mean_diameter_m), shell centre"}),
-            "theta_bin": ("theta_bin", np.arange(n_theta)),
-            "theta_center": ("theta_bin", 0.5 * (theta_edges[:-1] + theta_edges[1:]),
-                             {"units": "rad", "description": "angle of the major principal direction to z"}),
-            "theta_lower": ("theta_bin", theta_edges[:-1], {"units": "rad"}),
-            "theta_upper": ("theta_bin", theta_edges[1:], {"units": "rad"}),
-        },
-        attrs={**run_attributes({k: v for k, v in m.attrs.items() if k != "source"}),
-               "analysis_config": json.dumps(cfg, sort_keys=True), "psd": json.dumps(psd or {}, sort_keys=True),
-               "statistics_region": "variables without suffix: interior interactions and particles (centres "
-                                    "interior_margin or more from every wall); suffix _all: every one",
-               "normal_force_elastic": "total normal force without its dashpot part: the contact law of the "
-                                       "overlap, minus the capillary pull in wet runs (ftmodes.analysis.contact_law)",
-               "contact_law": law.model + (" + capillary/toroidal" if law.wet else "")},
+    wall_layer = {s: snapshot_wall_layer(p, snapshots[s], boxes, d_unit, PROFILE_SHELLS, margin) for s in STATES}
+    return RunStatistics(
+        cfg=cfg, psd=psd, bins=bins, value_range=value_range, bootstrap=bootstrap, law=law,
+        run_description={k: v for k, v in m.attrs.items() if k != "source"},
+        target_strain=target, snapshot_axial_strain=c["axial_strain"].values, snapshots=snapshots,
+        size=size, margin=margin,
+        per_state=per_state, window_snapshots=window_snapshots, per_window=per_window, shares=shares,
+        k18=k18, k18_nominal=k18_nominal, crit=crit, coordination=coordination, saturation=saturation,
+        direction_snapshots=direction_snapshots, n_theta=n_theta, directions=directions,
+        e_interior={s: wall_layer[s][0] for s in STATES},
+        wall_profile=np.array([wall_layer[s][1] for s in STATES]),
+        critical_contacts=critical_contact_counts(c, p, snapshots["critical"]),
     )
 
-    def put(name, dims, values, units, description):
-        ds[name] = (dims, np.asarray(values), {"units": units, "description": description})
 
-    for suffix, region in REGIONS.items():
-        where = (f" over the interior (interactions of two particles whose centres lie interior_margin or more "
-                 f"from every wall)" if suffix == "" else " over every particle-particle interaction")
-        put(f"pdf{suffix}", ("state", "quantity", "bin"), pdf[suffix], "1",
-            "probability density of the normalised quantity" + where + "; counts / (N_all * bin width), N_all "
-            "the whole sample (out-of-range values included), so sum(pdf) * width = fraction_in_range")
-        put(f"mean_value{suffix}", ("state", "quantity"), table("mean", suffix),
-            "m (overlap), N (forces): see quantity_units", "mean used for the normalisation (whole sample)" + where)
-        put(f"n_samples{suffix}", ("state", "quantity"), table("n", suffix), "1", "sample size N_all" + where)
-        put(f"fraction_below_range{suffix}", ("state", "quantity"), table("below", suffix), "1",
-            "fraction of normalised values below pdf_range (tensile normal forces for the default range from 0)")
-        put(f"fraction_above_range{suffix}", ("state", "quantity"), table("above", suffix), "1",
-            "fraction above pdf_range")
-        put(f"fraction_in_range{suffix}", ("state", "quantity"), 1 - table("below", suffix) - table("above", suffix),
-            "1", "integral of pdf over the range")
-        put(f"tensile_fraction{suffix}", ("state",), [per_state[s, suffix]["tensile_fraction"] for s in STATES], "1",
-            "fraction of the normal-force sample (particle-particle interactions, capillary-only bridges "
-            "included) with a tensile (negative) normal force" + where)
-        put(f"n_fit_samples{suffix}", ("state", "quantity"), table("n_fit", suffix), "1",
-            "positive values used by the K fits")
-        put(f"fraction_excluded_from_fit{suffix}", ("state", "quantity"), table("fraction_excluded", suffix), "1",
-            "fraction of the sample left out of the K fits (values <= 0: tensile normal forces, zero forces)")
-        put(f"fit_mean_value{suffix}", ("state", "quantity"), table("fit_mean", suffix),
-            "m (overlap), N (forces): see quantity_units",
-            "mean of the positive part of the sample: the normalisation of the K fits")
-        for estimator, description in ESTIMATORS.items():
-            what = f"K, {description}" + where
-            put(f"{estimator}{suffix}", ("state", "quantity"), table(estimator, suffix), "1", what)
-            ds[f"{estimator}{suffix}"].attrs["estimator"] = description
-            for bound in ("low", "high"):
-                put(f"{estimator}{suffix}_ci_{bound}", ("state", "quantity"),
-                    table(f"{estimator}_ci_{bound}", suffix), "1",
-                    f"{bound} end of the {bootstrap['confidence']:.0%} percentile bootstrap interval of "
-                    f"{estimator}{suffix} ({bootstrap['replicates']} resamples of the contacts)")
-            put(f"{estimator}{suffix}_without_weakest", ("state", "quantity"),
-                table(f"{estimator}_without_weakest", suffix), "1",
-                f"{estimator}{suffix} refitted without the weakest {bootstrap['weak_fraction']:.0%} of the fit "
-                "sample (sensitivity to the weak contacts)")
-            window = per_window[suffix]
-            put(f"{estimator}{suffix}_window", ("quantity",),
-                [window[q][f"{estimator}_window"] for q in QUANTITIES], "1",
-                f"{estimator}{suffix} of the critical window's snapshots pooled (each / its own mean)")
-            for bound in ("low", "high"):
-                put(f"{estimator}{suffix}_window_ci_{bound}", ("quantity",),
-                    [window[q][f"{estimator}_window_ci_{bound}"] for q in QUANTITIES], "1",
-                    f"{bound} end of the {bootstrap['confidence']:.0%} two-level bootstrap interval of "
-                    f"{estimator}{suffix}_window (snapshots, then contacts)")
-        put(f"viscous_dominant_fraction{suffix}", ("snapshot",), shares[suffix][:, 0], "1",
-            "share of the solid particle-particle contacts whose dashpot part of the normal force exceeds its "
-            "elastic part in magnitude" + where)
-        put(f"viscous_force_share{suffix}", ("snapshot",), shares[suffix][:, 1], "1",
-            "sum |dashpot part| / sum |total normal force| over the solid particle-particle contacts" + where)
-        put(f"n_solid_contacts{suffix}", ("snapshot",), shares[suffix][:, 2].astype(np.int64), "1",
-            "solid particle-particle contacts behind viscous_*" + where)
-    put("n_window_snapshots", (), len(window_snaps), "1", "snapshots pooled in the *_window K")
-    put("K_eq18", (), k18, "1", "eq 18: 1.5 (2/3)^((d_max - d_min)/d_mean) from the sample's diameters")
-    put("K_eq18_nominal", (), k18_nominal, "1", "eq 18 from the configured PSD ratios (max - min)")
+# ------------------------------------------------------------------------------ analysis.nc layout
+
+
+def put(ds: xr.Dataset, name: str, dims, values, units: str, description: str) -> None:
+    """Store ``values`` as variable ``name`` of ``ds`` with its units and description."""
+    ds[name] = (dims, np.asarray(values), {"units": units, "description": description})
+
+
+def state_quantity_table(stats: RunStatistics, key: str, suffix: str = "") -> np.ndarray:
+    """(state x quantity) array of one entry of ``state_statistics``."""
+    return np.array([[stats.per_state[s, suffix][q][key] for q in QUANTITIES] for s in STATES],
+                    dtype=float).reshape((len(STATES), len(QUANTITIES)))
+
+
+def _state_coordinates(stats: RunStatistics) -> dict[str, tuple]:
+    """Coordinates of the states, quantities and pdf bins."""
+    edges = bin_edges(stats.bins, stats.value_range)
+    return {
+        "state": ("state", list(STATES), {"description": "initial: snapshot nearest 0 strain; critical: last"}),
+        "quantity": ("quantity", list(QUANTITIES),
+                     {"description": "overlap delta/mean; normal force Fn/mean; tangential force Ft/mean; "
+                                     "normal_force_elastic: Fn without its dashpot part / its mean"}),
+        "quantity_units": ("quantity", [QUANTITY_UNITS[q] for q in QUANTITIES],
+                           {"description": "units of mean_value per quantity"}),
+        "bin": ("bin", np.arange(stats.bins)),
+        "bin_lower": ("bin", edges[:-1], {"units": "1", "description": "lower edge (normalised value)"}),
+        "bin_upper": ("bin", edges[1:], {"units": "1", "description": "upper edge (normalised value)"}),
+        "bin_center": ("bin", 0.5 * (edges[:-1] + edges[1:]), {"units": "1", "description": "bin centre"}),
+        "state_snapshot_strain": ("state", [float(stats.snapshot_axial_strain[stats.snapshots[s]]) for s in STATES],
+                                  {"units": "1", "description": "axial strain of the snapshot used"}),
+    }
+
+
+def _snapshot_coordinates(stats: RunStatistics) -> dict[str, tuple]:
+    """Coordinates of the direction snapshots, every snapshot, the sign classes, wall shells and θ bins."""
+    target, axial = stats.target_strain, stats.snapshot_axial_strain
+    theta_edges = np.linspace(0, np.pi, stats.n_theta + 1)
+    return {
+        "direction_strain": ("direction_strain", [float(target[i]) for i in stats.direction_snapshots],
+                             {"units": "1", "description": "requested strain of the snapshot used "
+                                                           "(nearest to 0, peak_strain, and the last)"}),
+        "direction_axial_strain": ("direction_strain", [float(axial[i]) for i in stats.direction_snapshots],
+                                   {"units": "1", "description": "axial strain when that snapshot was written"}),
+        "direction_role": ("direction_strain", ["initial", "peak", "critical"]),
+        "snapshot": ("snapshot", np.arange(len(target))),
+        "snapshot_target_strain": ("snapshot", np.asarray(target, dtype=float),
+                                   {"units": "1", "description": "requested strain of each snapshot"}),
+        "snapshot_axial_strain": ("snapshot", np.asarray(axial, dtype=float),
+                                  {"units": "1", "description": "axial strain when the snapshot was written"}),
+        "sign": ("sign", list(SIGNS), {"description": "compressive: mean particle stress > 0; tensile: < 0"}),
+        "wall_distance": ("wall_distance", (np.arange(PROFILE_SHELLS) + 0.5) * PROFILE_SHELL_DIAMETERS,
+                          {"units": "1", "description": "distance from the nearest wall in d̄ "
+                                                        "(material.mean_diameter_m), shell centre"}),
+        "theta_bin": ("theta_bin", np.arange(stats.n_theta)),
+        "theta_center": ("theta_bin", 0.5 * (theta_edges[:-1] + theta_edges[1:]),
+                         {"units": "rad", "description": "angle of the major principal direction to z"}),
+        "theta_lower": ("theta_bin", theta_edges[:-1], {"units": "rad"}),
+        "theta_upper": ("theta_bin", theta_edges[1:], {"units": "rad"}),
+    }
+
+
+def _dataset_attributes(stats: RunStatistics) -> dict[str, Any]:
+    return {**run_attributes(stats.run_description),
+            "analysis_config": json.dumps(stats.cfg, sort_keys=True),
+            "psd": json.dumps(stats.psd or {}, sort_keys=True),
+            "statistics_region": "variables without suffix: interior interactions and particles (centres "
+                                 "interior_margin or more from every wall); suffix _all: every one",
+            "normal_force_elastic": "total normal force without its dashpot part: the contact law of the "
+                                    "overlap, minus the capillary pull in wet runs (ftmodes.analysis.contact_law)",
+            "contact_law": stats.law.model + (" + capillary/toroidal" if stats.law.wet else "")}
+
+
+def _region_text(suffix: str) -> str:
+    return (" over the interior (interactions of two particles whose centres lie interior_margin or more "
+            "from every wall)" if suffix == "" else " over every particle-particle interaction")
+
+
+def _put_distributions(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> None:
+    """pdf, means, sample sizes, range fractions, tensile fraction and fit samples of a region."""
+    where = _region_text(suffix)
+
+    def table(key):
+        return state_quantity_table(stats, key, suffix)
+
+    pdf = np.array([[stats.per_state[s, suffix][q]["pdf"] for q in QUANTITIES] for s in STATES])
+    put(ds, f"pdf{suffix}", ("state", "quantity", "bin"), pdf, "1",
+        "probability density of the normalised quantity" + where + "; counts / (N_all * bin width), N_all "
+        "the whole sample (out-of-range values included), so sum(pdf) * width = fraction_in_range")
+    put(ds, f"mean_value{suffix}", ("state", "quantity"), table("mean"),
+        "m (overlap), N (forces): see quantity_units", "mean used for the normalisation (whole sample)" + where)
+    put(ds, f"n_samples{suffix}", ("state", "quantity"), table("n"), "1", "sample size N_all" + where)
+    put(ds, f"fraction_below_range{suffix}", ("state", "quantity"), table("below"), "1",
+        "fraction of normalised values below pdf_range (tensile normal forces for the default range from 0)")
+    put(ds, f"fraction_above_range{suffix}", ("state", "quantity"), table("above"), "1",
+        "fraction above pdf_range")
+    put(ds, f"fraction_in_range{suffix}", ("state", "quantity"), 1 - table("below") - table("above"),
+        "1", "integral of pdf over the range")
+    put(ds, f"tensile_fraction{suffix}", ("state",),
+        [stats.per_state[s, suffix]["tensile_fraction"] for s in STATES], "1",
+        "fraction of the normal-force sample (particle-particle interactions, capillary-only bridges "
+        "included) with a tensile (negative) normal force" + where)
+    put(ds, f"n_fit_samples{suffix}", ("state", "quantity"), table("n_fit"), "1",
+        "positive values used by the K fits")
+    put(ds, f"fraction_excluded_from_fit{suffix}", ("state", "quantity"), table("fraction_excluded"), "1",
+        "fraction of the sample left out of the K fits (values <= 0: tensile normal forces, zero forces)")
+    put(ds, f"fit_mean_value{suffix}", ("state", "quantity"), table("fit_mean"),
+        "m (overlap), N (forces): see quantity_units",
+        "mean of the positive part of the sample: the normalisation of the K fits")
+
+
+def _put_k_estimates(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> None:
+    """K of every estimator of a region: per state with its bootstrap interval and without the weakest
+    contacts, and of the critical window pooled with its two-level interval."""
+    where, bootstrap, window = _region_text(suffix), stats.bootstrap, stats.per_window[suffix]
+    for estimator, description in ESTIMATORS.items():
+        name = f"{estimator}{suffix}"
+        put(ds, name, ("state", "quantity"), state_quantity_table(stats, estimator, suffix), "1",
+            f"K, {description}" + where)
+        ds[name].attrs["estimator"] = description
+        for bound in ("low", "high"):
+            put(ds, f"{name}_ci_{bound}", ("state", "quantity"),
+                state_quantity_table(stats, f"{estimator}_ci_{bound}", suffix), "1",
+                f"{bound} end of the {bootstrap['confidence']:.0%} percentile bootstrap interval of "
+                f"{name} ({bootstrap['replicates']} resamples of the contacts)")
+        put(ds, f"{name}_without_weakest", ("state", "quantity"),
+            state_quantity_table(stats, f"{estimator}_without_weakest", suffix), "1",
+            f"{name} refitted without the weakest {bootstrap['weak_fraction']:.0%} of the fit "
+            "sample (sensitivity to the weak contacts)")
+        put(ds, f"{name}_window", ("quantity",), [window[q][f"{estimator}_window"] for q in QUANTITIES], "1",
+            f"{name} of the critical window's snapshots pooled (each / its own mean)")
+        for bound in ("low", "high"):
+            put(ds, f"{name}_window_ci_{bound}", ("quantity",),
+                [window[q][f"{estimator}_window_ci_{bound}"] for q in QUANTITIES], "1",
+                f"{bound} end of the {bootstrap['confidence']:.0%} two-level bootstrap interval of "
+                f"{name}_window (snapshots, then contacts)")
+
+
+def _put_viscous_shares(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> None:
+    where, shares = _region_text(suffix), stats.shares[suffix]
+    put(ds, f"viscous_dominant_fraction{suffix}", ("snapshot",), shares[:, 0], "1",
+        "share of the solid particle-particle contacts whose dashpot part of the normal force exceeds its "
+        "elastic part in magnitude" + where)
+    put(ds, f"viscous_force_share{suffix}", ("snapshot",), shares[:, 1], "1",
+        "sum |dashpot part| / sum |total normal force| over the solid particle-particle contacts" + where)
+    put(ds, f"n_solid_contacts{suffix}", ("snapshot",), shares[:, 2].astype(np.int64), "1",
+        "solid particle-particle contacts behind viscous_*" + where)
+
+
+def _put_sizes(ds: xr.Dataset, stats: RunStatistics) -> None:
+    put(ds, "n_window_snapshots", (), len(stats.window_snapshots), "1", "snapshots pooled in the *_window K")
+    put(ds, "K_eq18", (), stats.k18, "1", "eq 18: 1.5 (2/3)^((d_max - d_min)/d_mean) from the sample's diameters")
+    put(ds, "K_eq18_nominal", (), stats.k18_nominal, "1", "eq 18 from the configured PSD ratios (max - min)")
     for key in ("d_min", "d_max", "d_mean"):
-        put(key, (), size[key], "m", f"{key} particle diameter (d_mean: number mean) of the initial snapshot")
-    for variant, region in variants:
-        suffix = variant + region
+        put(ds, key, (), stats.size[key], "m", f"{key} particle diameter (d_mean: number mean) of the initial "
+            "snapshot")
+
+
+def _put_directions(ds: xr.Dataset, stats: RunStatistics) -> None:
+    """Eq 20 P(θ), sign classes and mean particle stress of every force variant and region."""
+    directions = stats.directions
+    for variant, region in directions["variants"]:
+        suffix, key = variant + region, (variant, region)
         where = (" interior particles (centre interior_margin or more from every wall)" if region == ""
                  else " all particles") + (", stresses from the forces without their dashpot part"
                                            if variant else ", stresses from the total forces")
-        put(f"p_theta{suffix}", ("direction_strain", "sign", "theta_bin"), p_theta[variant, region], "1/sr",
+        put(ds, f"p_theta{suffix}", ("direction_strain", "sign", "theta_bin"), directions["p_theta"][key], "1/sr",
             "eq 20: density per unit solid angle of major principal directions (+v and -v, N = 2 x particles of "
             "that sign); isotropic = 1/(4 pi);" + where)
-        put(f"n_particles_sign{suffix}", ("direction_strain", "sign"), n_sign[variant, region], "1",
+        put(ds, f"n_particles_sign{suffix}", ("direction_strain", "sign"), directions["n_sign"][key], "1",
             "particles in each sign class;" + where)
-        put(f"n_particles_unloaded{suffix}", ("direction_strain",), n_unloaded[variant, region], "1",
+        put(ds, f"n_particles_unloaded{suffix}", ("direction_strain",), directions["n_unloaded"][key], "1",
             "particles without interactions;" + where)
-        put(f"mean_particle_stress{suffix}", ("direction_strain",), mean_particle_stress[variant, region], "Pa",
-            "mean over particles of tr(sigma^P)/3 (compression positive);" + where)
-    put("n_interior_particles", ("direction_strain",), n_interior, "1",
+        put(ds, f"mean_particle_stress{suffix}", ("direction_strain",), directions["mean_particle_stress"][key],
+            "Pa", "mean over particles of tr(sigma^P)/3 (compression positive);" + where)
+    put(ds, "n_interior_particles", ("direction_strain",), directions["n_interior"], "1",
         "particles whose centre lies interior_margin or more from every wall")
+
+
+def _put_critical_samples(ds: xr.Dataset, stats: RunStatistics) -> None:
     for q in QUANTITIES:
-        samples = per_state["critical", ""][q]["samples"]
+        samples = stats.per_state["critical", ""][q]["samples"]
         ds[f"critical_samples_{q}"] = (f"critical_sample_{q}", samples,
                                        {"units": "1", "description": f"normalised {q} of every interior "
                                         "interaction used in the critical-state pdf (for KS tests)"})
-    scalar = {
-        "e_initial": ("1", "void ratio of the first macro row"),
-        "e_critical": ("1", "mean void ratio over the critical window"),
-        "q_p_peak": ("1", "maximum q/p"),
-        "strain_at_q_p_peak": ("1", "axial strain of the maximum q/p"),
-        "q_p_critical": ("1", "mean q/p over the critical window"),
-        "critical_window_start": ("1", "first axial strain of the critical window"),
-        "critical_window_end": ("1", "last axial strain"),
-        "critical_window_rows": ("1", "macro rows in the window"),
-        "critical_stationary": ("1", "1 if both q/p and e are stationary over the window (see q_p_/e_ vars)"),
-        "q_p_stationary": ("1", "|q_p_relative_drift| <= q_p_tolerance"),
-        "e_stationary": ("1", "|e_relative_drift| <= e_tolerance"),
-        "q_p_slope": ("1", "d(q/p)/d(axial strain) over the window (linear regression)"),
-        "q_p_slope_stderr": ("1", "standard error of q_p_slope"),
-        "q_p_relative_drift": ("1", "q_p_slope * window span / mean q/p"),
-        "e_slope": ("1", "de/d(axial strain) over the window"),
-        "e_slope_stderr": ("1", "standard error of e_slope"),
-        "e_relative_drift": ("1", "e_slope * window span / mean e"),
-        "q_p_tolerance": ("1", "tolerance on |q_p_relative_drift|"),
-        "e_tolerance": ("1", "tolerance on |e_relative_drift|"),
-    }
-    for key, (units, description) in scalar.items():
-        put(key, (), crit[key], units, description)
-    put("coordination_number", (), coordination, "1", "mean macro coordination number over the critical window")
-    put("interior_margin", (), margin, "m", "distance from every wall to the interior region of e_*_interior and "
-        "of the interior statistics (analysis.interior_margin_diameters x material.mean_diameter_m of the run's "
-        "config, else x the number-mean diameter)")
-    put("e_initial_interior", (), e_interior["initial"], "1",
+
+
+#: the scalars of ``critical.critical_state``: (units, description)
+CRITICAL_STATE_SCALARS = {
+    "e_initial": ("1", "void ratio of the first macro row"),
+    "e_critical": ("1", "mean void ratio over the critical window"),
+    "q_p_peak": ("1", "maximum q/p"),
+    "strain_at_q_p_peak": ("1", "axial strain of the maximum q/p"),
+    "q_p_critical": ("1", "mean q/p over the critical window"),
+    "critical_window_start": ("1", "first axial strain of the critical window"),
+    "critical_window_end": ("1", "last axial strain"),
+    "critical_window_rows": ("1", "macro rows in the window"),
+    "critical_stationary": ("1", "1 if both q/p and e are stationary over the window (see q_p_/e_ vars)"),
+    "q_p_stationary": ("1", "|q_p_relative_drift| <= q_p_tolerance"),
+    "e_stationary": ("1", "|e_relative_drift| <= e_tolerance"),
+    "q_p_slope": ("1", "d(q/p)/d(axial strain) over the window (linear regression)"),
+    "q_p_slope_stderr": ("1", "standard error of q_p_slope"),
+    "q_p_relative_drift": ("1", "q_p_slope * window span / mean q/p"),
+    "e_slope": ("1", "de/d(axial strain) over the window"),
+    "e_slope_stderr": ("1", "standard error of e_slope"),
+    "e_relative_drift": ("1", "e_slope * window span / mean e"),
+    "q_p_tolerance": ("1", "tolerance on |q_p_relative_drift|"),
+    "e_tolerance": ("1", "tolerance on |e_relative_drift|"),
+}
+
+
+def _put_critical_state(ds: xr.Dataset, stats: RunStatistics) -> None:
+    """The macro critical state, the interior void ratios, the wall-layer profile and the coordination."""
+    for key, (units, description) in CRITICAL_STATE_SCALARS.items():
+        put(ds, key, (), stats.crit[key], units, description)
+    put(ds, "coordination_number", (), stats.coordination, "1",
+        "mean macro coordination number over the critical window")
+    put(ds, "interior_margin", (), stats.margin, "m", "distance from every wall to the interior region of "
+        "e_*_interior and of the interior statistics (analysis.interior_margin_diameters x "
+        "material.mean_diameter_m of the run's config, else x the number-mean diameter)")
+    put(ds, "e_initial_interior", (), stats.e_interior["initial"], "1",
         "void ratio inside the box shrunk by interior_margin, initial snapshot (wall layers excluded)")
-    put("e_critical_interior", (), e_interior["critical"], "1",
+    put(ds, "e_critical_interior", (), stats.e_interior["critical"], "1",
         "void ratio inside the box shrunk by interior_margin, last snapshot (wall layers excluded)")
-    put("solid_fraction_wall_profile", ("state", "wall_distance"), profile, "1",
+    put(ds, "solid_fraction_wall_profile", ("state", "wall_distance"), stats.wall_profile, "1",
         "solid fraction in shells parallel to the walls (width 0.25 d̄): the wall layer behind e_*_interior")
-    put("degree_of_saturation", (), saturation, "1", "mean degree of saturation over the critical window (NaN: dry)")
-    put("coordination_number_contacts", (), 2 * touching / max(n_particles_crit, 1), "1",
+    put(ds, "degree_of_saturation", (), stats.saturation, "1",
+        "mean degree of saturation over the critical window (NaN: dry)")
+    counts = stats.critical_contacts
+    put(ds, "coordination_number_contacts", (), 2 * counts["touching"] / max(counts["n_particles"], 1), "1",
         "2 x touching particle-particle contacts / particles in the critical snapshot (no walls, no bridges)")
-    put("n_bridges_critical_snapshot", (), bridges, "1", "capillary-only bridges in the critical snapshot")
+    put(ds, "n_bridges_critical_snapshot", (), counts["bridges"], "1",
+        "capillary-only bridges in the critical snapshot")
+
+
+def analysis_dataset(stats: RunStatistics) -> xr.Dataset:
+    """The statistics of one run laid out as analysis.nc (structure documented in docs/analysis.md)."""
+    ds = xr.Dataset(coords={**_state_coordinates(stats), **_snapshot_coordinates(stats)},
+                    attrs=_dataset_attributes(stats))
+    for suffix in REGIONS:
+        _put_distributions(ds, stats, suffix)
+        _put_k_estimates(ds, stats, suffix)
+        _put_viscous_shares(ds, stats, suffix)
+    _put_sizes(ds, stats)
+    _put_directions(ds, stats)
+    _put_critical_samples(ds, stats)
+    _put_critical_state(ds, stats)
+    return ds
+
+
+def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd: dict[str, Any] | None,
+                out) -> xr.Dataset:
+    """Compute every per-run statistic of the paper and write ``out`` (analysis.nc) atomically."""
+    ds = analysis_dataset(run_statistics(macro, contacts, particles, analysis_config, psd))
     write_atomic(ds, out)
     return ds
