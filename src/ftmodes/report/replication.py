@@ -632,9 +632,152 @@ def k_rows(data: ReportData) -> list[Row]:
     return rows
 
 
+WET_SECTION = "4 wet"
+
+
+@dataclass
+class _WetDryPair:
+    """The runs (and their seed-mean condition) of one PSD, density and suction, wet and its dry reference."""
+
+    tag: str
+    dry: list[RunData]
+    dry_cond: Condition | None
+    wet: list[RunData]
+    wet_cond: Condition | None
+    at_paper: bool
+    note: str
+
+
+def _wet_dry_pair(data: ReportData, psd: str, density: str, suction_kpa: float, dry: list[RunData],
+                    dry_cond: Condition | None) -> _WetDryPair:
+    wet = [r for r in _runs(data, study="wet", psd=psd, density=density, moisture="wet")
+           if suction_of(r.desc) == suction_kpa]
+    wet_cond = data.condition(study="wet", psd=psd, density=density, moisture="wet", suction_kpa=suction_kpa)
+    return _WetDryPair(f"{psd}, {density}, s = {suction_kpa:g} kPa", dry, dry_cond, wet, wet_cond,
+                          suction_kpa == SR_PAPER_SUCTION_KPA, _stationarity_note(data, dry + wet))
+
+
+def _saturation_row(data: ReportData, pair: _WetDryPair) -> Row:
+    """Degree of saturation after wetting."""
+    row = Row(WET_SECTION, f"degree of saturation Sr after wetting ({pair.tag})",
+              "≈ 10 %" if pair.at_paper else "–")
+    if pair.wet:
+        sr = _stage_mean(data, pair.wet, "wetted", "degree_of_saturation")
+        row.basis = "states/<state_id>/wetted.json"
+        if not math.isfinite(sr):
+            sr = _value(data, pair.wet, "degree_of_saturation")
+            row.basis = "summary.csv (initial state of the shear)"
+        if pair.at_paper:
+            check_within(row, sr, SR_PAPER, SR_ABS)
+            row.ours = _pct(sr)
+            row.tolerance = f"±{100 * SR_ABS:g} %"
+            row.basis += "; the paper also quotes Sr = 1.7 % for the wet sample of Fig 13"
+        else:
+            row.ours, row.result = _pct(sr), "n/a: the paper reports 20 kPa only"
+    return row
+
+
+def _wetting_void_ratio_row(data: ReportData, pair: _WetDryPair) -> Row:
+    """Wetting leaves e unchanged."""
+    row = Row(WET_SECTION, f"switching the bridges on leaves e unchanged ({pair.tag})", "Δe ≈ 0")
+    if pair.wet:
+        de = _wetting_void_ratio_change(data, pair.wet)
+        row.ours, row.tolerance = f"Δe = {_fmt(de, 2)}", f"|Δe| ≤ {WETTING_DE_ABS:g}"
+        row.basis = "wetted.json vs compressed.json"
+        row.result = ("pass" if abs(de) <= WETTING_DE_ABS else "fail") if math.isfinite(de) \
+            else "n/a: wetted.json missing"
+    return row
+
+
+def _wet_critical_state_rows(data: ReportData, pair: _WetDryPair) -> list[Row]:
+    """Critical q/p rises by 0.5 (at the paper's suction), critical q/p and e higher when wet."""
+    rows = []
+    wet, dry, tag, basis = pair.wet, pair.dry, pair.tag, "summary.csv" + pair.note
+    dq = _value(data, wet, "q_p_critical") - _value(data, dry, "q_p_critical") if wet and dry else math.nan
+    sigma_qp = _combine(_critical_sigma(data, wet, "stress_ratio"),
+                        _critical_sigma(data, dry, "stress_ratio")) if wet and dry else math.nan
+    sigma_e = _combine(_critical_sigma(data, wet, "void_ratio"),
+                       _critical_sigma(data, dry, "void_ratio")) if wet and dry else math.nan
+    if pair.at_paper:
+        row = Row(WET_SECTION, f"critical q/p rises by about 0.5 when wet ({tag})", "+0.5", basis=basis)
+        if wet and dry:
+            check_within(row, dq, WET_Q_P_INCREASE, WET_Q_P_INCREASE_ABS, sigma_qp)
+            row.ours = f"Δ(q/p) = {_fmt(dq)}{_sigma_text(sigma_qp)}"
+            row.tolerance = f"0.5 ± {WET_Q_P_INCREASE_ABS:g}"
+            _require_stationary(row, data, dry + wet)
+        rows.append(row)
+    for column, label, sigma in (("q_p_critical", "q/p", sigma_qp), ("e_critical", "e", sigma_e)):
+        row = Row(WET_SECTION, f"critical {label} higher when wet ({tag})", "wet > dry", basis=basis)
+        if wet and dry:
+            check_greater(row, _value(data, wet, column), _value(data, dry, column), ("wet", "dry"), sigma=sigma)
+            _require_stationary(row, data, dry + wet)
+        rows.append(row)
+    return rows
+
+
+def _wet_dilation_row(pair: _WetDryPair, window: float) -> Row:
+    row = Row(WET_SECTION, f"wet dilates more: ε_v over the last {100 * window:g} % of ε_a lower "
+              f"(compression +) ({pair.tag})", "wet < dry")
+    if pair.wet and pair.dry:
+        ev_wet, s_wet = _window_mean(pair.wet_cond, "volumetric_strain", window)
+        ev_dry, s_dry = _window_mean(pair.dry_cond, "volumetric_strain", window)
+        check_greater(row, -ev_wet, -ev_dry, ("−ε_v wet", "−ε_v dry"), sigma=_combine(s_wet, s_dry))
+        row.basis = "macro.nc"
+    return row
+
+
+def _weak_force_rows(pair: _WetDryPair) -> list[Row]:
+    """More weak normal forces wet than dry (initial and critical state), more weak tangential forces
+    (critical state)."""
+    rows = []
+    wet_cond, dry_cond = pair.wet_cond, pair.dry_cond
+    for state, quantity in (("initial", "normal_force"), ("critical", "normal_force"),
+                            ("critical", "tangential_force")):
+        row = Row(WET_SECTION, f"more weak {quantity.replace('_', ' ')}s (F/F̄ < {WEAK_FORCE:g}) "
+                  f"wet than dry, {state} state ({pair.tag})", "wet > dry")
+        if wet_cond and dry_cond:
+            check_greater(row, _weak_fraction(wet_cond, state, quantity),
+                          _weak_fraction(dry_cond, state, quantity), ("wet", "dry"), fmt=_pct,
+                          sigma=_combine(_weak_sigma(wet_cond, state, quantity),
+                                         _weak_sigma(dry_cond, state, quantity)))
+            row.basis = "analysis.nc pdf"
+        rows.append(row)
+    return rows
+
+
+def _unique_critical_state_rows(data: ReportData, psd: str, suction_kpa: float | None) -> list[Row]:
+    """Unique critical state of a moisture condition (``suction_kpa`` None: the dry reference): dense =
+    loose in q/p and e, and when wet in the critical-state force PDFs."""
+    rows = []
+    moisture = "dry" if suction_kpa is None else "wet"
+    runs_d = [r for r in _runs(data, study="wet", psd=psd, density="dense", moisture=moisture)
+              if suction_of(r.desc) == suction_kpa]
+    runs_l = [r for r in _runs(data, study="wet", psd=psd, density="loose", moisture=moisture)
+              if suction_of(r.desc) == suction_kpa]
+    tag = f"{psd}, " + ("dry reference" if suction_kpa is None else f"s = {suction_kpa:g} kPa")
+    note = _stationarity_note(data, runs_d + runs_l)
+    for column, label, tol in (("q_p_critical", "q/p", CRITICAL_Q_P_ABS), ("e_critical", "e", CRITICAL_E_ABS)):
+        row = Row(WET_SECTION, f"unique critical {label} at 10 kPa: dense = loose ({tag})", "Δ ≈ 0",
+                  basis="summary.csv" + note)
+        if runs_d and runs_l:
+            variable = CRITICAL_VARIABLE[column]
+            sigma = _combine(_critical_sigma(data, runs_d, variable), _critical_sigma(data, runs_l, variable))
+            check_agree(row, _value(data, runs_d, column), _value(data, runs_l, column), tol,
+                        ("dense", "loose"), sigma)
+            _require_stationary(row, data, runs_d + runs_l)
+        rows.append(row)
+    if suction_kpa is not None:
+        for quantity in ("normal_force", "tangential_force"):
+            row = Row(WET_SECTION, f"unique critical-state {quantity.replace('_', ' ')} PDF when wet: "
+                      f"dense = loose ({tag})", "same curve")
+            if runs_d and runs_l:
+                _same_curve_row(row, *_max_ks(data, runs_d + runs_l, "critical", quantity, differ=("density",)))
+            rows.append(row)
+    return rows
+
+
 def wet_rows(data: ReportData) -> list[Row]:
     rows = []
-    section = "4 wet"
     window = float(data.config.get("analysis", {}).get("critical_window_strain", 0.05))
     suctions = sorted(set(data.suctions()) | {SR_PAPER_SUCTION_KPA})
     psds = list(dict.fromkeys(["narrow"] + [r.desc["psd"] for r in _runs(data, study="wet")]))
@@ -642,126 +785,15 @@ def wet_rows(data: ReportData) -> list[Row]:
         for density in ["dense", "loose"]:
             dry = _runs(data, study="wet", psd=psd, density=density, moisture="dry")
             dry_cond = data.condition(study="wet", psd=psd, density=density, moisture="dry")
-            for suction in suctions:
-                wet = [r for r in _runs(data, study="wet", psd=psd, density=density, moisture="wet")
-                       if suction_of(r.desc) == suction]
-                wet_cond = data.condition(study="wet", psd=psd, density=density, moisture="wet",
-                                          suction_kpa=suction)
-                tag = f"{psd}, {density}, s = {suction:g} kPa"
-                at_paper = suction == SR_PAPER_SUCTION_KPA
-                note = _stationarity_note(data, dry + wet)
-
-                # degree of saturation after wetting
-                row = Row(section, f"degree of saturation Sr after wetting ({tag})",
-                          "≈ 10 %" if at_paper else "–")
-                if wet:
-                    sr = _stage_mean(data, wet, "wetted", "degree_of_saturation")
-                    row.basis = "states/<state_id>/wetted.json"
-                    if not math.isfinite(sr):
-                        sr = _value(data, wet, "degree_of_saturation")
-                        row.basis = "summary.csv (initial state of the shear)"
-                    if at_paper:
-                        check_within(row, sr, SR_PAPER, SR_ABS)
-                        row.ours = _pct(sr)
-                        row.tolerance = f"±{100 * SR_ABS:g} %"
-                        row.basis += "; the paper also quotes Sr = 1.7 % for the wet sample of Fig 13"
-                    else:
-                        row.ours, row.result = _pct(sr), "n/a: the paper reports 20 kPa only"
-                rows.append(row)
-
-                # wetting leaves e unchanged
-                row = Row(section, f"switching the bridges on leaves e unchanged ({tag})", "Δe ≈ 0")
-                if wet:
-                    de = _wetting_void_ratio_change(data, wet)
-                    row.ours, row.tolerance = f"Δe = {_fmt(de, 2)}", f"|Δe| ≤ {WETTING_DE_ABS:g}"
-                    row.basis = "wetted.json vs compressed.json"
-                    row.result = ("pass" if abs(de) <= WETTING_DE_ABS else "fail") if math.isfinite(de) \
-                        else "n/a: wetted.json missing"
-                rows.append(row)
-
-                # critical q/p rises by 0.5
-                if wet and dry:
-                    dq = _value(data, wet, "q_p_critical") - _value(data, dry, "q_p_critical")
-                else:
-                    dq = math.nan
-                sigma_qp = _combine(_critical_sigma(data, wet, "stress_ratio"),
-                                    _critical_sigma(data, dry, "stress_ratio")) if wet and dry else math.nan
-                sigma_e = _combine(_critical_sigma(data, wet, "void_ratio"),
-                                   _critical_sigma(data, dry, "void_ratio")) if wet and dry else math.nan
-                if at_paper:
-                    row = Row(section, f"critical q/p rises by about 0.5 when wet ({tag})", "+0.5",
-                              basis="summary.csv" + note)
-                    if wet and dry:
-                        check_within(row, dq, WET_Q_P_INCREASE, WET_Q_P_INCREASE_ABS, sigma_qp)
-                        row.ours = f"Δ(q/p) = {_fmt(dq)}{_sigma_text(sigma_qp)}"
-                        row.tolerance = f"0.5 ± {WET_Q_P_INCREASE_ABS:g}"
-                        _require_stationary(row, data, dry + wet)
-                    rows.append(row)
-                row = Row(section, f"critical q/p higher when wet ({tag})", "wet > dry", basis="summary.csv" + note)
-                if wet and dry:
-                    check_greater(row, _value(data, wet, "q_p_critical"), _value(data, dry, "q_p_critical"),
-                                  ("wet", "dry"), sigma=sigma_qp)
-                    _require_stationary(row, data, dry + wet)
-                rows.append(row)
-
-                row = Row(section, f"critical e higher when wet ({tag})", "wet > dry", basis="summary.csv" + note)
-                if wet and dry:
-                    check_greater(row, _value(data, wet, "e_critical"), _value(data, dry, "e_critical"),
-                                  ("wet", "dry"), sigma=sigma_e)
-                    _require_stationary(row, data, dry + wet)
-                rows.append(row)
-
-                row = Row(section, f"wet dilates more: ε_v over the last {100 * window:g} % of ε_a lower "
-                          f"(compression +) ({tag})", "wet < dry")
-                if wet and dry:
-                    ev_wet, s_wet = _window_mean(wet_cond, "volumetric_strain", window)
-                    ev_dry, s_dry = _window_mean(dry_cond, "volumetric_strain", window)
-                    check_greater(row, -ev_wet, -ev_dry, ("−ε_v wet", "−ε_v dry"), sigma=_combine(s_wet, s_dry))
-                    row.basis = "macro.nc"
-                rows.append(row)
-
-                for state in ("initial", "critical"):
-                    for quantity in ("normal_force", "tangential_force"):
-                        if quantity == "tangential_force" and state == "initial":
-                            continue
-                        row = Row(section, f"more weak {quantity.replace('_', ' ')}s (F/F̄ < {WEAK_FORCE:g}) "
-                                  f"wet than dry, {state} state ({tag})", "wet > dry")
-                        if wet_cond and dry_cond:
-                            check_greater(row, _weak_fraction(wet_cond, state, quantity),
-                                          _weak_fraction(dry_cond, state, quantity), ("wet", "dry"), fmt=_pct,
-                                          sigma=_combine(_weak_sigma(wet_cond, state, quantity),
-                                                         _weak_sigma(dry_cond, state, quantity)))
-                            row.basis = "analysis.nc pdf"
-                        rows.append(row)
-
+            for suction_kpa in suctions:
+                pair = _wet_dry_pair(data, psd, density, suction_kpa, dry, dry_cond)
+                rows += [_saturation_row(data, pair), _wetting_void_ratio_row(data, pair)]
+                rows += _wet_critical_state_rows(data, pair)
+                rows.append(_wet_dilation_row(pair, window))
+                rows += _weak_force_rows(pair)
         # unique critical state of each moisture condition (dense = loose)
-        for suction in [None] + suctions:
-            moisture = "dry" if suction is None else "wet"
-            runs_d = [r for r in _runs(data, study="wet", psd=psd, density="dense", moisture=moisture)
-                      if suction_of(r.desc) == suction]
-            runs_l = [r for r in _runs(data, study="wet", psd=psd, density="loose", moisture=moisture)
-                      if suction_of(r.desc) == suction]
-            tag = f"{psd}, " + ("dry reference" if suction is None else f"s = {suction:g} kPa")
-            note = _stationarity_note(data, runs_d + runs_l)
-            for column, label, tol in (("q_p_critical", "q/p", CRITICAL_Q_P_ABS),
-                                       ("e_critical", "e", CRITICAL_E_ABS)):
-                row = Row(section, f"unique critical {label} at 10 kPa: dense = loose ({tag})", "Δ ≈ 0",
-                          basis="summary.csv" + note)
-                if runs_d and runs_l:
-                    variable = CRITICAL_VARIABLE[column]
-                    sigma = _combine(_critical_sigma(data, runs_d, variable), _critical_sigma(data, runs_l, variable))
-                    check_agree(row, _value(data, runs_d, column), _value(data, runs_l, column), tol,
-                                ("dense", "loose"), sigma)
-                    _require_stationary(row, data, runs_d + runs_l)
-                rows.append(row)
-            if suction is not None:
-                for quantity in ("normal_force", "tangential_force"):
-                    row = Row(section, f"unique critical-state {quantity.replace('_', ' ')} PDF when wet: "
-                              f"dense = loose ({tag})", "same curve")
-                    if runs_d and runs_l:
-                        _same_curve_row(row, *_max_ks(data, runs_d + runs_l, "critical", quantity,
-                                                      differ=("density",)))
-                    rows.append(row)
+        for suction_kpa in [None] + suctions:
+            rows += _unique_critical_state_rows(data, psd, suction_kpa)
     return rows
 
 
@@ -793,99 +825,135 @@ def _wetting_void_ratio_change(data: ReportData, runs: Sequence[RunData]) -> flo
     return float(np.mean(changes)) if changes else math.nan
 
 
+DIRECTION_SECTION = "4.3 principal directions"
+
+
+def _direction_strains(conds: Sequence[Condition | None], peak: float) -> tuple[float, float, float]:
+    """(initial, peak, final) strain of the direction snapshots: those stored in the first condition with
+    P(θ), else the requested ones."""
+    available = []
+    for cond in conds:
+        if cond is not None and cond.directions() is not None:
+            available = list(cond.directions()[0])
+            break
+    strains = pick_direction_strains(available, peak) if available else [0.0, peak, 0.30]
+    return strains[0], strains[min(1, len(strains) - 1)], strains[-1]
+
+
+def _compressive_direction_rows(cond: Condition | None, tag: str, strains: tuple[float, float, float]) -> list[Row]:
+    """Compressive directions almost isotropic at ε_a = 0, mainly axial at the peak and at the end."""
+    initial, peak_used, final = strains
+    ratio, used, count, sigma = _direction_ratio(cond, initial, "compressive")
+    row = Row(DIRECTION_SECTION, f"compressive directions almost isotropic at ε_a = 0 ({tag})", "≈ 1/(4π)")
+    if cond is not None and cond.directions() is not None:
+        row.ours = (f"axial/horizontal P = {_fmt(ratio)}{_sigma_text(sigma)} at ε_a = {100 * used:g} %"
+                    + _all_particles_text(cond, initial, "compressive"))
+        row.tolerance = f"{ISOTROPY_RATIO[0]:g}–{ISOTROPY_RATIO[1]:g}"
+        row.result = verdict_range(ratio, *ISOTROPY_RATIO, sigma) if math.isfinite(ratio) \
+            else "n/a: P(θ) missing"
+        row.basis = _direction_basis(count)
+    rows = [row]
+    for strain in (peak_used, final):
+        row = Row(DIRECTION_SECTION, f"compressive directions mainly axial at ε_a = {100 * strain:g} % ({tag})",
+                  "P(θ≈0,π) > P(θ≈π/2)")
+        if cond is not None and cond.directions() is not None:
+            ratio, used, count, sigma = _direction_ratio(cond, strain, "compressive")
+            _ratio_row(row, ratio, above=True, sigma=sigma, count=count)
+        rows.append(row)
+    return rows
+
+
+def _missing_direction_rows(tag: str, dry: bool) -> list[Row]:
+    """The claims of a condition without P(θ), each not in this matrix."""
+    claims = (["anisotropy larger at the peak than at the critical state", "no particle in tension"] if dry else
+              ["some particles in tension", "tensile directions mainly horizontal (peak)",
+               "tensile directions mainly horizontal (end)", "compressive anisotropy at the peak higher than dry"])
+    return [Row(DIRECTION_SECTION, f"{claim} ({tag})", "yes") for claim in claims]
+
+
+def _dry_direction_rows(cond: Condition, tag: str, strains: tuple[float, float, float]) -> list[Row]:
+    """Compressive anisotropy larger at the peak than at the end; no particle in tension."""
+    _, peak_used, final = strains
+    row = Row(DIRECTION_SECTION, f"compressive anisotropy larger at the peak than at ε_a = {100 * final:g} % "
+              f"({tag})", "peak > critical")
+    at_peak, at_end = _direction_ratio(cond, peak_used, "compressive"), _direction_ratio(cond, final, "compressive")
+    check_greater(row, at_peak[0], at_end[0], ("peak", "end"), sigma=_combine(at_peak[3], at_end[3]))
+    rows = [row]
+    _, _, _, n, signs = cond.directions()
+    row = Row(DIRECTION_SECTION, f"no particle in tension ({tag})", "all compressive")
+    tensile = float(np.nansum(n[:, signs.index("tensile")])) if "tensile" in signs else 0.0
+    row.ours, row.tolerance = f"{int(tensile)} tensile particle-states (interior, total forces)", "0"
+    for variant, what in (("_all", "all particles"), ("_elastic", "interior, without dashpots"),
+                          ("_elastic_all", "all particles, without dashpots")):
+        other = cond.directions(variant)
+        if other is not None and "tensile" in other[4]:
+            row.ours += f"; {int(np.nansum(other[3][:, other[4].index('tensile')]))} ({what})"
+    row.result = "pass" if tensile == 0 else "fail"
+    row.basis = ("the snapshots at 0, the peak and the end; without dashpots a dry particle cannot be "
+                 "tensile (the trace of eq 19 sums the normal components, all ≥ 0), so tensile dry "
+                 "particles are the dashpots' doing")
+    rows.append(row)
+    return rows
+
+
+def _wet_tension_row(cond: Condition, tag: str) -> Row:
+    """Some particles in tension when wet."""
+    _, _, _, n, signs = cond.directions()
+    row = Row(DIRECTION_SECTION, f"some particles in tension ({tag})", "some tensile")
+    tensile = n[:, signs.index("tensile")] if "tensile" in signs else np.zeros(1)
+    row.ours = "tensile particles per snapshot (interior): " + ", ".join(str(int(v)) for v in tensile
+                                                                         if math.isfinite(v))
+    without = cond.directions("_elastic")
+    if without is not None and "tensile" in without[4]:
+        row.ours += "; without dashpots: " + ", ".join(
+            str(int(v)) for v in without[3][:, without[4].index("tensile")] if math.isfinite(v))
+    row.tolerance = "> 0"
+    row.result = "pass" if np.nanmax(tensile) > 0 else "fail"
+    return row
+
+
+def _wet_direction_rows(cond: Condition, dry: Condition | None, tag: str,
+                        strains: tuple[float, float, float]) -> list[Row]:
+    """Some particles in tension, tensile directions mainly horizontal at the peak and at the end, and a
+    compressive anisotropy at the peak higher than dry."""
+    _, peak_used, final = strains
+    rows = [_wet_tension_row(cond, tag)]
+    for strain in (peak_used, final):
+        row = Row(DIRECTION_SECTION, f"tensile directions mainly horizontal at ε_a = {100 * strain:g} % ({tag})",
+                  "P(θ≈π/2) > P(θ≈0,π)")
+        ratio, used, count, sigma = _direction_ratio(cond, strain, "tensile")
+        if math.isfinite(count) and count <= 0:
+            row.ours, row.result = "no tensile particle", "fail"
+        else:
+            _ratio_row(row, ratio, above=False, sigma=sigma, count=count)
+        rows.append(row)
+    row = Row(DIRECTION_SECTION, f"compressive anisotropy at the peak higher than dry ({tag})", "wet > dry")
+    if dry is not None and dry.directions() is not None:
+        wet_peak, dry_peak = _direction_ratio(cond, peak_used, "compressive"), \
+            _direction_ratio(dry, peak_used, "compressive")
+        check_greater(row, wet_peak[0], dry_peak[0], ("wet", "dry"), sigma=_combine(wet_peak[3], dry_peak[3]))
+    rows.append(row)
+    return rows
+
+
 def direction_rows(data: ReportData) -> list[Row]:
-    rows = []
-    section = "4.3 principal directions"
     peak = float(data.config.get("analysis", {}).get("peak_strain", 0.02))
     suctions = sorted(set(data.suctions()) | {SR_PAPER_SUCTION_KPA})
     psd = "narrow"
     dry = data.condition(study="wet", psd=psd, density="dense", moisture="dry")
     wets = {s: data.condition(study="wet", psd=psd, density="dense", moisture="wet", suction_kpa=s)
             for s in suctions}
-    available = []
-    for cond in [dry, *wets.values()]:
-        if cond is not None and cond.directions() is not None:
-            available = list(cond.directions()[0])
-            break
-    strains = pick_direction_strains(available, peak) if available else [0.0, peak, 0.30]
-    initial, peak_used, final = strains[0], strains[min(1, len(strains) - 1)], strains[-1]
-
+    strains = _direction_strains([dry, *wets.values()], peak)
+    rows = []
     for label, cond in [("dry", dry)] + [(f"wet, s = {s:g} kPa", c) for s, c in wets.items()]:
         tag = f"dense {psd}, {label}"
-        ratio, used, count, sigma = _direction_ratio(cond, initial, "compressive")
-        row = Row(section, f"compressive directions almost isotropic at ε_a = 0 ({tag})", "≈ 1/(4π)")
-        if cond is not None and cond.directions() is not None:
-            row.ours = (f"axial/horizontal P = {_fmt(ratio)}{_sigma_text(sigma)} at ε_a = {100 * used:g} %"
-                        + _all_particles_text(cond, initial, "compressive"))
-            row.tolerance = f"{ISOTROPY_RATIO[0]:g}–{ISOTROPY_RATIO[1]:g}"
-            row.result = verdict_range(ratio, *ISOTROPY_RATIO, sigma) if math.isfinite(ratio) \
-                else "n/a: P(θ) missing"
-            row.basis = _direction_basis(count)
-        rows.append(row)
-        for strain in (peak_used, final):
-            row = Row(section, f"compressive directions mainly axial at ε_a = {100 * strain:g} % ({tag})",
-                      "P(θ≈0,π) > P(θ≈π/2)")
-            if cond is not None and cond.directions() is not None:
-                ratio, used, count, sigma = _direction_ratio(cond, strain, "compressive")
-                _ratio_row(row, ratio, above=True, sigma=sigma, count=count)
-            rows.append(row)
+        rows += _compressive_direction_rows(cond, tag, strains)
         if cond is None or cond.directions() is None:
-            for claim in (["anisotropy larger at the peak than at the critical state",
-                           "no particle in tension"] if label == "dry" else
-                          ["some particles in tension", "tensile directions mainly horizontal (peak)",
-                           "tensile directions mainly horizontal (end)",
-                           "compressive anisotropy at the peak higher than dry"]):
-                rows.append(Row(section, f"{claim} ({tag})", "yes"))
-            continue
-        direction_strain, theta, p, n, signs = cond.directions()
-        if label == "dry":
-            row = Row(section, f"compressive anisotropy larger at the peak than at ε_a = {100 * final:g} % "
-                      f"({tag})", "peak > critical")
-            at_peak, at_end = _direction_ratio(cond, peak_used, "compressive"), \
-                _direction_ratio(cond, final, "compressive")
-            check_greater(row, at_peak[0], at_end[0], ("peak", "end"), sigma=_combine(at_peak[3], at_end[3]))
-            rows.append(row)
-            row = Row(section, f"no particle in tension ({tag})", "all compressive")
-            tensile = float(np.nansum(n[:, signs.index("tensile")])) if "tensile" in signs else 0.0
-            row.ours, row.tolerance = f"{int(tensile)} tensile particle-states (interior, total forces)", "0"
-            for variant, what in (("_all", "all particles"), ("_elastic", "interior, without dashpots"),
-                                  ("_elastic_all", "all particles, without dashpots")):
-                other = cond.directions(variant)
-                if other is not None and "tensile" in other[4]:
-                    row.ours += f"; {int(np.nansum(other[3][:, other[4].index('tensile')]))} ({what})"
-            row.result = "pass" if tensile == 0 else "fail"
-            row.basis = ("the snapshots at 0, the peak and the end; without dashpots a dry particle cannot be "
-                         "tensile (the trace of eq 19 sums the normal components, all ≥ 0), so tensile dry "
-                         "particles are the dashpots' doing")
-            rows.append(row)
+            rows += _missing_direction_rows(tag, dry=label == "dry")
+        elif label == "dry":
+            rows += _dry_direction_rows(cond, tag, strains)
         else:
-            row = Row(section, f"some particles in tension ({tag})", "some tensile")
-            tensile = n[:, signs.index("tensile")] if "tensile" in signs else np.zeros(1)
-            row.ours = "tensile particles per snapshot (interior): " + ", ".join(str(int(v)) for v in tensile
-                                                                                 if math.isfinite(v))
-            without = cond.directions("_elastic")
-            if without is not None and "tensile" in without[4]:
-                row.ours += "; without dashpots: " + ", ".join(
-                    str(int(v)) for v in without[3][:, without[4].index("tensile")] if math.isfinite(v))
-            row.tolerance = "> 0"
-            row.result = "pass" if np.nanmax(tensile) > 0 else "fail"
-            rows.append(row)
-            for strain in (peak_used, final):
-                row = Row(section, f"tensile directions mainly horizontal at ε_a = {100 * strain:g} % ({tag})",
-                          "P(θ≈π/2) > P(θ≈0,π)")
-                ratio, used, count, sigma = _direction_ratio(cond, strain, "tensile")
-                if math.isfinite(count) and count <= 0:
-                    row.ours, row.result = "no tensile particle", "fail"
-                else:
-                    _ratio_row(row, ratio, above=False, sigma=sigma, count=count)
-                rows.append(row)
-            row = Row(section, f"compressive anisotropy at the peak higher than dry ({tag})", "wet > dry")
-            if dry is not None and dry.directions() is not None:
-                wet_peak, dry_peak = _direction_ratio(cond, peak_used, "compressive"), \
-                    _direction_ratio(dry, peak_used, "compressive")
-                check_greater(row, wet_peak[0], dry_peak[0], ("wet", "dry"),
-                              sigma=_combine(wet_peak[3], dry_peak[3]))
-            rows.append(row)
+            rows += _wet_direction_rows(cond, dry, tag, strains)
     return rows
 
 
