@@ -507,6 +507,94 @@ def p_theta_sigma(p_theta, theta, n_particles: float):
     return np.sqrt(values / (2 * n_particles * omega))
 
 
+def _draw_sign_directions(ax, theta: np.ndarray, values: np.ndarray, count: float, all_values: np.ndarray | None,
+                          sign: str, first_sign: bool, first_panel: bool) -> None:
+    """One sign class's P(θ) in a polar panel: interior particles (solid) with a ±1σ Poisson band, and
+    every particle (dashed) where ``all_values`` holds it."""
+    colour = SIGN_STYLE.get(sign, {}).get("color", "0.5")
+    # P(θ) on θ ∈ [0, π] is drawn on both halves of the x–z plane (axisymmetry)
+    angles = np.concatenate([theta, 2 * np.pi - theta[::-1]])
+    radii = np.concatenate([values, values[::-1]])
+    ax.plot(np.append(angles, angles[0]), np.append(radii, radii[0]),
+            label=f"{sign} principal directions (interior)", **SIGN_STYLE.get(sign, {}))
+    sigma = p_theta_sigma(values, theta, count)
+    if sigma is not None:  # ±1σ Poisson band: few particles per band make P(θ) noisy
+        band = np.concatenate([sigma, sigma[::-1]])
+        ax.fill_between(np.append(angles, angles[0]),
+                        np.append(np.maximum(radii - band, 0), max(radii[0] - band[0], 0)),
+                        np.append(radii + band, radii[0] + band[0]),
+                        color=colour, alpha=0.15, lw=0,
+                        label=r"$\pm 1\sigma$ (Poisson counts)" if first_sign else None)
+    if all_values is not None and np.isfinite(all_values).any():
+        ax.plot(np.append(angles, angles[0]),
+                np.append(np.concatenate([all_values, all_values[::-1]]), all_values[0]),
+                color=colour, lw=0.8, ls=ALL_PARTICLES_LINESTYLE,
+                label=f"{sign}, all particles" if first_panel else None)
+
+
+def _draw_isotropic_levels(ax, p_first_sign: np.ndarray, theta: np.ndarray) -> None:
+    """The isotropic 1/(4π) circle, and the isotropic level at the data's normalisation where it differs."""
+    circle = np.linspace(0, 2 * np.pi, 181)
+    ax.plot(circle, np.full_like(circle, 1 / (4 * np.pi)), color="0.5", lw=0.9, ls=":",
+            label=r"isotropic $1/(4\pi)$")
+    iso = dist.isotropic_level(p_first_sign, theta)
+    if math.isfinite(iso) and abs(iso * 4 * np.pi - 1) > 0.05:
+        ax.plot(circle, np.full_like(circle, iso), color="0.7", lw=0.8, ls="-.",
+                label="isotropic, at the data's normalisation")
+
+
+def _draw_direction_panel(ax, cond: Condition, directions: tuple, every: tuple | None, strain: float,
+                          first_panel: bool) -> tuple[float, float]:
+    """The polar panel of one condition at the stored strain nearest ``strain``; returns (largest P(θ),
+    largest P(θ) off the two pole bins) of what it drew (0 where nothing)."""
+    direction_strain, theta, p, n, signs = directions
+    i = int(np.argmin(np.abs(direction_strain - strain)))
+    ax.set_theta_zero_location("N")  # z (axial) up
+    ax.set_theta_direction(-1)
+    notes = []
+    r_max = r_body_max = 0.0
+    for j, sign in enumerate(signs):
+        count = n[i, j]
+        values = p[i, j]
+        if not np.isfinite(values).any() or (np.isfinite(count) and count <= 0):
+            notes.append(f"{sign}: none")
+            continue
+        _draw_sign_directions(ax, theta, values, count, None if every is None else every[2][i, j], sign,
+                              first_sign=j == 0, first_panel=first_panel)
+        r_max = max(r_max, float(np.nanmax(values)))
+        body = values[1:-1] if values.size > 2 else values
+        if np.isfinite(body).any():
+            r_body_max = max(r_body_max, float(np.nanmax(body)))
+        if np.isfinite(count):
+            total = every[3][i, j] if every is not None else math.nan
+            notes.append(f"{sign}: {int(count)}" + (f" of {int(total)}" if np.isfinite(total) else ""))
+    _draw_isotropic_levels(ax, p[i, 0], theta)
+    ax.set_xticks(np.radians([0, 45, 90, 135, 180, 225, 270, 315]))
+    ax.set_xticklabels(["z", "", "x", "", "", "", "", ""])
+    ax.tick_params(labelsize=7)
+    ax.set_title(rf"{condition_label(cond.desc, omit=('contact_model',))}{_seeds_note(cond)}"
+                 "\n" rf"$\varepsilon_a$ = {100 * direction_strain[i]:.0f} %", fontsize=8)
+    ax.text(0.5, -0.08, "interior particles " + ", ".join(notes), transform=ax.transAxes,
+            ha="center", va="top", fontsize=6.5)
+    return r_max, r_body_max
+
+
+def _set_direction_radius_axis(fig, axes, r_max: float, r_body_max: float) -> None:
+    # the two pole bins hold few directions (solid angle ∝ sin θ) and are noisy: the radius axis is
+    # set by the other bins (and the isotropic level); a pole spike beyond it is clipped, and said so
+    r_body = max(r_body_max, 1.5 / (4 * np.pi))
+    r_top = 1.1 * min(r_max, r_body) if r_max > 0 else 1.1 * r_body
+    if r_max > r_top:
+        fig.text(0.5, -0.035, f"radius axis capped at {r_top:.3g}; P(θ) up to {r_max:.3g} (bands near the "
+                 "poles, which cover little solid angle) is clipped",
+                 ha="center", fontsize=7, color="0.35")
+    for ax in axes.ravel():
+        ax.set_rmax(r_top)
+        ax.yaxis.set_major_locator(MaxNLocator(3))
+        ax.set_rlabel_position(135)
+        ax.tick_params(axis="y", labelsize=6, labelcolor="0.35")
+
+
 def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
     """Fig 13: polar P(θ) of compressive and tensile major principal directions (θ from the z axis), with
     a ±1σ Poisson band per direction band: interior particles (solid, the default statistics) and every
@@ -521,74 +609,12 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
                                  squeeze=False, subplot_kw={"projection": "polar"})
         r_max = r_body_max = 0.0
         for row, cond in enumerate(conds):
-            direction_strain, theta, p, n, signs = cond.directions()
-            every = cond.directions("_all")
+            directions, every = cond.directions(), cond.directions("_all")
             for col, strain in enumerate(strains):
-                ax = axes[row, col]
-                i = int(np.argmin(np.abs(direction_strain - strain)))
-                ax.set_theta_zero_location("N")  # z (axial) up
-                ax.set_theta_direction(-1)
-                notes = []
-                for j, sign in enumerate(signs):
-                    count = n[i, j]
-                    values = p[i, j]
-                    if not np.isfinite(values).any() or (np.isfinite(count) and count <= 0):
-                        notes.append(f"{sign}: none")
-                        continue
-                    # P(θ) on θ ∈ [0, π] is drawn on both halves of the x–z plane (axisymmetry)
-                    angles = np.concatenate([theta, 2 * np.pi - theta[::-1]])
-                    radii = np.concatenate([values, values[::-1]])
-                    ax.plot(np.append(angles, angles[0]), np.append(radii, radii[0]),
-                            label=f"{sign} principal directions (interior)", **SIGN_STYLE.get(sign, {}))
-                    sigma = p_theta_sigma(values, theta, count)
-                    if sigma is not None:  # ±1σ Poisson band: few particles per band make P(θ) noisy
-                        band = np.concatenate([sigma, sigma[::-1]])
-                        ax.fill_between(np.append(angles, angles[0]),
-                                        np.append(np.maximum(radii - band, 0), max(radii[0] - band[0], 0)),
-                                        np.append(radii + band, radii[0] + band[0]),
-                                        color=SIGN_STYLE.get(sign, {}).get("color", "0.5"), alpha=0.15, lw=0,
-                                        label=r"$\pm 1\sigma$ (Poisson counts)" if j == 0 else None)
-                    if every is not None and np.isfinite(every[2][i, j]).any():
-                        all_values = every[2][i, j]
-                        ax.plot(np.append(angles, angles[0]),
-                                np.append(np.concatenate([all_values, all_values[::-1]]), all_values[0]),
-                                color=SIGN_STYLE.get(sign, {}).get("color", "0.5"), lw=0.8,
-                                ls=ALL_PARTICLES_LINESTYLE,
-                                label=f"{sign}, all particles" if row == 0 and col == 0 else None)
-                    r_max = max(r_max, float(np.nanmax(values)))
-                    body = values[1:-1] if values.size > 2 else values
-                    if np.isfinite(body).any():
-                        r_body_max = max(r_body_max, float(np.nanmax(body)))
-                    if np.isfinite(count):
-                        total = every[3][i, j] if every is not None else math.nan
-                        notes.append(f"{sign}: {int(count)}" + (f" of {int(total)}" if np.isfinite(total) else ""))
-                circle = np.linspace(0, 2 * np.pi, 181)
-                ax.plot(circle, np.full_like(circle, 1 / (4 * np.pi)), color="0.5", lw=0.9, ls=":",
-                        label=r"isotropic $1/(4\pi)$")
-                iso = dist.isotropic_level(p[i, 0], theta)
-                if math.isfinite(iso) and abs(iso * 4 * np.pi - 1) > 0.05:
-                    ax.plot(circle, np.full_like(circle, iso), color="0.7", lw=0.8, ls="-.",
-                            label="isotropic, at the data's normalisation")
-                ax.set_xticks(np.radians([0, 45, 90, 135, 180, 225, 270, 315]))
-                ax.set_xticklabels(["z", "", "x", "", "", "", "", ""])
-                ax.tick_params(labelsize=7)
-                ax.set_title(rf"{condition_label(cond.desc, omit=('contact_model',))}{_seeds_note(cond)}"
-                             "\n" rf"$\varepsilon_a$ = {100 * direction_strain[i]:.0f} %", fontsize=8)
-                ax.text(0.5, -0.08, "interior particles " + ", ".join(notes), transform=ax.transAxes,
-                        ha="center", va="top", fontsize=6.5)
-        # the two pole bins hold few directions (solid angle ∝ sin θ) and are noisy: the radius axis is
-        # set by the other bins (and the isotropic level); a pole spike beyond it is clipped, and said so
-        r_body = max(r_body_max, 1.5 / (4 * np.pi))
-        r_top = 1.1 * min(r_max, r_body) if r_max > 0 else 1.1 * r_body
-        if r_max > r_top:
-            fig.text(0.5, -0.035, f"radius axis capped at {r_top:.3g}; P(θ) up to {r_max:.3g} (bands near the "
-                     "poles, which cover little solid angle) is clipped",
-                     ha="center", fontsize=7, color="0.35")
-        for ax in axes.ravel():
-            ax.set_rmax(r_top)
-            ax.yaxis.set_major_locator(MaxNLocator(3))
-            ax.set_rlabel_position(135)
-            ax.tick_params(axis="y", labelsize=6, labelcolor="0.35")
+                panel_max, panel_body_max = _draw_direction_panel(axes[row, col], cond, directions, every, strain,
+                                                                  first_panel=row == 0 and col == 0)
+                r_max, r_body_max = max(r_max, panel_max), max(r_body_max, panel_body_max)
+        _set_direction_radius_axis(fig, axes, r_max, r_body_max)
         fig.text(0.5, -0.01, r"radius: P($\theta$) (–), $\theta$ measured from the axial (z) direction",
                  ha="center", fontsize=8)
         _figure_legend(fig, axes, ncol=4)
