@@ -1,6 +1,7 @@
 """The shear's contact-stiffness time step (numerics.hertz_state_time_step) against independent numbers:
 a direct velocity-Verlet integration for the stability limit, hand-computed cages for the per-sphere sums."""
 
+import json
 import math
 
 import numpy as np
@@ -107,3 +108,59 @@ def test_stiffer_state_gives_smaller_step():
         positions = np.array([[0.0, 0.0, 0.0], [2 * radius - delta, 0.0, 0.0]])
         limits.append(numerics.hertz_state_time_step(params, np.full(2, radius), positions, box, 0.0)["stability_limit"])
     assert limits[0] / limits[1] == pytest.approx(2.0, rel=1e-6)
+
+
+def _hooke_run_params(shear_numerics=None):
+    raw = ftconfig.load_config("config/config.yaml")
+    if shear_numerics:
+        raw = {**raw, "numerics": {**raw.get("numerics", {}), "shear": {**raw.get("numerics", {}).get("shear", {}),
+                                                                          **shear_numerics}}}
+    cfg = ftconfig.validate_config(raw)
+    runs = ftconfig.run_table(cfg)
+    return cfg, runs, ftconfig.shear_parameters(cfg, runs["hooke-wide-dense-dry-sstar0.001-seed1"])
+
+
+def test_hooke_shear_step_may_use_the_safety_margin_but_never_the_caged_limit():
+    _, _, params = _hooke_run_params()
+    factor = params["numerics"]["shear"]["hooke_dt_factor"]
+    rule = numerics.hooke_shear_time_step(params)
+    assert rule["dt"] == pytest.approx(factor * numerics.time_step(params), rel=1e-15)
+    # the caged tangential oscillator of the smallest sphere, written out again: mass (2/7) m, z contacts
+    # of stiffness k_t and damping 2 ζ sqrt(m_pair k_t) each (m_pair: two smallest spheres)
+    rho = params["material"]["particle_density_kg_m3"]
+    d_min = params["psd_min_ratio"] * params["material"]["mean_diameter_m"]
+    m_min = rho * math.pi / 6.0 * d_min ** 3
+    kt, zeta = params["contact"]["kt_n_per_m"], params["contact"]["damping_ratio"]
+    z = params["numerics"]["hooke_dt_coordination"]
+    stiffness, mass = z * kt, 2.0 / 7.0 * m_min
+    damping = z * 2.0 * zeta * math.sqrt(0.5 * m_min * kt)
+    omega, zeta_eff = math.sqrt(stiffness / mass), damping / (2.0 * math.sqrt(stiffness * mass))
+    assert rule["limiting_mode"] == "tangential (caged)"
+    assert not _verlet_grows(omega, zeta_eff, 0.98 * rule["stability_limit"])
+    assert _verlet_grows(omega, zeta_eff, 1.02 * rule["stability_limit"])
+    # the largest factor the rule accepts lands on that limit; one beyond it is refused, naming the key
+    too_far = 1.001 * rule["stability_limit"] / numerics.time_step(params)
+    _, _, beyond = _hooke_run_params({"hooke_dt_factor": too_far})
+    with pytest.raises(numerics.NumericsError, match="numerics.shear.hooke_dt_factor"):
+        numerics.hooke_shear_time_step(beyond)
+
+
+def _as_hashed(params):
+    """The params as the checkpoint key hashes them (a dry run's suction is NaN, which != itself)."""
+    return json.dumps(params, sort_keys=True, default=str)
+
+
+def test_a_contact_law_s_own_shear_keys_leave_the_other_law_s_runs_alone():
+    cfg, runs, _ = _hooke_run_params()
+    edited, _, _ = _hooke_run_params({"hooke_dt_factor": 1.5, "dt_safety": 0.5})
+    for run_id, run in runs.items():
+        before, after = ftconfig.shear_parameters(cfg, run), ftconfig.shear_parameters(edited, run)
+        shear = after["numerics"]["shear"]
+        if run.state.sample.contact_model == "hertz":
+            assert "hooke_dt_factor" not in shear and shear["dt_safety"] == 0.5, run_id
+        else:
+            assert "dt_safety" not in shear and "hertz_dt" not in shear and shear["hooke_dt_factor"] == 1.5, run_id
+        # the other law's key alone: the run's params are unchanged, and so is its checkpoint key
+        only_other, _, _ = _hooke_run_params({"dt_safety": 0.5} if run.state.sample.contact_model == "hooke"
+                                             else {"hooke_dt_factor": 1.5})
+        assert _as_hashed(ftconfig.shear_parameters(only_other, run)) == _as_hashed(before), run_id

@@ -320,6 +320,12 @@ def run_description(config: dict[str, Any], run: Run) -> dict[str, Any]:
     return {**run.describe(), "config": json.dumps(shear_parameters(config, run), sort_keys=True, default=str)}
 
 
+# numerics.shear keys that only one contact law reads. A run carries only its own law's keys: its params,
+# and so its checkpoint key (which hashes them), do not change when the other law's shear numerics do.
+MODEL_SHEAR_KEYS = {"hertz": ("hertz_dt", "dt_overlap_growth", "dt_safety", "dt_max_fraction_rayleigh"),
+                    "hooke": ("hooke_dt_factor",)}
+
+
 def shear_parameters(config: dict[str, Any], run: Run) -> dict[str, Any]:
     """Everything the shear of ``run`` reads (the shear rule's params; benchmarks use the same)."""
     state = run.state
@@ -327,7 +333,10 @@ def shear_parameters(config: dict[str, Any], run: Run) -> dict[str, Any]:
               "stress_kind": state.stress_kind, "stress_value": state.stress_value, "shear": config["shear"]}
     if state.suction_kpa is not None:
         params.update(suction_kpa=state.suction_kpa, capillary=config["capillary"])
-    return for_stage(params, "shear")
+    params = for_stage(params, "shear")
+    other = {key for model, keys in MODEL_SHEAR_KEYS.items() if model != state.sample.contact_model for key in keys}
+    shear_numerics = {k: v for k, v in params["numerics"]["shear"].items() if k not in other}
+    return {**params, "numerics": {**params["numerics"], "shear": shear_numerics}}
 
 
 def shear_start_restart(results_dir: str | Path, run: Run) -> Path:

@@ -155,8 +155,26 @@ def time_step(params: dict) -> float:
         return num["dt_fraction_rayleigh"] * rayleigh_time(0.5 * d_min, rho, contact["youngs_modulus_pa"],
                                                            contact["poisson_ratio"])
     m_min = float(sphere_mass(d_min, rho))
+    dt = num["dt_fraction_hooke"] * math.sqrt(m_min / contact["kn_n_per_m"])
+    limits = hooke_stability_limits(params)
+    worst = min(limits.values())
+    if dt > num["hooke_dt_safety"] * worst:
+        raise NumericsError(
+            f"numerics.dt_fraction_hooke={num['dt_fraction_hooke']} gives dt={dt:.3e} s, above "
+            f"numerics.hooke_dt_safety ({num['hooke_dt_safety']}) x the damped stability limit "
+            f"{worst:.3e} s ({min(limits, key=limits.get)} oscillator of the smallest spheres)")
+    return dt
+
+
+def hooke_stability_limits(params: dict) -> dict[str, float]:
+    """Velocity-Verlet limits (s) of the damped Hooke oscillators of the smallest spheres: one pair, and one
+    sphere caged by ``numerics.hooke_dt_coordination`` static neighbours, normal and tangential."""
+    num = params["numerics"]
+    rho = params["material"]["particle_density_kg_m3"]
+    d_min = params["psd_min_ratio"] * params["material"]["mean_diameter_m"]
+    contact = params["contact"]
+    m_min = float(sphere_mass(d_min, rho))
     kn, kt, zeta = contact["kn_n_per_m"], contact["kt_n_per_m"], contact["damping_ratio"]
-    dt = num["dt_fraction_hooke"] * math.sqrt(m_min / kn)
     m_pair = 0.5 * m_min  # two smallest spheres
     # A sphere in a cage of z contacts (z = numerics.hooke_dt_coordination) against static neighbours has
     # stiffness z k and damping z gamma on its own mass: stiffer AND more damped than one pair. Both raise
@@ -175,13 +193,25 @@ def time_step(params: dict) -> float:
     else:
         limits["tangential"] = damped_critical_dt(2.0 / 7.0 * m_pair, kt, 0.0)
         limits["tangential (caged)"] = damped_critical_dt(m_t, z * kt, 0.0)
-    worst = min(limits.values())
-    if dt > num["hooke_dt_safety"] * worst:
+    return limits
+
+
+def hooke_shear_time_step(params: dict) -> dict:
+    """The Hooke shear step: ``numerics.shear.hooke_dt_factor`` x the step of every other stage.
+
+    The other stages keep ``hooke_dt_safety``'s margin below the caged sphere's damped limit; the shear may
+    use that margin (the factor's measured basis is in docs/protocol.md), never the limit itself."""
+    base = time_step(params)
+    factor = float(params["numerics"]["shear"]["hooke_dt_factor"])
+    limits = hooke_stability_limits(params)
+    worst_mode = min(limits, key=limits.get)
+    dt = factor * base
+    if dt > limits[worst_mode]:
         raise NumericsError(
-            f"numerics.dt_fraction_hooke={num['dt_fraction_hooke']} gives dt={dt:.3e} s, above "
-            f"numerics.hooke_dt_safety ({num['hooke_dt_safety']}) x the damped stability limit "
-            f"{worst:.3e} s ({min(limits, key=limits.get)} oscillator of the smallest spheres)")
-    return dt
+            f"numerics.shear.hooke_dt_factor={factor} gives a Hooke shear step of {dt:.3e} s, above the damped "
+            f"stability limit {limits[worst_mode]:.3e} s ({worst_mode} oscillator of the smallest spheres)")
+    return {"dt": dt, "rule": "hooke", "dt_base": base, "hooke_dt_factor": factor,
+            "stability_limit": limits[worst_mode], "limiting_mode": worst_mode}
 
 
 def mean_radius(params: dict) -> float:

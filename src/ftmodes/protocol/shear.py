@@ -47,8 +47,10 @@ def shear_time_step(params: dict, restart: str | Path, box: dict, values: dict, 
     The step of a fresh run is stored beside its checkpoints; a resumed run keeps that step even if the rule
     would now give another one (a shear must not change its integrator mid-run), and says so in the log.
     """
+    if params["contact_model"] == "hooke":
+        return numerics.hooke_shear_time_step(params)
     if not state_step_rule(params):
-        return {"dt": float(values["dt"]), "rule": "rayleigh" if params["contact_model"] == "hertz" else "hooke"}
+        return {"dt": float(values["dt"]), "rule": "rayleigh"}
     stored = ckdir / "time_step.json"
     dump = work / "state_positions.dump"
     runner.run_input("state_positions.in", {**values, "read_restart": str(Path(restart).resolve()),
