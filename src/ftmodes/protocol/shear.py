@@ -48,7 +48,10 @@ def shear_time_step(params: dict, restart: str | Path, box: dict, values: dict, 
     would now give another one (a shear must not change its integrator mid-run), and says so in the log.
     """
     if params["contact_model"] == "hooke":
-        return numerics.hooke_shear_time_step(params)
+        rule = numerics.hooke_shear_time_step(params)
+        logger.info("shear: dt=%.4e s, %.2f x the Hooke step of the other stages (damped limit %.4e s, %s)",
+                    rule["dt"], rule["hooke_dt_factor"], rule["stability_limit"], rule["limiting_mode"])
+        return rule
     if not state_step_rule(params):
         return {"dt": float(values["dt"]), "rule": "rayleigh"}
     stored = ckdir / "time_step.json"
