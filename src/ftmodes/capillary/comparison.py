@@ -11,13 +11,15 @@ import sys
 import numpy as np
 import pandas as pd
 
+from ftmodes import paper
+
 from . import toroidal, young_laplace
 
 __all__ = ["toroidal_vs_exact", "PAPER_RADIUS_M", "PAPER_SURFACE_TENSION", "PAPER_SUCTIONS_PA"]
 
-PAPER_RADIUS_M = 1e-5  # mean diameter 0.02 mm
-PAPER_SURFACE_TENSION = 0.073
-PAPER_SUCTIONS_PA = (5e3, 20e3, 50e3, 200e3)
+PAPER_RADIUS_M = paper.PARTICLE_RADIUS_M
+PAPER_SURFACE_TENSION = paper.SURFACE_TENSION_N_PER_M
+PAPER_SUCTIONS_PA = paper.SUCTIONS_PA
 
 
 def _rel(a, b):

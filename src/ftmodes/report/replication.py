@@ -44,6 +44,8 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 import pandas as pd
 
+from ftmodes import paper
+
 from . import distributions as dist
 from .data import Condition, ReportData, RunData, summary_value
 from .figures import paper_k_eq18, pick_direction_strains
@@ -55,9 +57,9 @@ log = logging.getLogger("ftmodes.report")
 PREP_VOID_RATIO_ABS = 0.03
 CRITICAL_Q_P_ABS = 0.05
 CRITICAL_E_ABS = 0.02
-SR_PAPER = 0.10
+SR_PAPER = paper.DEGREE_OF_SATURATION
 SR_ABS = 0.03
-SR_PAPER_SUCTION_KPA = 20.0
+SR_PAPER_SUCTION_KPA = paper.DEGREE_OF_SATURATION_SUCTION_KPA
 WETTING_DE_ABS = 0.01
 WET_Q_P_INCREASE = 0.5
 WET_Q_P_INCREASE_ABS = 0.15
@@ -70,8 +72,7 @@ ISOTROPY_RATIO = (0.8, 1.25)
 NOISE_SIGMAS = 2.0
 
 #: paper section 2.5: void ratio after radius expansion (both contact models)
-PAPER_PREP_VOID_RATIO = {("narrow", "dense"): 0.63, ("narrow", "loose"): 0.73,
-                         ("wide", "dense"): 0.54, ("wide", "loose"): 0.63}
+PAPER_PREP_VOID_RATIO = paper.PREP_VOID_RATIO
 
 NOT_IN_MATRIX = "n/a: not in this matrix"
 COLUMNS = ["section", "claim", "paper", "ours", "tolerance", "result", "basis"]
@@ -393,10 +394,10 @@ def _direction_ratio(cond: Condition | None, strain: float, sign: str) -> tuple[
 
 def preparation_rows(data: ReportData) -> list[Row]:
     rows = []
-    for (psd, density), paper in PAPER_PREP_VOID_RATIO.items():
+    for (psd, density), paper_void_ratio in PAPER_PREP_VOID_RATIO.items():
         for model in ["hooke", "hertz"]:
             row = Row("2.5 preparation", f"void ratio after radius expansion, {psd} {density}, "
-                      f"{MODEL_NAMES[model]}", f"{paper:.2f}")
+                      f"{MODEL_NAMES[model]}", f"{paper_void_ratio:.2f}")
             runs = _runs(data, psd=psd, density=density, contact_model=model)
             if not runs:
                 rows.append(row)
@@ -413,7 +414,7 @@ def preparation_rows(data: ReportData) -> list[Row]:
             if not interior:
                 rows.append(_missing(row, "void_ratio_interior in prepared.json"))
                 continue
-            check_within(row, float(np.mean(interior)), paper, PREP_VOID_RATIO_ABS)
+            check_within(row, float(np.mean(interior)), paper_void_ratio, PREP_VOID_RATIO_ABS)
             row.ours += f" (whole cell {_fmt(float(np.mean(cell)))})"
             rows.append(row)
     return rows

@@ -18,11 +18,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ftmodes import layout
+from ftmodes import layout, paper
 from ftmodes.io.dumps import read_macro
 
-PAPER_PREP_VOID_RATIO = {("narrow", "dense"): 0.63, ("narrow", "loose"): 0.73,
-                         ("wide", "dense"): 0.54, ("wide", "loose"): 0.63}
 
 
 def _found(pattern: str) -> list[Path]:
@@ -39,7 +37,7 @@ def samples(results: Path) -> pd.DataFrame:
                      "edge_d": round(s["edge_diameters"], 2), "prep_friction": s["prep_friction"],
                      "e_prepared": round(s["void_ratio"], 3),
                      "e_interior": round(s["void_ratio_interior"], 3) if "void_ratio_interior" in s else None,
-                     "e_paper": PAPER_PREP_VOID_RATIO.get((psd, density)),
+                     "e_paper": paper.PREP_VOID_RATIO.get((psd, density)),
                      "steps": s["steps"], "wall_min": round(s["wall_time_s"] / 60, 1)})
     return pd.DataFrame(rows)
 
