@@ -14,13 +14,21 @@ CONFIG = ftconfig.load_config(Path(__file__).resolve().parents[1] / "config" / "
 RUNS = ftconfig.run_table(CONFIG)
 
 
+# the Hooke run was measured at the shear step of the other stages (before numerics.shear.hooke_dt_factor 2)
+MEASURED_HOOKE_DT_FACTOR = 1.0
+
+
 def params_of(run_id: str, stage: str) -> dict:
     run = RUNS[run_id]
     s = run.state
+    if stage == "shear":
+        params = ftconfig.shear_parameters(CONFIG, run)
+        if s.sample.contact_model == "hooke":
+            shear = {**params["numerics"]["shear"], "hooke_dt_factor": MEASURED_HOOKE_DT_FACTOR}
+            params = {**params, "numerics": {**params["numerics"], "shear": shear}}
+        return params
     params = {**ftconfig.sample_parameters(CONFIG, s.sample), "run": run.describe(), "stress_kind": s.stress_kind,
-              "stress_value": s.stress_value, "shear": CONFIG["shear"]}
-    if s.suction_kpa is not None:
-        params.update(suction_kpa=s.suction_kpa, capillary=CONFIG["capillary"])
+              "stress_value": s.stress_value}
     return ftconfig.for_stage(params, stage)
 
 
@@ -53,6 +61,10 @@ def test_fitted_preparation_and_shear_steps_are_close():
     assert stage_steps("prepare", params_of("hertz-wide-dense-dry-sstar0.001-seed1", "prepare")) == pytest.approx(352000, rel=0.15)
     assert stage_steps("shear", params_of("hertz-wide-dense-dry-sstar0.001-seed1", "shear")) == pytest.approx(1439053, rel=0.02)
     assert stage_steps("shear", params_of("hooke-narrow-dense-dry-sstar0.001-seed1", "shear")) == pytest.approx(3.0e6, rel=0.02)
+    # the Hooke shear step is the factor x the other stages' step: the same strain in 1/factor the steps
+    default = ftconfig.shear_parameters(CONFIG, RUNS["hooke-narrow-dense-dry-sstar0.001-seed1"])
+    factor = default["numerics"]["shear"]["hooke_dt_factor"]
+    assert stage_steps("shear", default) == pytest.approx(3.0e6 / factor, rel=0.02)
     # docs/protocol.md, "The 10 kPa chain": about 8.8e6 steps within the UFR bound
     assert stage_steps("shear", params_of("hertz-narrow-dense-dry-p10kPa-seed1", "shear")) == pytest.approx(8.8e6, rel=0.05)
 

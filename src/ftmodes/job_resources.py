@@ -90,6 +90,8 @@ def stage_steps(stage: str, params: dict) -> float:
         wet = params["numerics"]["wet"]
         return max(float(wet["min_steps"]), 2e4) + params["numerics"]["compress"]["undamped_hold_steps"]
     if stage == "shear":
+        if params["contact_model"] == "hooke":  # the Hooke shear has a step of its own
+            dt = numerics.hooke_shear_time_step(params)["dt"]
         cap_per_step = numerics.inertial_rate(params["numerics"]["shear"]["inertial_number_max"],
                                               _shear_stress(params), params) * dt
         fraction = SHEAR_CAP_FRACTION[(params["stress_kind"], params["contact_model"])]
