@@ -93,6 +93,20 @@ def test_macro_round_trip_and_errors(tmp_path):
         read_macro(path)
 
 
+def test_a_running_shear_s_unfinished_last_row_is_left_out_on_request(tmp_path):
+    path = tmp_path / "macro.partial"
+    path.write_text("# step axial_strain\n100 0.001\n200 0.002\n30")  # LIGGGHTS is still writing row 3
+    with pytest.raises(DumpFormatError):
+        read_macro(path)
+    table = read_macro(path, complete_rows_only=True)
+    assert table["step"].tolist() == [100, 200] and table["axial_strain"].tolist() == [0.001, 0.002]
+    path.write_text("# step axial_strain\n100 0.001\n")  # complete: nothing is left out
+    assert read_macro(path, complete_rows_only=True)["step"].tolist() == [100]
+    path.write_text("# step axial_strain\n10")
+    with pytest.raises(DumpFormatError, match="no data rows"):
+        read_macro(path, complete_rows_only=True)
+
+
 def test_many_arrow_blocks_parse_exactly(tmp_path, monkeypatch):
     """A dump spread over many parser blocks (chunks) gives the same numbers as float() of each token."""
     from ftmodes.io import dumps

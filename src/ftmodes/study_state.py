@@ -37,6 +37,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ftmodes.io.dumps import DumpFormatError, read_macro
 from ftmodes.protocol import runner
 
 ARCHIVE_SUFFIX = ".tar.xz"
@@ -135,15 +136,14 @@ def _run_items(results: Path, run_dir: Path) -> list[Item]:
 
 def _last_strain(macro_partial: Path, up_to_step: int) -> float | None:
     """Axial strain of the partial macro series at its checkpoint (rows after it are dropped on resume)."""
-    header, last = None, None
-    for line in macro_partial.read_text().splitlines():
-        if line.startswith("#"):
-            header = line[1:].split()
-        elif line.strip() and float(line.split()[0]) <= up_to_step + 0.5:
-            last = line
-    if header is None or last is None or "axial_strain" not in header:
+    try:
+        macro = read_macro(macro_partial, complete_rows_only=True)
+    except DumpFormatError:  # no complete row yet
         return None
-    return float(last.split()[header.index("axial_strain")])
+    rows = macro[macro["step"] <= up_to_step + 0.5]
+    if rows.empty or "axial_strain" not in rows:
+        return None
+    return float(rows["axial_strain"].iloc[-1])
 
 
 def collect(results: str | Path) -> list[Item]:

@@ -507,10 +507,16 @@ def read_dump(path: str | os.PathLike, columns: list[str] | None = None,
     return frame
 
 
-def read_macro(path: str | os.PathLike) -> pd.DataFrame:
-    """Read the shear macro series: first line ``# col1 col2 ...``, then whitespace separated rows."""
+def read_macro(path: str | os.PathLike, complete_rows_only: bool = False) -> pd.DataFrame:
+    """Read the shear macro series: first line ``# col1 col2 ...``, then whitespace separated rows.
+
+    ``complete_rows_only``: leave out a last row without its newline (a running shear's ``macro.partial``
+    may end in one that LIGGGHTS is still writing); otherwise such a row is read, or fails, like any other."""
     path = str(path)
     raw = _map(path)
+    if complete_rows_only and raw.size and raw[raw.size - 1:].to_pybytes() != b"\n":
+        last_newline = raw.to_pybytes().rfind(b"\n")
+        raw = raw[:last_newline + 1] if last_newline >= 0 else raw[:0]
     head = _head(raw)
     first = head.split(b"\n", 1)[0].decode("ascii", "replace")
     if not first.startswith("#") or not first[1:].split():
