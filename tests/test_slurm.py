@@ -229,7 +229,7 @@ def test_quick_slice_through_slurm_matches_a_local_run(slurm, tmp_path):
     for stage, work in (("prepare_sample", on_slurm / "samples" / SAMPLE / "prepare_work"),
                         ("compress_sample", on_slurm / "states" / STATE / "compress_work")):
         found = set()
-        for path in work.glob("*.log"):
+        for path in work.rglob("*.log"):  # a preparation runs its passes in pass<k>/
             for a, b, c in re.findall(r"(\d+) by (\d+) by (\d+) MPI processor grid", path.read_text(errors="replace")):
                 found.add(int(a) * int(b) * int(c))
         grids[stage] = found

@@ -43,15 +43,16 @@ def checkpoint_key(params: dict, restart: str | Path, wet: bool) -> str:
     return digest.hexdigest()
 
 
-def latest_checkpoint(ckdir: Path) -> dict | None:
-    """The newest complete checkpoint (its state file is written after its restart file)."""
+def latest_checkpoint(ckdir: Path, last_key: str = "yhi") -> dict | None:
+    """The newest complete checkpoint (its state file is written after its restart file, and ``last_key``
+    is the last value it prints)."""
     best = None
     for state_path in Path(ckdir).glob("ckpt.*.state"):
         restart = state_path.with_suffix(".restart")
         if not restart.is_file():
             continue
         state = runner.read_keyvalues(state_path)
-        if "yhi" not in state:  # truncated state file
+        if last_key not in state:  # truncated state file
             continue
         if best is None or state["sstep"] > best["sstep"]:
             best = {**state, "restart": restart}
@@ -67,7 +68,7 @@ def truncate_rows(path: Path, keep) -> None:
     runner.atomic_write_text(path, "\n".join(kept) + ("\n" if kept else ""))
 
 
-def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...]) -> dict | None:
+def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...], last_key: str = "yhi") -> dict | None:
     """The newest checkpoint of ``ckdir`` if it belongs to ``key``; else (another key, or none yet) drop the
     old checkpoints and ``partial_files`` and record ``key``, so that a re-run with other settings (or a
     recompressed sample) starts afresh instead of resuming someone else's shear."""
@@ -76,4 +77,4 @@ def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...]) -> dict | None
         for stale in list(ckdir.glob("ckpt.*")) + list(partial_files):
             stale.unlink(missing_ok=True)
         runner.atomic_write_text(key_file, key + "\n")
-    return latest_checkpoint(ckdir)
+    return latest_checkpoint(ckdir, last_key)

@@ -4,6 +4,8 @@ settle.in)."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import time
 from pathlib import Path
@@ -13,7 +15,7 @@ import numpy as np
 from ftmodes import layout
 from ftmodes.analysis import packing
 from ftmodes.io.dumps import read_dump
-from ftmodes.protocol import geometry, numerics, runner
+from ftmodes.protocol import checkpoint, geometry, numerics, runner
 from ftmodes.protocol.common import (box_dims, common_values, domain, stage_friction, stage_logger, wall_specs,
                                      work_folder)
 
@@ -25,17 +27,32 @@ def jam_stress(params: dict) -> float:
     return prep[key] * numerics.characteristic_stress(params)
 
 
+# A radius-expansion pass writes a checkpoint every this many steps (a full-size Hooke wide pass runs for hours
+# on one core; a killed pass resumes from its last checkpoint). Not a config key: it changes no result.
+CHECKPOINT_EVERY_STEPS = 100_000
+# the templates a pass renders: its checkpoints belong to these and to its params
+PASS_TEMPLATES = ("prepare.in", "_setup.in", "_walls.in", "_measure.in", "_contact.in")
+
+
+def pass_key(params: dict, phi_guess: float) -> str:
+    """sha256 of what one expansion pass computes from: its params, its solid-fraction guess, its templates."""
+    digest = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode())
+    digest.update(repr(float(phi_guess)).encode())
+    for name in PASS_TEMPLATES:
+        digest.update((runner.TEMPLATE_DIR / name).read_bytes())
+    return digest.hexdigest()
+
+
 def _fixed_walls(box: dict, work: Path, name: str, prefix: str, extent: float):
     stl = geometry.write_walls(work / name, box, extent)
     return wall_specs(box, stl, {w: "fixed" for w in geometry.WALLS}, prefix)
 
 
 def _expand_once(params: dict, phi_guess: float, work: Path, binary: runner.Solver, logger) -> dict:
-    """One radius-expansion pass: N from ``phi_guess``; returns the jammed state (before rescaling)."""
-    num = params["numerics"]
-    prep = num["prep"]
+    """One radius-expansion pass in ``work``: N from ``phi_guess``; returns the jammed state (before rescaling).
+
+    A pass already finished under the same key is read back; a killed one resumes from its last checkpoint."""
     d_mean = params["material"]["mean_diameter_m"]
-    rho = params["material"]["particle_density_kg_m3"]
     edge = params["rve_edge_diameters"] * d_mean
     rng = np.random.default_rng(int(params["seed"]))
     diameters = geometry.diameters_for_solid_volume(rng, phi_guess * edge ** 3,
@@ -43,28 +60,23 @@ def _expand_once(params: dict, phi_guess: float, work: Path, binary: runner.Solv
                                                     params["psd_max_ratio"] * d_mean)
     classes = numerics.size_classes(params)
     types = classes.types_of(diameters)
-    s0 = (prep["initial_solid_fraction"] / phi_guess) ** (1.0 / 3.0)
     half = 0.5 * edge
     box = {"xlo": -half, "xhi": half, "ylo": -half, "yhi": half, "zlo": -half, "zhi": half}
-    positions = geometry.random_nonoverlapping(rng, 0.5 * s0 * diameters, np.full(3, -half),
-                                               np.full(3, half))
-    data = work / "initial.data"
-    geometry.write_data_file(data, positions, s0 * diameters, rho, domain(box, num["domain_factor"]),
-                             n_types=classes.n + 1, types=types)
-    walls, pos, ids = _fixed_walls(box, work, "walls_prep", "wp", num["wall_extent_factor"] * edge)
-    values = common_values(params, float(params["prep_friction"]), classes)
-    growth_fast = (1.0 / s0) ** (prep["check_every"] / prep["expansion_steps"])
-    # slow phase: strain rate of inertial number slow_inertial_number at the jamming stress
-    slow_rate = numerics.inertial_rate(prep["slow_inertial_number"], jam_stress(params), params)
-    growth_slow = 1.0 + slow_rate * float(values["dt"]) * prep["check_every"]
-    values.update(data_file=str(data.resolve()), walls=walls, pos=pos, ids=ids,
-                  growth_fast=f"{growth_fast:.12f}", growth_slow=f"{min(growth_slow, growth_fast):.12f}",
-                  slow_coordination=prep["slow_coordination"],
-                  check_every=prep["check_every"], jam_stress=f"{jam_stress(params):.6e}",
-                  jam_checks=prep["jam_checks"], jam_coordination=prep["jam_coordination"], jam_relax_steps=prep["jam_relax_steps"],
-                  max_steps=prep["max_steps"])
-    (work / "progress.txt").unlink(missing_ok=True)
-    wall_time = runner.run_input("prepare.in", values, work, "prepare", binary, num["timeout_s"])
+    key = pass_key(params, phi_guess)
+    ckdir = work / "checkpoints"
+    ckdir.mkdir(parents=True, exist_ok=True)
+    finished = work / "pass.json"
+    done = json.loads(finished.read_text()) if finished.is_file() else None
+    if done is None or done.get("key") != key or not (work / "jammed.dump").is_file():
+        latest = checkpoint.claim(ckdir, key, (work / "jammed.txt", work / "jammed.dump", finished),
+                                  last_key="njam")
+        wall_time = _run_pass(params, phi_guess, diameters, types, classes, box, work, latest, rng, binary, logger)
+        runner.atomic_write_json(finished, {"key": key, "wall_time_s": wall_time})
+        for stale in ckdir.glob("ckpt.*"):  # the finished pass is its jammed packing now
+            stale.unlink()
+    else:
+        wall_time = float(done["wall_time_s"])
+        logger.info("prepare pass with phi_guess=%.4f: already finished, read back", phi_guess)
     jammed = runner.read_keyvalues(work / "jammed.txt")
     dump = read_dump(work / "jammed.dump").table.sort_values("id")
     ids_sorted = dump["id"].to_numpy().astype(int)
@@ -79,6 +91,45 @@ def _expand_once(params: dict, phi_guess: float, work: Path, binary: runner.Solv
     return {"dump": dump, "target_d": target_d, "types": types[ids_sorted - 1], "scale": scale,
             "phi_jam": phi_jam, "steps": int(jammed["step"]), "wall_time_s": wall_time,
             "jammed": jammed, "box": box, "classes": classes, "edge": edge}
+
+
+def _run_pass(params: dict, phi_guess: float, diameters: np.ndarray, types: np.ndarray, classes, box: dict,
+              work: Path, latest: dict | None, rng, binary: runner.Solver, logger) -> float:
+    """Run prepare.in for one pass, fresh (particles inserted at reduced size) or from checkpoint ``latest``."""
+    num = params["numerics"]
+    prep = num["prep"]
+    edge = params["rve_edge_diameters"] * params["material"]["mean_diameter_m"]
+    s0 = (prep["initial_solid_fraction"] / phi_guess) ** (1.0 / 3.0)
+    walls, pos, ids = _fixed_walls(box, work, "walls_prep", "wp", num["wall_extent_factor"] * edge)
+    values = common_values(params, float(params["prep_friction"]), classes)
+    growth_fast = (1.0 / s0) ** (prep["check_every"] / prep["expansion_steps"])
+    # slow phase: strain rate of inertial number slow_inertial_number at the jamming stress
+    slow_rate = numerics.inertial_rate(prep["slow_inertial_number"], jam_stress(params), params)
+    growth_slow = f"{min(1.0 + slow_rate * float(values['dt']) * prep['check_every'], growth_fast):.12f}"
+    if latest is None:
+        positions = geometry.random_nonoverlapping(rng, 0.5 * s0 * diameters, np.full(3, -box["xhi"]),
+                                                   np.full(3, box["xhi"]))
+        data = work / "initial.data"
+        geometry.write_data_file(data, positions, s0 * diameters, params["material"]["particle_density_kg_m3"],
+                                 domain(box, num["domain_factor"]), n_types=classes.n + 1, types=types)
+        values["data_file"] = str(data.resolve())
+        start = {"phase_start": 0, "njam_start": 0, "growth_start": f"{growth_fast:.12f}",
+                 "next_checkpoint": CHECKPOINT_EVERY_STEPS}
+        (work / "progress.txt").unlink(missing_ok=True)
+    else:
+        step, phase = int(latest["sstep"]), int(latest["phase"])
+        values["read_restart"] = str(Path(latest["restart"]).resolve())
+        start = {"phase_start": phase, "njam_start": int(latest["njam"]),
+                 "growth_start": growth_slow if phase == 1 else f"{growth_fast:.12f}", "next_checkpoint": step + CHECKPOINT_EVERY_STEPS}
+        checkpoint.truncate_rows(work / "progress.txt", lambda line: int(line.split()[0].split("=")[1]) <= step)
+        logger.info("prepare pass with phi_guess=%.4f: resumed from its checkpoint at step %d", phi_guess, step)
+    values.update(walls=walls, pos=pos, ids=ids, growth_fast=f"{growth_fast:.12f}", growth_slow=growth_slow,
+                  slow_coordination=prep["slow_coordination"], check_every=prep["check_every"],
+                  jam_stress=f"{jam_stress(params):.6e}", jam_checks=prep["jam_checks"],
+                  jam_coordination=prep["jam_coordination"], jam_relax_steps=prep["jam_relax_steps"],
+                  max_steps=prep["max_steps"], checkpoint_dir=str((work / "checkpoints").resolve()),
+                  checkpoint_every=CHECKPOINT_EVERY_STEPS, **start)
+    return runner.run_input("prepare.in", values, work, "prepare", binary, num["timeout_s"])
 
 
 def _settle(params: dict, result: dict, work: Path, binary: runner.Solver) -> dict:
@@ -139,8 +190,8 @@ def prepare_sample(params, inputs, outputs, log=None, extra=None, launch=None):
     phi_guess = prep["solid_fraction_guess"][params["density"]] + prep["psd_solid_fraction_bonus"] * width
     t0 = time.monotonic()
     passes, total_steps = [], 0
-    for _ in range(prep["max_passes"]):
-        result = _expand_once(params, phi_guess, work, binary, logger)
+    for index in range(1, prep["max_passes"] + 1):
+        result = _expand_once(params, phi_guess, work / f"pass{index}", binary, logger)
         total_steps += result["steps"]
         passes.append({"phi_guess": phi_guess, "phi_jam": result["phi_jam"], "scale": result["scale"],
                        "n_particles": len(result["target_d"]), "steps": result["steps"]})
