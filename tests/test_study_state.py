@@ -197,3 +197,51 @@ def test_a_shear_started_afresh_drops_the_snapshots_of_its_old_start(tmp_path):
     # a save of the same start keeps its snapshots
     again = study_state.save(source, state_dir)
     assert not any(line.startswith("removed") for line in again)
+
+
+def _preparation_in_progress(results: Path, sample_id: str, step: int, mtime: float) -> Path:
+    """A preparation whose first pass finished and whose second one has checkpoints up to ``step``."""
+    work = results / "samples" / sample_id / "prepare_work"
+    _write(work / "pass1" / "pass.json", '{"key": "k1", "wall_time_s": 1.0}\n', mtime)
+    _write(work / "pass1" / "jammed.txt", "step=41000 pwall=1 vsolid=1 coord=4 ufr=0 sxx=1 syy=1 szz=1\n", mtime)
+    _write(work / "pass1" / "jammed.dump", "dump", mtime)
+    _write(work / "pass1" / "progress.txt", "step=100 phase=0\n", mtime)
+    ck = work / "pass2" / "checkpoints"
+    for s in (step - 100, step):
+        _write(ck / f"ckpt.{s}.restart", f"restart at {s}", mtime)
+        _write(ck / f"ckpt.{s}.state", f"sstep={s} phase=1 njam=0\n", mtime)
+    _write(ck / "checkpoint_key.txt", "k2\n", mtime)
+    _write(work / "pass2" / "progress.txt", f"step={step} phase=1\n", mtime)
+    return work
+
+
+def test_a_preparation_in_progress_travels_and_never_goes_backwards(tmp_path):
+    results, state = tmp_path / "results", tmp_path / "state"
+    sample_id = "hooke-wide-dense-seed1"
+    _preparation_in_progress(results, sample_id, 300, 1000.0)
+    study_state.save(results, state)
+    entry = study_state.read_manifest(state)["items"][f"samples/{sample_id}.tar.xz"]
+    assert (entry["status"], entry["prepare_pass"], entry["prepare_step"]) == ("prepare-partial", 2, 300)
+    assert not any("ckpt.200." in f for f in entry["files"])  # only the newest checkpoint travels
+    assert any(line.endswith("pass 2 at step 300, " + f"{entry['archive_bytes'] / 1e6:.2f} MB")
+               for line in study_state.describe(state))
+
+    fresh = tmp_path / "fresh"
+    study_state.restore(state, fresh)
+    work = fresh / "samples" / sample_id / "prepare_work"
+    assert (work / "pass1" / "jammed.dump").is_file() and (work / "pass2" / "checkpoints" / "ckpt.300.state").is_file()
+    # a preparation that got further here is kept: its newer checkpoint and nothing older mixed in
+    _write(work / "pass2" / "checkpoints" / "ckpt.400.restart", "restart at 400", 2000.0)
+    _write(work / "pass2" / "checkpoints" / "ckpt.400.state", "sstep=400 phase=1 njam=1\n", 2000.0)
+    assert study_state.restore(state, fresh) == [f"kept      samples/{sample_id}.tar.xz (results already hold it)"]
+    # one that is behind the archive gets the archive, without its stale checkpoints
+    behind = tmp_path / "behind"
+    _preparation_in_progress(behind, sample_id, 150, 500.0)
+    assert study_state.restore(state, behind) == [f"restored  samples/{sample_id}.tar.xz (prepare-partial)"]
+    names = sorted(p.name for p in (behind / "samples" / sample_id / "prepare_work" / "pass2" / "checkpoints").glob("ckpt.*"))
+    assert names == ["ckpt.300.restart", "ckpt.300.state"]
+    # once prepared, the sample replaces its partial archive
+    _write(results / "samples" / sample_id / "prepared.restart", "prepared", 3000.0)
+    _write(results / "samples" / sample_id / "prepared.json", "{}", 3000.0)
+    study_state.save(results, state)
+    assert study_state.read_manifest(state)["items"][f"samples/{sample_id}.tar.xz"]["status"] == "prepared"

@@ -57,7 +57,7 @@ class Item:
 
     kind: str  # "sample", "state", "run", "snapshot"
     item_id: str  # sample, state or run id; for a snapshot "<run_id>/<step>"
-    status: str  # "prepared", "compressed", "wetted", "shear-partial", "finished", "written"
+    status: str  # "prepared", "prepare-partial", "compressed", "wetted", "shear-partial", "finished", "written"
     files: tuple[str, ...]  # paths relative to the results dir
     detail: dict
 
@@ -75,12 +75,48 @@ def _rel(results: Path, path: Path) -> str:
 
 def _sample_items(results: Path) -> list[Item]:
     items = []
-    for restart in sorted((results / "samples").glob("*/prepared.restart")):
-        summary = restart.with_suffix(".json")
-        if summary.is_file():
-            items.append(Item("sample", restart.parent.name, "prepared",
+    for sample_dir in sorted(p for p in (results / "samples").glob("*") if p.is_dir()):
+        restart, summary = sample_dir / "prepared.restart", sample_dir / "prepared.json"
+        if restart.is_file() and summary.is_file():
+            items.append(Item("sample", sample_dir.name, "prepared",
                               (_rel(results, restart), _rel(results, summary)), {}))
+        else:
+            items += _partial_preparation(results, sample_dir)
     return items
+
+
+def _prepare_progress(pass_dirs: list[Path]) -> tuple[list[Path], tuple[int, int] | None]:
+    """The files that carry a preparation in progress (finished passes whole, the running one's newest
+    checkpoint) and how far it got: (pass, step), or None if no pass has a checkpoint yet."""
+    from ftmodes.protocol.checkpoint import latest_checkpoint
+
+    keep, progress = [], None
+    for index, pass_dir in enumerate(pass_dirs, start=1):
+        if (pass_dir / "pass.json").is_file():
+            keep += [pass_dir / n for n in ("pass.json", "jammed.txt", "jammed.dump", "progress.txt")]
+            progress = (index, int(runner.read_keyvalues(pass_dir / "jammed.txt")["step"]))
+            continue
+        ck = latest_checkpoint(pass_dir / "checkpoints", last_key="njam")
+        if ck is not None:
+            restart = Path(ck["restart"])
+            keep += [restart, restart.with_suffix(".state"), pass_dir / "checkpoints" / "checkpoint_key.txt",
+                     pass_dir / "progress.txt"]
+            progress = (index, int(ck["sstep"]))
+        break
+    return [p for p in keep if p.is_file()], progress
+
+
+def _pass_dirs(sample_dir: Path) -> list[Path]:
+    return sorted((sample_dir / "prepare_work").glob("pass*"), key=lambda p: int(p.name[4:] or 0))
+
+
+def _partial_preparation(results: Path, sample_dir: Path) -> list[Item]:
+    """A preparation in progress: its finished passes and the running pass's newest checkpoint."""
+    keep, progress = _prepare_progress(_pass_dirs(sample_dir))
+    if progress is None:
+        return []
+    return [Item("sample", sample_dir.name, "prepare-partial", tuple(_rel(results, p) for p in keep),
+                 {"prepare_pass": progress[0], "prepare_step": progress[1]})]
 
 
 def _state_items(results: Path) -> list[Item]:
@@ -281,6 +317,12 @@ def _already_there(results: Path, entry: dict) -> bool:
     run_dir = results / "runs" / entry["id"].split("/")[0]
     if entry["kind"] in ("run", "snapshot") and all((run_dir / n).is_file() for n in FINISHED_RUN_FILES):
         return True
+    if entry["kind"] == "sample" and entry["status"] == "prepare-partial":
+        sample_dir = results / "samples" / entry["id"]
+        if (sample_dir / "prepared.restart").is_file():
+            return True
+        progress = _prepare_progress(_pass_dirs(sample_dir))[1]
+        return progress is not None and progress >= (entry["prepare_pass"], entry["prepare_step"])
     if entry["kind"] != "run":
         return all((results / f).is_file() for f in entry["files"])
     if entry["status"] == "finished":
@@ -320,6 +362,9 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
             # a stale partial shear of another checkpoint must not mix with the restored one
             for stale in (results / "runs" / entry["id"] / "checkpoints").glob("ckpt.*"):
                 stale.unlink()
+        if entry["status"] == "prepare-partial":  # the same for a preparation's passes
+            for stale in (results / "samples" / entry["id"] / "prepare_work").glob("pass*/checkpoints/ckpt.*"):
+                stale.unlink()
         with tarfile.open(archive, mode="r:xz") as tar:
             members = tar.getmembers()
             bad = [m.name for m in members if m.name not in entry["files"]]
@@ -341,6 +386,8 @@ def describe(state_dir: str | Path = DEFAULT_DIR) -> list[str]:
         if entry["status"] == "shear-partial":
             strain = entry.get("axial_strain")
             extra = f", shear step {entry['shear_step']}" + (f", axial strain {strain:.4f}" if strain else "")
+        if entry["status"] == "prepare-partial":
+            extra = f", pass {entry['prepare_pass']} at step {entry['prepare_step']}"
         lines.append(f"{name}: {entry['status']}{extra}, {entry['archive_bytes'] / 1e6:.2f} MB")
     lines.append(f"total {total / 1e6:.1f} MB in {len(manifest['items'])} archives")
     return lines
