@@ -39,6 +39,7 @@ COMPRESS_STEPS = 2.0e5
 # Shear: the adaptive rate averages this fraction of the inertial-number cap (lowest measured per stress
 # kind: Hertz wide dense at sigma* 0.001 with eq 15's first-guess stress, 0.115; Hooke narrow dense,
 # 3.0e6 steps, 0.145; the 10 kPa runs, about a fifth of the cap, docs/protocol.md "The 10 kPa chain").
+# Hooke narrow loose (2026-12-17, 2x step): 250 189 steps to 30 %, 0.87 of the cap; the lowest is kept.
 SHEAR_CAP_FRACTION = {("dimensionless", "hertz"): 0.115, ("dimensionless", "hooke"): 0.145,
                       ("absolute", "hertz"): 0.185, ("absolute", "hooke"): 0.185}
 # Parallel efficiency for several ranks: measured on 2 (bench/bench_mpi_shear.py, full-size Hertz narrow
