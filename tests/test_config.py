@@ -138,3 +138,11 @@ def test_config_readme_explains_every_top_and_second_level_key():
         entries = sub.get("properties") or (sub.get("additionalProperties") or {}).get("properties") or {}
         missing += [f"{key}.{name}" for name in entries if f"`{name}`" not in text]
     assert not missing, f"config/README.md does not explain: {missing}"
+
+
+def test_schema_defaults_are_read_from_the_schema_and_a_wrong_key_is_named():
+    assert ftconfig.schema_default("analysis.critical_window_strain") == 0.05
+    assert ftconfig.schema_default("numerics.shear.lateral_tolerance") == 0.02
+    assert ftconfig.schema_default("capillary.surface_tension_n_per_m") == 0.073
+    with pytest.raises(ftconfig.ConfigError, match="analysis.no_such_key"):
+        ftconfig.schema_default("analysis.no_such_key")

@@ -61,6 +61,20 @@ def load_schema() -> dict:
     return yaml.safe_load(SCHEMA_PATH.read_text())
 
 
+def schema_default(key_path: str) -> Any:
+    """The schema's default of a dotted key (``"analysis.critical_window_strain"``): what a reader of a
+    partial config (an old run's stored settings, a hand-made test matrix) falls back to."""
+    node: dict = load_schema()
+    for name in key_path.split("."):
+        try:
+            node = node["properties"][name]
+        except KeyError:
+            raise ConfigError(f"{key_path}: no such key in {SCHEMA_PATH.name}") from None
+    if "default" not in node:
+        raise ConfigError(f"{key_path}: {SCHEMA_PATH.name} gives it no default")
+    return copy.deepcopy(node["default"])
+
+
 def _coerce_numbers(instance: Any, schema: dict) -> Any:
     """Turn numeric strings into numbers where the schema wants a number.
 

@@ -16,6 +16,8 @@ import pandas as pd
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 
+from ftmodes.config import schema_default
+
 from .style import report_style, save_figure, suction_colours
 
 #: suctions (kPa) drawn besides the study's own, to show the trend
@@ -36,8 +38,8 @@ def capillary_comparison(mean_diameter_m: float, capillary: Mapping[str, Any], s
     except ImportError as err:  # the exact solver is a colleague's module; say so rather than guess
         raise RuntimeError("ftmodes.capillary.comparison.toroidal_vs_exact is not available yet") from err
     radius_m = 0.5 * float(mean_diameter_m)
-    surface_tension = float(capillary.get("surface_tension_n_per_m", 0.073))
-    contact_angle_rad = math.radians(float(capillary.get("contact_angle_deg", 0.0)))
+    surface_tension = float(capillary.get("surface_tension_n_per_m", schema_default("capillary.surface_tension_n_per_m")))
+    contact_angle_rad = math.radians(float(capillary.get("contact_angle_deg", schema_default("capillary.contact_angle_deg"))))
     study = [float(s) for s in suctions_kpa]
     suctions = comparison_suctions_kpa(study)
     table = toroidal_vs_exact(radius_m, radius_m, np.array(suctions) * 1e3, GAPS_OVER_R, surface_tension,

@@ -20,6 +20,7 @@ from ftmodes.analysis.aggregate import PEAK_WINDOW_STRAIN, running_mean
 from ftmodes.analysis.packing import INTERIOR_MARGIN_DIAMETERS
 
 from ftmodes.analysis import fits as force_laws
+from ftmodes.config import schema_default
 
 from . import distributions as dist
 from .data import Condition, ReportData
@@ -601,7 +602,7 @@ def figure_principal_directions(data: ReportData, out_dir: Path) -> list[Path]:
     conds = direction_conditions(data)
     if not conds:
         return []
-    peak = float(data.config.get("analysis", {}).get("peak_strain", 0.02))
+    peak = float(data.config.get("analysis", {}).get("peak_strain", schema_default("analysis.peak_strain")))
     strains = pick_direction_strains(conds[0].directions()[0], peak)
     with report_style():
         fig, axes = plt.subplots(len(conds), len(strains), figsize=(2.7 * len(strains), 3.3 * len(conds)),

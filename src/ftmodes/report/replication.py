@@ -45,6 +45,7 @@ import numpy as np
 import pandas as pd
 
 from ftmodes import paper
+from ftmodes.config import schema_default
 
 from . import distributions as dist
 from .data import Condition, ReportData, RunData, summary_value
@@ -349,7 +350,7 @@ def _window_mean(cond: Condition | None, variable: str, window: float) -> tuple[
 
 def _critical_sigma(data: ReportData, runs: Sequence[RunData], variable: str) -> float:
     """σ of the seed-mean critical-window value of ``variable`` over ``runs``."""
-    window = float(data.config.get("analysis", {}).get("critical_window_strain", 0.05))
+    window = float(data.config.get("analysis", {}).get("critical_window_strain", schema_default("analysis.critical_window_strain")))
     sigmas = []
     for run in runs:
         if run.macro is None or variable not in run.macro or "axial_strain" not in run.macro:
@@ -779,7 +780,7 @@ def _unique_critical_state_rows(data: ReportData, psd: str, suction_kpa: float |
 
 def wet_rows(data: ReportData) -> list[Row]:
     rows = []
-    window = float(data.config.get("analysis", {}).get("critical_window_strain", 0.05))
+    window = float(data.config.get("analysis", {}).get("critical_window_strain", schema_default("analysis.critical_window_strain")))
     suctions = sorted(set(data.suctions()) | {SR_PAPER_SUCTION_KPA})
     psds = list(dict.fromkeys(["narrow"] + [r.desc["psd"] for r in _runs(data, study="wet")]))
     for psd in psds:
@@ -938,7 +939,7 @@ def _wet_direction_rows(cond: Condition, dry: Condition | None, tag: str,
 
 
 def direction_rows(data: ReportData) -> list[Row]:
-    peak = float(data.config.get("analysis", {}).get("peak_strain", 0.02))
+    peak = float(data.config.get("analysis", {}).get("peak_strain", schema_default("analysis.peak_strain")))
     suctions = sorted(set(data.suctions()) | {SR_PAPER_SUCTION_KPA})
     psd = "narrow"
     dry = data.condition(study="wet", psd=psd, density="dense", moisture="dry")

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ftmodes import layout, paper
+from ftmodes.config import schema_default
 from ftmodes.io.dumps import read_macro
 
 
@@ -74,7 +75,7 @@ def shears(results: Path) -> pd.DataFrame:
                      "ev_end": round(float(macro["volumetric_strain"].iloc[-1]), 4),
                      "lat_dev_max": round(float(deviation.max()), 3),
                      "lat_dev_p95": round(float(deviation.quantile(0.95)), 3),
-                     "lat_rows_beyond_tol": round(float((deviation > meta.get("lateral_tolerance", 0.02)).mean()), 3),
+                     "lat_rows_beyond_tol": round(float((deviation > meta.get("lateral_tolerance", schema_default("numerics.shear.lateral_tolerance"))).mean()), 3),
                      "lat_dev_smoothed_max": round(float(smooth.abs().max(axis=1).max()), 3),
                      "lat_dev_interval_mean_max": (round(float(meta["lateral_stress_max_deviation_interval_mean"]), 3)
                                                    if "lateral_stress_max_deviation_interval_mean" in meta else None),
