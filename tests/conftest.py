@@ -3,6 +3,11 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import time
+from pathlib import Path
+
 import pytest
 
 from ftmodes.solver import SolverError, liggghts_binary
@@ -45,3 +50,16 @@ def liggghts_mpi_path():
         return liggghts_binary("mpi")
     except SolverError as err:
         pytest.skip(f"needs the MPI LIGGGHTS build: {err}")
+
+
+def kill_after_checkpoints(proc, ckdir: Path, count: int, what: str, timeout_s: float, poll_s: float = 0.05) -> None:
+    """SIGKILL the process group of ``proc`` (a driver started with start_new_session=True, and LIGGGHTS)
+    once ``ckdir`` holds ``count`` complete checkpoint state files, so that it dies well inside the stage."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list(Path(ckdir).glob("ckpt.*.state"))) >= count:
+            break
+        time.sleep(poll_s)
+    assert proc.poll() is None, f"the {what} finished before it could be killed (make it longer)"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)

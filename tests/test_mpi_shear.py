@@ -14,15 +14,13 @@ noise of the method (the bounds of tests/test_protocol_restart.py for a resumed 
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import kill_after_checkpoints
 
 from ftmodes.io.convert import convert_run
 from ftmodes.io.dumps import read_dump, read_macro
@@ -106,14 +104,7 @@ def test_two_rank_shear_killed_resumes_on_one_rank(compressed, serial_shear, tmp
     inputs = _inputs(compressed, liggghts_mpi_path, tmp_path / "mpi")
     proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), json.dumps(inputs), str(out), str(ck)],
                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 400
-    while time.monotonic() < deadline and proc.poll() is None:
-        if len(list(ck.glob("ckpt.*.state"))) >= 2:
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, "the shear finished before it could be killed (make it longer)"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=30)
+    kill_after_checkpoints(proc, ck, 2, "shear", timeout_s=400)
     assert not (out / "macro.txt").exists()
     meta = stages.shear(params, _inputs(compressed, liggghts_path, tmp_path / "serial"),
                         {"macro": out / "macro.txt", "snapshots": out / "snapshots.json"}, out / "log",

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from conftest import kill_after_checkpoints
 
 from ftmodes import config as ftconfig
 from ftmodes.protocol import prepare
@@ -73,14 +72,7 @@ def test_a_killed_preparation_resumes_from_its_checkpoint(reference, tmp_path, m
                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "FTMODES_LIGGGHTS": str(liggghts_path)})
     checkpoints = out / "prepare_work" / "pass1" / "checkpoints"
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and proc.poll() is None:
-        if len(list(checkpoints.glob("ckpt.*.state"))) >= 2:  # well inside the first pass
-            break
-        time.sleep(0.02)
-    assert proc.poll() is None, "the preparation finished before it could be killed (make the pass longer)"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=30)
+    kill_after_checkpoints(proc, checkpoints, 2, "preparation", timeout_s=300, poll_s=0.02)  # inside pass 1
     assert not (out / "prepared.restart").exists()  # a killed preparation publishes nothing
 
     summary = _prepare(params, out)

@@ -11,15 +11,14 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import kill_after_checkpoints
 
 from ftmodes import config as ftconfig
 from ftmodes.io.dumps import read_macro
@@ -82,15 +81,7 @@ def test_killed_shear_resumes_from_checkpoint_and_matches(compressed, tmp_path):
     out.mkdir()
     proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(compressed), str(out), str(ck)],
                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and proc.poll() is None:
-        states = list(ck.glob("ckpt.*.state"))
-        if len(states) >= 2:  # two checkpoints written: we are well inside the shear
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, "the shear finished before it could be killed (make it longer)"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=30)
+    kill_after_checkpoints(proc, ck, 2, "shear", timeout_s=300)  # two checkpoints: well inside the shear
     assert not (out / "macro.txt").exists()  # a killed run publishes nothing
     partial = _read_macro(ck / "macro.partial")
     assert partial["axial_strain"].iloc[-1] < STRAIN

@@ -10,6 +10,7 @@ The matrix has three levels, each shared by everything above it, so identical up
 from __future__ import annotations
 
 import copy
+import functools
 import json
 from dataclasses import asdict, dataclass
 from importlib import resources
@@ -61,10 +62,16 @@ def load_schema() -> dict:
     return yaml.safe_load(SCHEMA_PATH.read_text())
 
 
+@functools.lru_cache(maxsize=1)
+def _schema_for_defaults() -> dict:
+    return load_schema()
+
+
 def schema_default(key_path: str) -> Any:
     """The schema's default of a dotted key (``"analysis.critical_window_strain"``): what a reader of a
-    partial config (an old run's stored settings, a hand-made test matrix) falls back to."""
-    node: dict = load_schema()
+    partial config (an old run's stored settings, a hand-made test matrix) falls back to. The schema is
+    read once (readers call this per row); the default is a copy."""
+    node: dict = _schema_for_defaults()
     for name in key_path.split("."):
         try:
             node = node["properties"][name]

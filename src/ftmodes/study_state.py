@@ -88,7 +88,7 @@ def _sample_items(results: Path) -> list[Item]:
 def _prepare_progress(pass_dirs: list[Path]) -> tuple[list[Path], tuple[int, int] | None]:
     """The files that carry a preparation in progress (finished passes whole, the running one's newest
     checkpoint) and how far it got: (pass, step), or None if no pass has a checkpoint yet."""
-    from ftmodes.protocol.checkpoint import latest_checkpoint
+    from ftmodes.protocol.prepare import latest_pass_checkpoint
 
     keep, progress = [], None
     for index, pass_dir in enumerate(pass_dirs, start=1):
@@ -96,7 +96,7 @@ def _prepare_progress(pass_dirs: list[Path]) -> tuple[list[Path], tuple[int, int
             keep += [pass_dir / n for n in ("pass.json", "jammed.txt", "jammed.dump", "progress.txt")]
             progress = (index, int(runner.read_keyvalues(pass_dir / "jammed.txt")["step"]))
             continue
-        ck = latest_checkpoint(pass_dir / "checkpoints", last_key="njam")
+        ck = latest_pass_checkpoint(pass_dir)
         if ck is not None:
             restart = Path(ck["restart"])
             keep += [restart, restart.with_suffix(".state"), pass_dir / "checkpoints" / "checkpoint_key.txt",
@@ -107,7 +107,9 @@ def _prepare_progress(pass_dirs: list[Path]) -> tuple[list[Path], tuple[int, int
 
 
 def _pass_dirs(sample_dir: Path) -> list[Path]:
-    return sorted((sample_dir / "prepare_work").glob("pass*"), key=lambda p: int(p.name[4:] or 0))
+    from ftmodes.protocol.prepare import pass_dirs
+
+    return pass_dirs(sample_dir / "prepare_work")
 
 
 def _partial_preparation(results: Path, sample_dir: Path) -> list[Item]:
@@ -363,8 +365,9 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
             for stale in (results / "runs" / entry["id"] / "checkpoints").glob("ckpt.*"):
                 stale.unlink()
         if entry["status"] == "prepare-partial":  # the same for a preparation's passes
-            for stale in (results / "samples" / entry["id"] / "prepare_work").glob("pass*/checkpoints/ckpt.*"):
-                stale.unlink()
+            for pass_folder in _pass_dirs(results / "samples" / entry["id"]):
+                for stale in (pass_folder / "checkpoints").glob("ckpt.*"):
+                    stale.unlink()
         with tarfile.open(archive, mode="r:xz") as tar:
             members = tar.getmembers()
             bad = [m.name for m in members if m.name not in entry["files"]]

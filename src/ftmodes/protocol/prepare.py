@@ -34,6 +34,25 @@ CHECKPOINT_EVERY_STEPS = 100_000
 PASS_TEMPLATES = ("prepare.in", "_setup.in", "_walls.in", "_measure.in", "_contact.in")
 
 
+# the last value a pass checkpoint's state file prints (a truncated one lacks it)
+CHECKPOINT_LAST_KEY = "njam"
+
+
+def pass_dir(work: Path, index: int) -> Path:
+    """The folder of radius-expansion pass ``index`` (1, 2, ...) in the preparation's work folder."""
+    return Path(work) / f"pass{index}"
+
+
+def pass_dirs(work: Path) -> list[Path]:
+    """The pass folders that exist in ``work``, in pass order."""
+    return sorted(Path(work).glob("pass*"), key=lambda p: int(p.name[len("pass"):] or 0))
+
+
+def latest_pass_checkpoint(pass_folder: Path) -> dict | None:
+    """The newest complete checkpoint of a pass still running (or killed)."""
+    return checkpoint.latest_checkpoint(Path(pass_folder) / "checkpoints", CHECKPOINT_LAST_KEY)
+
+
 def pass_key(params: dict, phi_guess: float) -> str:
     """sha256 of what one expansion pass computes from: its params, its solid-fraction guess, its templates."""
     digest = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode())
@@ -69,7 +88,7 @@ def _expand_once(params: dict, phi_guess: float, work: Path, binary: runner.Solv
     done = json.loads(finished.read_text()) if finished.is_file() else None
     if done is None or done.get("key") != key or not (work / "jammed.dump").is_file():
         latest = checkpoint.claim(ckdir, key, (work / "jammed.txt", work / "jammed.dump", finished),
-                                  last_key="njam")
+                                  last_key=CHECKPOINT_LAST_KEY)
         wall_time = _run_pass(params, phi_guess, diameters, types, classes, box, work, latest, rng, binary, logger)
         runner.atomic_write_json(finished, {"key": key, "wall_time_s": wall_time})
         for stale in ckdir.glob("ckpt.*"):  # the finished pass is its jammed packing now
@@ -191,7 +210,7 @@ def prepare_sample(params, inputs, outputs, log=None, extra=None, launch=None):
     t0 = time.monotonic()
     passes, total_steps = [], 0
     for index in range(1, prep["max_passes"] + 1):
-        result = _expand_once(params, phi_guess, work / f"pass{index}", binary, logger)
+        result = _expand_once(params, phi_guess, pass_dir(work, index), binary, logger)
         total_steps += result["steps"]
         passes.append({"phi_guess": phi_guess, "phi_jam": result["phi_jam"], "scale": result["scale"],
                        "n_particles": len(result["target_d"]), "steps": result["steps"]})
