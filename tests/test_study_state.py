@@ -126,6 +126,55 @@ def test_save_is_deterministic_and_incremental(tmp_path):
     assert manifest["items"][f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"]["shear_step"] == 40000
 
 
+def _archive_bytes(state_dir: Path) -> dict[str, bytes]:
+    return {p.relative_to(state_dir).as_posix(): p.read_bytes() for p in sorted(state_dir.rglob("*")) if p.is_file()}
+
+
+def test_a_save_right_after_a_restore_rewrites_nothing(tmp_path):
+    """A new machine restores the state (which shifts every mtime) and saves it again at once: not one
+    archive, nor the manifest, may change, or every working period would commit the whole state anew."""
+    import shutil
+
+    source, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
+    _study(source)
+    study_state.save(source, state_dir)
+    before = _archive_bytes(state_dir)
+    time.sleep(0.01)
+    study_state.restore(state_dir, fresh)
+    assert any(abs(p.stat().st_mtime - time.time()) < 60 for p in fresh.rglob("*") if p.is_file())  # the restore did shift the mtimes
+    copy = tmp_path / "copy"
+    shutil.copytree(state_dir, copy)
+    lines = study_state.save(fresh, copy)
+    assert lines and all(line.startswith("unchanged") for line in lines), lines
+    assert _archive_bytes(copy) == before
+
+
+def test_a_manifest_with_the_old_mtime_digests_is_upgraded_without_rewriting_archives(tmp_path):
+    """Manifests saved before the digest left out mtimes (content_sha256): the digest is recomputed from
+    each archive, so only the manifest changes."""
+    import json
+
+    source, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
+    _study(source)
+    study_state.save(source, state_dir)
+    manifest_path = state_dir / study_state.MANIFEST
+    manifest = json.loads(manifest_path.read_text())
+    for entry in manifest["items"].values():
+        entry["content_sha256"] = "0" * 64  # the old definition: whatever it was, it no longer matches
+        del entry["content_digest"]
+    manifest_path.write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    archives = {k: v for k, v in _archive_bytes(state_dir).items() if k != study_state.MANIFEST}
+    study_state.restore(state_dir, fresh)
+    lines = study_state.save(fresh, state_dir)
+    assert all(line.startswith("unchanged") for line in lines), lines
+    assert {k: v for k, v in _archive_bytes(state_dir).items() if k != study_state.MANIFEST} == archives
+    upgraded = study_state.read_manifest(state_dir)["items"]
+    assert all("content_digest" in e and "content_sha256" not in e for e in upgraded.values())
+    # and a changed item is still seen as changed
+    (fresh / "runs" / FINISHED / "macro.nc").write_text("another macro")
+    assert any(line.startswith("saved") and FINISHED in line for line in study_state.save(fresh, state_dir))
+
+
 def test_restore_never_goes_backwards(tmp_path):
     source, state_dir, target = tmp_path / "results", tmp_path / "study-state", tmp_path / "target"
     _study(source)

@@ -19,8 +19,9 @@ One archive per item (``samples/<sample_id>``, ``states/<state_id>``, ``runs/<ru
   (``macro.txt``, ``snapshots.json``); not its snapshots, nor their netCDF conversion (``contacts.nc``,
   ``particles.nc``: ~10-30 MB a run, ~0.3 GB for the study), which only a re-analysis needs.
 
-An archive is rewritten only when its content changed, and its bytes depend only on the content (sorted
-members, fixed owner, the files' own mtimes), so an unchanged item adds nothing to the repository.
+An archive is rewritten only when its content (names and bytes) changed, and its bytes depend only on what
+it holds (sorted members, fixed owner, the files' mtimes when it was written), so an unchanged item adds
+nothing to the repository, also after a restore on a new machine (which shifts the files' mtimes).
 """
 
 from __future__ import annotations
@@ -194,13 +195,46 @@ def collect(results: str | Path) -> list[Item]:
 
 
 def _content_digest(results: Path, files: tuple[str, ...]) -> str:
-    """Hash of names, bytes and mtimes: what decides whether an archive must be rewritten."""
+    """Hash of the files' names and bytes: what decides whether an archive must be rewritten.
+
+    Not their mtimes: restore shifts those, and a restore followed by a save must rewrite nothing. An
+    unchanged item keeps its archive and so its saved mtimes, which stay older than anything made from it
+    after the restore (Snakemake's order holds)."""
     digest = hashlib.sha256()
     for name in sorted(files):
-        path = results / name
-        digest.update(name.encode() + b"\0" + str(path.stat().st_mtime_ns).encode() + b"\0")
-        _hash_into(digest, path)
+        with open(results / name, "rb") as handle:
+            _name_and_bytes_into(digest, name, handle)
     return digest.hexdigest()
+
+
+def _name_and_bytes_into(digest, name: str, handle) -> None:
+    digest.update(name.encode() + b"\0")
+    for block in iter(lambda: handle.read(1 << 20), b""):
+        digest.update(block)
+    digest.update(b"\0")
+
+
+def _archive_content_digest(archive: Path) -> str:
+    """``_content_digest`` of what an archive holds, read from the archive itself."""
+    digest = hashlib.sha256()
+    with tarfile.open(archive, mode="r:xz") as tar:
+        members = sorted((m for m in tar.getmembers() if m.isfile()), key=lambda m: m.name)
+        for member in members:
+            _name_and_bytes_into(digest, member.name, tar.extractfile(member))
+    return digest.hexdigest()
+
+
+def _upgrade_content_digests(state_dir: Path, manifest: dict) -> None:
+    """Manifests written before content digests left out mtimes carry ``content_sha256`` (names, bytes and
+    mtimes); give each entry its ``content_digest`` from its archive, so that no archive is rewritten only
+    because the digest changed its definition."""
+    for name, entry in manifest["items"].items():
+        if "content_digest" in entry:
+            continue
+        archive = state_dir / name
+        if archive.is_file() and _file_sha256(archive) == entry.get("archive_sha256"):
+            entry["content_digest"] = _archive_content_digest(archive)
+        entry.pop("content_sha256", None)
 
 
 def _hash_into(digest, path: Path) -> None:
@@ -246,6 +280,7 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
     if not results.is_dir():
         raise StudyStateError(f"results directory {results} does not exist")
     manifest = read_manifest(state_dir)
+    _upgrade_content_digests(state_dir, manifest)
     lines = []
     items = collect(results)
     finished = {item.item_id for item in items if item.kind == "run" and item.status == "finished"}
@@ -262,13 +297,13 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
         digest = _content_digest(results, item.files)
         entry = manifest["items"].get(item.archive_name, {})
         target = state_dir / item.archive_name
-        if entry.get("content_sha256") == digest and target.is_file():
+        if entry.get("content_digest") == digest and target.is_file():
             lines.append(f"unchanged {item.archive_name} ({item.status})")
             continue
         _write_archive(results, item.files, target)
         manifest["items"][item.archive_name] = {
             "kind": item.kind, "id": item.item_id, "status": item.status, "files": list(item.files),
-            "content_sha256": digest, "archive_bytes": target.stat().st_size,
+            "content_digest": digest, "archive_bytes": target.stat().st_size,
             "archive_sha256": _file_sha256(target), "content_bytes": sum((results / f).stat().st_size
                                                                        for f in item.files),
             "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
