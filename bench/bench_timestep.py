@@ -7,8 +7,11 @@ kinetic-energy growth over the hold (a held damped state decays; a step beyond s
 
     python bench/bench_timestep.py RUN_ID [RUN_ID ...] [--results results] [--factors 1 2 3 4 6]
                                    [--hold-time-rayleigh-steps 40000] [--config config/config.yaml]
+                                   [--from-checkpoint]
 
 The hold lasts the same simulated time for every factor (``--hold-time-rayleigh-steps`` Rayleigh steps).
+``--from-checkpoint`` holds each run's newest shear checkpoint instead of its starting state: the sheared
+state past the peak, with the stiffness the shear really meets.
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ def main() -> int:
     parser.add_argument("--config", default=str(REPO / "config" / "config.yaml"))
     parser.add_argument("--factors", type=float, nargs="+", default=[1.0, 2.0, 3.0, 4.0, 6.0])
     parser.add_argument("--hold-time-rayleigh-steps", type=int, default=40000)
+    parser.add_argument("--from-checkpoint", action="store_true",
+                        help="hold the run's newest shear checkpoint instead of its starting state")
     args = parser.parse_args()
     cfg = ftconfig.validate_config(ftconfig.load_config(args.config))
     binary = runner.solver.liggghts_binary()
@@ -42,6 +47,12 @@ def main() -> int:
         restart = ftconfig.shear_start_restart(args.results, run)
         with tempfile.TemporaryDirectory(prefix="bench-dt-") as tmp:
             work = Path(tmp)
+            if args.from_checkpoint:
+                ck = stages.latest_checkpoint(Path(args.results) / "runs" / run_id / "checkpoints")
+                if ck is None:
+                    print(f"== {run_id}: no shear checkpoint in {args.results}", file=sys.stderr)
+                    return 1
+                restart = stability.checkpoint_as_state(ck, work / "state")
             classes = stages._classes_from_params(params)
             values = stages._common_values(params, stages._stage_friction(params), classes)
             rule = stages._shear_time_step(params, restart, stages._state_summary(restart)["box"], values, work,

@@ -185,3 +185,63 @@ def test_a_step_beyond_the_stability_limit_heats_a_held_state(compressed, tmp_pa
                                            liggghts_path)
         energies[tag] = float(held["kinetic_energy_j"].max())
     assert energies["too_large"] > 100.0 * energies["rule"], energies
+
+
+def test_macro_time_adds_up_the_steps_of_each_segment():
+    from ftmodes.protocol.shear import macro_time
+    history = [{"from_shear_step": 0, "dt": 2.0}, {"from_shear_step": 100, "dt": 3.0},
+               {"from_shear_step": 250, "dt": 1.0}]
+    steps = np.array([0, 50, 100, 150, 250, 300])
+    expected = [0, 100, 200, 200 + 150, 200 + 450, 650 + 50]  # by hand: 100 x 2, then 150 x 3, then 1 a step
+    assert np.allclose(macro_time(steps, history, dt_rounding=float), expected)
+    assert np.allclose(macro_time(steps, history[:1], dt_rounding=float), 2.0 * steps)
+
+
+def test_the_step_size_is_not_part_of_the_checkpoint_key(compressed):
+    params = _shear_params()
+    key0 = stages._checkpoint_key(params, compressed, wet=False)
+    for name, value in (("dt_safety", 0.7), ("dt_max_fraction_rayleigh", 0.9)):
+        assert stages._checkpoint_key(_shear_params({name: value}), compressed, wet=False) == key0, name
+    # the settings that change what the shear does (its watch, its rule's kind) still do
+    assert stages._checkpoint_key(_shear_params({"dt_overlap_growth": 2.0}), compressed, wet=False) != key0
+    assert stages._checkpoint_key(_shear_params({"check_every": 120}), compressed, wet=False) != key0
+
+
+@pytest.mark.timeout(900)
+def test_a_resumed_shear_moves_to_a_changed_step_at_its_checkpoint(compressed, tmp_path):
+    """A killed shear resumed under another step size keeps its checkpoints (no fresh start), moves to the
+    new step at the checkpoint and records it: time_step.json, snapshots.json, the log; the macro series'
+    time column adds up each segment's steps."""
+    # at σ* = 0.001 the rule sits on its floor, the Rayleigh step: a larger safety factor lifts it off
+    old, new = _shear_params(), _shear_params({"dt_safety": 1.5})
+    out, ck = tmp_path / "run", tmp_path / "run" / "ck"
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(old), str(compressed), str(out), str(ck)],
+                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    kill_after_checkpoints(proc, ck, 2, "shear", timeout_s=300)
+    dt_old = json.loads((ck / "time_step.json").read_text())["dt"]
+    resumed_at = stages.latest_checkpoint(ck)["sstep"]
+    log = tmp_path / "log"
+    meta = stages.shear(new, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
+                        log, {"checkpoint_dir": ck})
+    assert meta["sessions"] == 2  # resumed, not started afresh
+    history = meta["time_step"]["history"]
+    assert len(history) == 2 and history[0]["dt"] == dt_old and history[1]["from_shear_step"] == resumed_at
+    dt_new = history[1]["dt"]
+    assert dt_new > dt_old
+    assert json.loads((ck / "time_step.json").read_text())["history"] == history
+    assert "time step moves" in log.read_text()
+    macro = _read_macro(out / "macro.txt")
+    step, time = macro["step"].to_numpy(), macro["time"].to_numpy()
+    before, after = step <= resumed_at, step > resumed_at
+    assert before.sum() > 2 and after.sum() > 2
+    rate_before = np.diff(time[before]) / np.diff(step[before])
+    rate_after = np.diff(time[after]) / np.diff(step[after])
+    assert np.allclose(rate_before, float(f"{dt_old:.9e}"), rtol=1e-9)
+    assert np.allclose(rate_after, float(f"{dt_new:.9e}"), rtol=1e-9)
+    # continuous across the change: the first row after it is its steps at the new step past the last before
+    gap = (step[after][0] - step[before][-1])
+    expected = time[before][-1] + (resumed_at - step[before][-1]) * float(f"{dt_old:.9e}") \
+        + (step[after][0] - resumed_at) * float(f"{dt_new:.9e}")
+    assert gap > 0 and time[after][0] == pytest.approx(expected, rel=1e-9)
+    assert macro["axial_strain"].iloc[-1] >= STRAIN - 1e-9

@@ -478,6 +478,12 @@ def _convert(shear_macro, shear_snapshots, run, out_macro, out_contacts, out_par
     index = read_snapshot_index(shear_snapshots)
     shear_dir = Path(shear_snapshots).parent
     macro = macro_dataset(shear_macro, run)
+    if "time_step" in index:  # the step(s) the shear ran at, and from which shear step each
+        rule = index["time_step"]
+        macro.attrs["time_step_s"] = float(index.get("timestep_s", rule["dt"]))
+        macro.attrs["time_step_rule"] = str(rule.get("rule", ""))
+        macro.attrs["time_step_history"] = json.dumps(rule.get("history")
+                                                      or [{"from_shear_step": 0, "dt": rule["dt"]}])
     contacts = contacts_dataset(index, shear_dir, run)
     particles = particles_dataset(index, shear_dir, run)
     for ds in (contacts, particles):

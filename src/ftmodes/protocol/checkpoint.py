@@ -25,12 +25,27 @@ def control_text(template: str) -> str:
     return "\n".join(out)
 
 
+# The size of the shear's time step is not part of its control law: a run may move to another step at a
+# checkpoint (``shear.shear_time_step`` records where). These keys therefore enter the key at fixed values,
+# the ones they had when the key was defined, so that the checkpoints made before keep their keys.
+STEP_SIZE_KEYS = {"dt_safety": 1.0, "dt_max_fraction_rayleigh": 1.0, "hooke_dt_factor": 2.0}
+
+
+def keyed_params(params: dict) -> dict:
+    """``params`` as the checkpoint key sees them: the step-size keys at their fixed values."""
+    shear = params.get("numerics", {}).get("shear")
+    if not shear:
+        return params
+    fixed = {**shear, **{k: v for k, v in STEP_SIZE_KEYS.items() if k in shear}}
+    return {**params, "numerics": {**params["numerics"], "shear": fixed}}
+
+
 def checkpoint_key(params: dict, restart: str | Path, wet: bool) -> str:
-    """sha256 of the params, the control law and the input restart file.
+    """sha256 of the params (step size aside: ``STEP_SIZE_KEYS``), the control law and the input restart.
 
     Every byte hashed here is part of a running study's checkpoints: changing what goes in (or its order)
     makes every shear in progress start afresh."""
-    digest = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode())
+    digest = hashlib.sha256(json.dumps(keyed_params(params), sort_keys=True, default=str).encode())
     # the control law lives in the templates (loop, measurements incl. the UFR, wet measurements): a resumed
     # run must not switch to another one mid-shear
     digest.update(control_text((runner.TEMPLATE_DIR / "shear.in").read_text()).encode())

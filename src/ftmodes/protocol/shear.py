@@ -41,39 +41,94 @@ def macro_columns(params: dict) -> list[str]:
 
 
 def shear_time_step(params: dict, restart: str | Path, box: dict, values: dict, work: Path, ckdir: Path,
-                    binary: Path, resumed: bool, logger) -> dict:
-    """The shear's time step and what it rests on (``numerics.hertz_state_time_step``), fixed for the run.
+                    binary: Path, resumed: bool, logger, resume_step: int | None = None) -> dict:
+    """The shear's time step, what it rests on and where it changed (``history``).
 
-    The step of a fresh run is stored beside its checkpoints; a resumed run keeps that step even if the rule
-    would now give another one (a shear must not change its integrator mid-run), and says so in the log.
+    The rule (``numerics.hertz_state_time_step`` on the starting state, ``numerics.hooke_shear_time_step``,
+    or the Rayleigh step) is stored beside the checkpoints. A run resumed at shear step ``resume_step`` keeps
+    its step while the rule gives the same one; when the rule now gives another (a changed step-size key),
+    the run moves to it at that checkpoint, never silently: the log says so and ``history`` lists every
+    step with the shear step it started at (the macro series' time column follows it: ``macro_time``).
     """
     if params["contact_model"] == "hooke":
         rule = numerics.hooke_shear_time_step(params)
         logger.info("shear: dt=%.4e s, %.2f x the Hooke step of the other stages (damped limit %.4e s, %s)",
                     rule["dt"], rule["hooke_dt_factor"], rule["stability_limit"], rule["limiting_mode"])
-        return rule
-    if not state_step_rule(params):
-        return {"dt": float(values["dt"]), "rule": "rayleigh"}
-    stored = ckdir / "time_step.json"
-    dump = work / "state_positions.dump"
-    runner.run_input("state_positions.in", {**values, "read_restart": str(Path(restart).resolve()),
-                                            "dump_out": str(dump.resolve())},
-                     work, "state_positions", binary, params["numerics"]["timeout_s"])
-    atoms = read_dump(dump).table
-    rule = numerics.hertz_state_time_step(params, atoms["radius"].to_numpy(), atoms[["x", "y", "z"]].to_numpy(),
-                                          box, float(params["numerics"]["shear"]["wall_damping_scale"]))
-    rule["rule"] = "contact_stiffness"
-    if resumed and stored.is_file():
-        kept = json.loads(stored.read_text())
-        if abs(kept["dt"] - rule["dt"]) > 1e-12 * rule["dt"]:
-            logger.info("shear: the step rule now gives dt=%.4e s; the run keeps its own dt=%.4e s", rule["dt"],
-                        kept["dt"])
-        return kept
+    elif not state_step_rule(params):
+        rule = {"dt": float(values["dt"]), "rule": "rayleigh"}
+    else:
+        dump = work / "state_positions.dump"
+        runner.run_input("state_positions.in", {**values, "read_restart": str(Path(restart).resolve()),
+                                                "dump_out": str(dump.resolve())},
+                         work, "state_positions", binary, params["numerics"]["timeout_s"])
+        atoms = read_dump(dump).table
+        rule = numerics.hertz_state_time_step(params, atoms["radius"].to_numpy(),
+                                              atoms[["x", "y", "z"]].to_numpy(), box,
+                                              float(params["numerics"]["shear"]["wall_damping_scale"]))
+        rule["rule"] = "contact_stiffness"
+        logger.info("shear: the rule gives dt=%.4e s from the contact stiffness (%.2f x the Rayleigh step; "
+                    "stability limit %.4e s, %s mode; largest overlap %.3e m, valid up to %.3e m)", rule["dt"],
+                    rule["dt"] / rule["dt_rayleigh"], rule["stability_limit"], rule["limiting_mode"],
+                    rule["max_pair_overlap_m"], rule["overlap_limit_m"])
+    return _settle_time_step(rule, ckdir / "time_step.json", resume_step if resumed else None, logger)
+
+
+def step_history(stored: dict) -> list[dict]:
+    """Each step a run used and the shear step it started at (a record made before steps could change holds
+    only its one step)."""
+    return stored.get("history") or [{"from_shear_step": 0, "dt": float(stored["dt"])}]
+
+
+def _settle_time_step(rule: dict, stored: Path, resume_step: int | None, logger) -> dict:
+    history = [{"from_shear_step": 0, "dt": rule["dt"]}]
+    if resume_step is not None and stored.is_file():
+        # steps recorded after the checkpoint resumed from belong to rows that the resume drops
+        history = [h for h in step_history(json.loads(stored.read_text())) if h["from_shear_step"] <= resume_step]
+        current = float(history[-1]["dt"])
+        if abs(current - rule["dt"]) <= 1e-12 * rule["dt"]:
+            rule = {**rule, "dt": current}
+        else:
+            logger.warning("shear: the time step moves from %.4e s to %.4e s (x %.3f) at the checkpoint of shear "
+                           "step %d: the step rule's settings changed (numerics.shear); earlier rows keep theirs",
+                           current, rule["dt"], rule["dt"] / current, resume_step)
+            history.append({"from_shear_step": int(resume_step), "dt": rule["dt"]})
+    rule = {**rule, "history": history}
     runner.atomic_write_json(stored, rule)
-    logger.info("shear: dt=%.4e s from the contact stiffness (%.2f x the Rayleigh step; stability limit %.4e s, "
-                "%s mode; largest overlap %.3e m, valid up to %.3e m)", rule["dt"], rule["dt"] / rule["dt_rayleigh"],
-                rule["stability_limit"], rule["limiting_mode"], rule["max_pair_overlap_m"], rule["overlap_limit_m"])
     return rule
+
+
+def macro_time(steps: np.ndarray, history: list[dict], dt_rounding=lambda dt: float(f"{dt:.9e}")) -> np.ndarray:
+    """Simulated shear time at each shear step under a piecewise-constant step (``step_history``), with each
+    step as LIGGGHTS was given it (``dt_rounding``)."""
+    steps = np.asarray(steps, dtype=float)
+    time = np.zeros_like(steps)
+    t_start = 0.0
+    for index, segment in enumerate(history):
+        start = segment["from_shear_step"]
+        end = history[index + 1]["from_shear_step"] if index + 1 < len(history) else np.inf
+        dt = dt_rounding(segment["dt"])
+        inside = (steps >= start) & (steps < end) if index + 1 < len(history) else steps >= start
+        time[inside] = t_start + (steps[inside] - start) * dt
+        t_start += (end - start) * dt if np.isfinite(end) else 0.0
+    return time
+
+
+def publish_macro(partial: Path, out: Path, history: list[dict]) -> None:
+    """The finished series as the rule's output. shear.in prints the time as shear step x the session's
+    step, right for a run that kept one step; after a change of step the rows from the change on get the
+    time the steps really add up to (``macro_time``)."""
+    if len(history) == 1:
+        runner.atomic_copy(partial, out)
+        return
+    first_change = history[1]["from_shear_step"]
+    lines = partial.read_text().splitlines()
+    for index, line in enumerate(lines):
+        words = line.split()
+        if line.startswith("#") or not words or float(words[0]) <= first_change:
+            continue
+        words[1] = f"{macro_time(np.array([float(words[0])]), history)[0]:.15g}"
+        lines[index] = " ".join(words)
+    runner.atomic_write_text(out, "\n".join(lines) + "\n")
 
 
 def local_snapshot(snapdir: Path, kind: str, step: int) -> str:
@@ -232,7 +287,8 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     values = common_values(params, stage_friction(params), numerics.size_classes(params),
                            wall_damping_scale=float(sh["wall_damping_scale"]))
     step_rule = shear_time_step(params, inputs["restart"], box0, values, work, ckdir, binary,
-                                resumed=ck is not None, logger=logger)
+                                resumed=ck is not None, logger=logger,
+                                resume_step=int(ck["sstep"]) if ck is not None else None)
     values["dt"] = f"{step_rule['dt']:.9e}"
     dt = float(values["dt"])
     vel_max = _servo_speed_limit(params, rate_cap0, float(dims0[2]), values, dt)
@@ -258,7 +314,7 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
             "lateral_stress_max_deviation_interval_mean": lateral_deviation(macro, sigma3, "_interval_mean"),
             "lateral_servo": design, "lateral_tolerance": float(sh["lateral_tolerance"]), "time_step": step_rule,
             "ufr_limit": float(params["shear"]["ufr_limit"])}
-    runner.atomic_copy(folders["macro_part"], Path(outputs["macro"]))
+    publish_macro(folders["macro_part"], Path(outputs["macro"]), step_rule["history"])
     runner.atomic_write_json(Path(outputs["snapshots"]), meta)
     logger.info("shear done: %d steps, %.1f s (this session), max |s3/target-1|=%.4f", meta["steps"],
                 time.monotonic() - t_start, meta["lateral_stress_max_deviation"])

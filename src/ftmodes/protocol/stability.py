@@ -7,6 +7,8 @@ feeds it (numerical heating). ``bench/bench_timestep.py`` scans the step with it
 
 from __future__ import annotations
 
+import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -41,3 +43,20 @@ def held_state_energy(params: dict, restart: str | Path, dt: float, steps: int, 
     return {"dt": dt, "steps": int(steps), "step": rows[:, 0], "kinetic_energy_j": energy, "ufr": rows[:, 3],
             "first_quarter_j": first, "last_quarter_j": last, "growth": last / max(first, 1e-300),
             "final_ufr": float(rows[-1, 3]), "wall_time_s": wall_time}
+
+
+def checkpoint_as_state(checkpoint: dict, work: Path) -> Path:
+    """A shear checkpoint (``checkpoint.latest_checkpoint``) as a state ``held_state_energy`` can hold: its
+    restart linked into ``work`` with the JSON summary a state carries (the box is where the walls stood at
+    the checkpoint: the loop state's wall positions). The sheared states, past the peak, are the ones a
+    shear step must be stable on."""
+    work = Path(work)
+    work.mkdir(parents=True, exist_ok=True)
+    restart = work / f"checkpoint.{int(checkpoint['sstep'])}.restart"
+    restart.unlink(missing_ok=True)
+    os.symlink(Path(checkpoint["restart"]).resolve(), restart)
+    box = {key: float(checkpoint[key]) for key in ("xlo", "xhi", "ylo", "yhi")}
+    box.update(zlo=float(checkpoint["pos_zlo"]), zhi=float(checkpoint["pos_zhi"]))
+    restart.with_suffix(".json").write_text(json.dumps({"box": box, "stage": "shear-checkpoint",
+                                                        "shear_step": int(checkpoint["sstep"])}))
+    return restart
