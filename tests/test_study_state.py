@@ -77,7 +77,7 @@ def test_restore_plans_only_unfinished_work(tmp_path):
     partial = fresh / "runs" / PARTIAL
     assert (partial / "checkpoints" / "ckpt.20000.restart").is_file()
     assert (partial / "shear" / "snapshots" / "contacts.0.bin").is_file()
-    assert not (fresh / "runs" / FINISHED / "shear" / "snapshots").exists()  # raw dumps stay out
+    assert not (fresh / "runs" / FINISHED / "checkpoints").exists()  # a finished run's checkpoints stay out
 
     # `make reproduce` builds the solver path first, in a call of its own (see the Makefile)
     solver_path = fresh / "solver" / "liggghts.path"
@@ -209,20 +209,30 @@ def test_incomplete_checkpoint_is_refused(tmp_path):
         study_state.save(source, tmp_path / "study-state")
 
 
-def test_a_finished_run_replaces_its_checkpoint_and_snapshots(tmp_path):
+def test_a_finished_run_replaces_its_checkpoint_and_keeps_its_snapshots(tmp_path):
+    """A finished run's archive replaces its checkpoint; its snapshots stay saved (the ones it wrote after
+    the last save too) and come back on a fresh clone, so a new statistic needs no DEM."""
     source, state_dir = tmp_path / "results", tmp_path / "study-state"
     _study(source)
     study_state.save(source, state_dir)
     snapshot = state_dir / f"runs/{PARTIAL}.snapshots/0{study_state.ARCHIVE_SUFFIX}"
-    assert snapshot.is_file()
+    first = snapshot.read_bytes()
     for i, name in enumerate(study_state.FINISHED_RUN_FILES):
         _write(source / "runs" / PARTIAL / name, name, 1.7e9 + 200 + i)
+    _write(source / "runs" / PARTIAL / "shear" / "snapshots" / "contacts.90000.bin", "final dump", 1.7e9 + 150)
     lines = study_state.save(source, state_dir)
-    assert any(line.startswith("removed") for line in lines)
-    assert not snapshot.exists()
+    assert not any(line.startswith("removed") for line in lines)
+    assert snapshot.read_bytes() == first  # unchanged, not rewritten
+    last = state_dir / f"runs/{PARTIAL}.snapshots/90000{study_state.ARCHIVE_SUFFIX}"
+    assert last.is_file()  # written after the last save of the running shear
     entry = study_state.read_manifest(state_dir)["items"][f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"]
     assert entry["status"] == "finished"
     assert sorted(entry["files"]) == sorted(f"runs/{PARTIAL}/{n}" for n in study_state.FINISHED_RUN_FILES)
+    fresh = tmp_path / "fresh"
+    study_state.restore(state_dir, fresh)
+    dumps = fresh / "runs" / PARTIAL / "shear" / "snapshots"
+    assert (dumps / "contacts.0.bin").read_text() == "dump" and (dumps / "contacts.90000.bin").is_file()
+    assert (fresh / "runs" / PARTIAL / "macro.nc").is_file()
 
 
 def test_a_shear_started_afresh_drops_the_snapshots_of_its_old_start(tmp_path):

@@ -16,8 +16,9 @@ One archive per item (``samples/<sample_id>``, ``states/<state_id>``, ``runs/<ru
   earlier sessions (their count numbers the next one); each snapshot it has written is an archive of its
   own (``runs/<run_id>.snapshots/<step>``), written once, so a later save stores only the new checkpoint;
 - a finished run: what the report reads (``macro.nc``, ``analysis.nc``) and the shear's own small outputs
-  (``macro.txt``, ``snapshots.json``); not its snapshots, nor their netCDF conversion (``contacts.nc``,
-  ``particles.nc``: ~10-30 MB a run, ~0.3 GB for the study), which only a re-analysis needs.
+  (``macro.txt``, ``snapshots.json``), and its snapshot archives (2-4 MB each, written once while it ran,
+  so keeping them adds nothing to the repository's history), from which a re-analysis rebuilds
+  ``contacts.nc`` and ``particles.nc`` without DEM; not those conversions themselves (~10-30 MB a run).
 
 An archive is rewritten only when its content (names and bytes) changed, and its bytes depend only on what
 it holds (sorted members, fixed owner, the files' mtimes when it was written), so an unchanged item adds
@@ -142,9 +143,11 @@ def _run_items(results: Path, run_dir: Path) -> list[Item]:
     from ftmodes.protocol.stages import latest_checkpoint
 
     run_id = run_dir.name
+    shear = run_dir / "shear"
     if all((run_dir / name).is_file() for name in FINISHED_RUN_FILES):
         files = tuple(_rel(results, run_dir / name) for name in FINISHED_RUN_FILES)
-        return [Item("run", run_id, "finished", files, {})]
+        # its snapshots stay: a new statistic of a finished run needs them, not the run again
+        return [Item("run", run_id, "finished", files, {})] + _snapshot_items(results, run_id, shear, None)
     ckdir = run_dir / "checkpoints"
     ck = latest_checkpoint(ckdir) if ckdir.is_dir() else None
     if ck is None:
@@ -157,20 +160,24 @@ def _run_items(results: Path, run_dir: Path) -> list[Item]:
         raise StudyStateError(f"checkpoint of run {run_id} is incomplete: {missing[0]} is missing")
     if (ckdir / "time_step.json").is_file():  # the step the run was started with (it keeps it)
         keep.append(ckdir / "time_step.json")
-    shear = run_dir / "shear"
     keep += sorted((shear / "work").glob("shear_*.in"))
     strain = _last_strain(ckdir / "macro.partial", int(ck["sstep"]))
     key = (ckdir / "checkpoint_key.txt").read_text().strip()
     items = [Item("run", run_id, "shear-partial", tuple(_rel(results, p) for p in keep),
                   {"shear_step": int(ck["sstep"]), "axial_strain": strain, "checkpoint_key": key})]
+    return items + _snapshot_items(results, run_id, shear, int(ck["sstep"]))
+
+
+def _snapshot_items(results: Path, run_id: str, shear: Path, up_to_step: int | None) -> list[Item]:
+    """One item per snapshot step of a shear (of an unfinished one: up to its checkpoint; later ones are
+    taken again on resume)."""
     by_step: dict[int, list[Path]] = {}
     for path in sorted(p for p in (shear / "snapshots").glob("*.*.*") if p.is_file()):
         step = path.name.split(".")[1]
-        if step.isdigit() and int(step) <= int(ck["sstep"]):  # later ones are re-taken on resume
+        if step.isdigit() and (up_to_step is None or int(step) <= up_to_step):
             by_step.setdefault(int(step), []).append(path)
-    for step, paths in sorted(by_step.items()):
-        items.append(Item("snapshot", f"{run_id}/{step}", "written", tuple(_rel(results, p) for p in paths), {}))
-    return items
+    return [Item("snapshot", f"{run_id}/{step}", "written", tuple(_rel(results, p) for p in paths), {})
+            for step, paths in sorted(by_step.items())]
 
 
 def _last_strain(macro_partial: Path, up_to_step: int) -> float | None:
@@ -283,13 +290,6 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
     _upgrade_content_digests(state_dir, manifest)
     lines = []
     items = collect(results)
-    finished = {item.item_id for item in items if item.kind == "run" and item.status == "finished"}
-    for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"
-                 and e["id"].split("/")[0] in finished]:
-        # a finished run's archive holds what its analysis made of the snapshots: drop the raw ones
-        (state_dir / name).unlink(missing_ok=True)
-        del manifest["items"][name]
-        lines.append(f"removed   {name} (its run is finished)")
     for item in items:
         if item.kind == "run" and item.status == "shear-partial":
             lines += _drop_superseded_snapshots(state_dir, manifest, item)
@@ -352,7 +352,9 @@ def _file_sha256(path: Path) -> str:
 def _already_there(results: Path, entry: dict) -> bool:
     """True if ``results`` holds this item as far as or further than the archive does."""
     run_dir = results / "runs" / entry["id"].split("/")[0]
-    if entry["kind"] in ("run", "snapshot") and all((run_dir / n).is_file() for n in FINISHED_RUN_FILES):
+    if entry["kind"] == "snapshot":
+        return all((results / f).is_file() for f in entry["files"])
+    if entry["kind"] == "run" and all((run_dir / n).is_file() for n in FINISHED_RUN_FILES):
         return True
     if entry["kind"] == "sample" and entry["status"] == "prepare-partial":
         sample_dir = results / "samples" / entry["id"]

@@ -1,11 +1,19 @@
-"""What a results folder holds so far: prepared samples, compressed/wetted states, finished shears.
+"""What a results folder holds so far: prepared samples, compressed/wetted states, shears in progress
+with their rate and what is left, finished shears.
 
-    python -m ftmodes.report.status results [--markdown]
+    python -m ftmodes.report.status results [--markdown] [--config config/config.yaml]
 
 For a study that runs in chunks (Snakemake resumes), this prints the numbers already computed: void ratios
 after preparation (paper: narrow dense 0.63, loose 0.73; wide 0.54 / 0.63), compression and wetting states,
 and per finished shear the strain reached, q/p at peak and at the end, the final void ratio and the lateral
 stress deviation from σ3 (raw maximum, 95th percentile and after a 20-check moving average).
+
+For each shear in progress: the strain of its newest row and checkpoint, the recent rate (shear steps per
+percent of axial strain over the last ``RECENT_STRAIN``, at its current step), the cost of a step measured
+in its newest LIGGGHTS log on this machine (or, without one, ``ftmodes.job_resources``' estimate), and from
+them core-hours per percent and to the target strain; then the runs of the config not finished yet, each
+with its projected core-hours (measured rates where a shear runs, the scheduler's estimates otherwise), and
+the total: how long the study still needs on one core.
 """
 
 from __future__ import annotations
@@ -18,9 +26,19 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ftmodes import layout, paper
+import re
+
+from ftmodes import config as ftconfig
+from ftmodes import job_resources, layout, paper
 from ftmodes.config import schema_default
-from ftmodes.io.dumps import read_macro
+from ftmodes.io.dumps import DumpFormatError, read_macro
+from ftmodes.protocol.checkpoint import latest_checkpoint
+from ftmodes.protocol.shear import step_history
+
+# the strain over which the recent rate of a shear in progress is measured
+RECENT_STRAIN = 0.005
+# LIGGGHTS' line after every run command: wall time and steps of that run
+LOOP_LINE = re.compile(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps")
 
 
 
@@ -85,18 +103,127 @@ def shears(results: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def measured_step_cost(log: Path, last_runs: int = 400) -> tuple[float, int] | None:
+    """Core-seconds per step of the newest ``last_runs`` runs of a LIGGGHTS log (wall time x ranks over
+    steps), and the steps it rests on; None without a measured run."""
+    if not log.is_file():
+        return None
+    runs = [m for m in (LOOP_LINE.match(line) for line in log.read_text(errors="replace").splitlines()) if m]
+    runs = [(float(m[1]), int(m[2]), int(m[3])) for m in runs if int(m[3]) > 0][-last_runs:]
+    steps = sum(r[2] for r in runs)
+    if steps == 0:
+        return None
+    return sum(r[0] * r[1] for r in runs) / steps, steps
+
+
+def _newest_log(work: Path) -> Path | None:
+    logs = sorted(work.glob("shear_*.log"), key=lambda p: int(p.stem.split("_")[1]))
+    return logs[-1] if logs else None
+
+
+def shear_progress(results: Path, run_id: str, params: dict) -> dict | None:
+    """Where a shear in progress stands and what it still costs, from its checkpoint folder and log."""
+    ckdir = Path(layout.checkpoint_dir(results, run_id))
+    ck = latest_checkpoint(ckdir) if ckdir.is_dir() else None
+    if ck is None:
+        return None
+    try:
+        macro = read_macro(ckdir / "macro.partial", complete_rows_only=True)
+    except DumpFormatError:
+        return None
+    target = float(params["shear"]["target_axial_strain"])
+    strain = float(macro["axial_strain"].iloc[-1])
+    step_file = ckdir / "time_step.json"
+    history = step_history(json.loads(step_file.read_text())) if step_file.is_file() else []
+    dt_now = float(history[-1]["dt"]) if history else float("nan")
+    # the rate at the current step: rows since the last change of step, else rescaled to it
+    since = history[-1]["from_shear_step"] if len(history) > 1 else 0
+    recent = macro[macro["axial_strain"] >= strain - RECENT_STRAIN]
+    rescale = 1.0
+    if len(history) > 1 and (macro["step"] > since).sum() > 10 and \
+            float(macro[macro["step"] > since]["axial_strain"].iloc[0]) <= strain - 0.2 * RECENT_STRAIN:
+        recent = recent[recent["step"] > since]
+    elif len(history) > 1:
+        rescale = float(history[-2]["dt"]) / dt_now  # fewer steps per strain at a larger step
+    d_strain = float(recent["axial_strain"].iloc[-1] - recent["axial_strain"].iloc[0])
+    steps_per_percent = (rescale * float(recent["step"].iloc[-1] - recent["step"].iloc[0]) / (100 * d_strain)
+                         if d_strain > 0 else float("nan"))
+    measured = measured_step_cost(_newest_log(Path(layout.run_dir(results, run_id)) / "shear" / "work")
+                                  or Path("/nonexistent"))
+    if measured is not None:
+        cost, source = measured[0], f"measured ({measured[1]} steps)"
+    else:
+        cost = job_resources.expected_seconds("shear", params) / job_resources.stage_steps("shear", params)
+        source = "estimate"
+    core_h_per_percent = steps_per_percent * cost / 3600.0
+    return {"run": run_id, "strain": round(strain, 5), "checkpoint_strain": round(float(
+                macro[macro["step"] <= ck["sstep"] + 0.5]["axial_strain"].iloc[-1]), 5),
+            "shear_step": int(ck["sstep"]), "dt_s": dt_now, "steps_per_percent": round(steps_per_percent),
+            "ms_per_step": round(1e3 * cost, 2), "cost_source": source,
+            "core_h_per_percent": round(core_h_per_percent, 3),
+            "core_h_to_target": round(max(0.0, target - strain) * 100 * core_h_per_percent, 2)}
+
+
+def shears_in_progress(results: Path, config: dict) -> pd.DataFrame:
+    rows = []
+    for run_id, run in ftconfig.run_table(config).items():
+        if Path(layout.shear_snapshots(results, run_id)).is_file():
+            continue
+        row = shear_progress(results, run_id, ftconfig.shear_parameters(config, run))
+        if row is not None:
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def work_left(results: Path, config: dict, progress: pd.DataFrame) -> pd.DataFrame:
+    """Per unfinished run of ``config``: the stages still to do and their projected core-hours."""
+    measured = {row["run"]: row for row in progress.to_dict("records")} if not progress.empty else {}
+    rows = []
+    for run_id, run in ftconfig.run_table(config).items():
+        if Path(layout.shear_snapshots(results, run_id)).is_file():
+            continue
+        state = run.state
+        stages, hours = [], 0.0
+        todo = [("prepare", layout.prepared_summary(results, state.sample.sample_id),
+                 ftconfig.prepare_parameters(config, state.sample)),
+                ("compress", layout.compressed_summary(results, state.compressed_id),
+                 ftconfig.compress_parameters(config, state))]
+        if state.suction_kpa is not None:
+            todo.append(("wet", layout.wetted_summary(results, state.state_id), ftconfig.wet_parameters(config, state)))
+        for stage, summary, params in todo:
+            if not Path(summary).is_file():
+                stages.append(stage)
+                hours += job_resources.expected_seconds(stage, params) / 3600.0
+        if run_id in measured:
+            stages.append(f"shear from {100 * measured[run_id]['strain']:.2f} %")
+            hours += measured[run_id]["core_h_to_target"]
+        else:
+            stages.append("shear")
+            hours += job_resources.expected_seconds("shear", ftconfig.shear_parameters(config, run)) / 3600.0
+        rows.append({"run": run_id, "left": ", ".join(stages), "core_h": round(hours, 1)})
+    return pd.DataFrame(rows)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("results", type=Path)
     parser.add_argument("--markdown", action="store_true")
+    parser.add_argument("--config", default="config/config.yaml", help="the study whose work left is projected")
     args = parser.parse_args(argv)
+    config = ftconfig.validate_config(ftconfig.load_config(args.config))
+    progress = shears_in_progress(args.results, config)
+    left = work_left(args.results, config, progress)
     for title, table in (("Prepared samples", samples(args.results)), ("Compressed and wetted states", states(args.results)),
-                         ("Finished shears", shears(args.results))):
+                         ("Shears in progress", progress), ("Finished shears", shears(args.results)),
+                         ("Work left (core-hours on one core)", left)):
         print(f"\n### {title}\n" if args.markdown else f"== {title}")
         if table.empty:
             print("(none yet)")
         else:
             print(table.to_markdown(index=False) if args.markdown else table.to_string(index=False))
+    if not left.empty:
+        print(f"\ntotal left: {left['core_h'].sum():.1f} core-hours in {len(left)} runs "
+              f"({left['core_h'].sum() / 2:.1f} h on two cores)")
     return 0
 
 
