@@ -37,7 +37,7 @@ import numpy as np
 import pytest
 
 from ftmodes import config as ftconfig
-from ftmodes.protocol import geometry, numerics, runner, stability, stages
+from ftmodes.protocol import checkpoint, geometry, numerics, runner, stability, stages
 
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "golden_inputs"
@@ -284,6 +284,10 @@ def render_study(name: str, root: Path, monkeypatch) -> FakeSolver:
         fake.summary(f"shear/{rid}", stages.shear(*args, extra=extra))
         wet = shp.get("suction_kpa") is not None
         fake.manifest.setdefault("checkpoint_keys", {})[rid] = stages._checkpoint_key(shp, restart, wet)
+        # the keys of the same run under the frozen earlier control texts: a run in progress keyed by one of
+        # them resumes under today's (checkpoint.LEGACY_CONTROLS); they must never change
+        fake.manifest.setdefault("legacy_checkpoint_keys", {})[rid] = {
+            name: key for key, name in checkpoint.legacy_checkpoint_keys(shp, restart, wet).items()}
     # the stability bench's hold (ftmodes.protocol.stability) on the first run's state
     rid, shp = next(iter(params["shear"].items()))
     fake.params = shp

@@ -245,3 +245,55 @@ def test_a_resumed_shear_moves_to_a_changed_step_at_its_checkpoint(compressed, t
         + (step[after][0] - resumed_at) * float(f"{dt_new:.9e}")
     assert gap > 0 and time[after][0] == pytest.approx(expected, rel=1e-9)
     assert macro["axial_strain"].iloc[-1] >= STRAIN - 1e-9
+
+
+@pytest.mark.timeout(900)
+def test_writing_a_snapshot_does_not_change_the_run(compressed, tmp_path):
+    """The same shear with and without a snapshot halfway gives the same macro rows, every column to the
+    last digit: a snapshot only writes files, it neither shifts the control's checks nor touches the state."""
+    rows = {}
+    for tag, snaps in (("with", [0.0, 0.5 * STRAIN, STRAIN]), ("without", [0.0, STRAIN])):
+        params = _shear_params()
+        params["shear"] = {**params["shear"], "snapshot_strains": snaps}
+        out = tmp_path / tag
+        stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
+                     tmp_path / "log", {"checkpoint_dir": out / "ck"})
+        rows[tag] = (out / "macro.txt").read_text().splitlines()
+        if tag == "with":
+            written = json.loads((out / "s.json").read_text())["snapshots"]
+            assert [s["target_strain"] for s in written] == snaps
+            assert 0.5 * STRAIN <= written[1]["axial_strain"] < 0.5 * STRAIN + 2e-4  # at the first check past it
+    assert len(rows["with"]) == len(rows["without"]) > 20
+    assert rows["with"] == rows["without"]
+
+
+def test_a_run_keyed_by_a_frozen_control_text_is_re_keyed_not_restarted(tmp_path):
+    """checkpoint.claim: checkpoints made under an earlier control text (LEGACY_CONTROLS) are kept and
+    re-keyed, the old key recorded; checkpoints of any other key are dropped (a fresh start)."""
+    from ftmodes.protocol import checkpoint
+
+    def checkpoints(ckdir: Path, key: str) -> None:
+        ckdir.mkdir(parents=True)
+        (ckdir / "ckpt.3000.restart").write_text("restart")
+        (ckdir / "ckpt.3000.state").write_text("sstep=3000 xlo=0 yhi=1\n")
+        (ckdir / "checkpoint_key.txt").write_text(key + "\n")
+        (ckdir / "macro.partial").write_text("# step\n3000\n")
+
+    legacy = {"old-key": "shear.2026-12-17.control.in"}
+    checkpoints(tmp_path / "legacy", "old-key")
+    ck = checkpoint.claim(tmp_path / "legacy", "new-key", (tmp_path / "legacy" / "macro.partial",), legacy_keys=legacy)
+    assert ck is not None and ck["sstep"] == 3000
+    assert (tmp_path / "legacy" / "checkpoint_key.txt").read_text().strip() == "new-key"
+    assert checkpoint.key_history(tmp_path / "legacy") == ["old-key"]
+    assert (tmp_path / "legacy" / "macro.partial").is_file()
+    # claimed again under the new key: nothing more to migrate
+    assert checkpoint.claim(tmp_path / "legacy", "new-key", (), legacy_keys=legacy)["sstep"] == 3000
+    assert checkpoint.key_history(tmp_path / "legacy") == ["old-key"]
+
+    checkpoints(tmp_path / "other", "someone-else")
+    assert checkpoint.claim(tmp_path / "other", "new-key", (tmp_path / "other" / "macro.partial",),
+                            legacy_keys=legacy) is None
+    assert not list((tmp_path / "other").glob("ckpt.*")) and not (tmp_path / "other" / "macro.partial").exists()
+    # every frozen text is in the package
+    for name in checkpoint.LEGACY_CONTROLS:
+        assert "label           shear_loop" in checkpoint.legacy_control(name)

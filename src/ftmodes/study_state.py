@@ -41,6 +41,7 @@ from pathlib import Path
 
 from ftmodes.io.dumps import DumpFormatError, read_macro
 from ftmodes.protocol import runner
+from ftmodes.protocol.checkpoint import key_history
 
 ARCHIVE_SUFFIX = ".tar.xz"
 MANIFEST = "MANIFEST.json"
@@ -158,13 +159,17 @@ def _run_items(results: Path, run_dir: Path) -> list[Item]:
     missing = [p for p in keep if not p.is_file()]
     if missing:
         raise StudyStateError(f"checkpoint of run {run_id} is incomplete: {missing[0]} is missing")
-    if (ckdir / "time_step.json").is_file():  # the step the run was started with (it keeps it)
-        keep.append(ckdir / "time_step.json")
+    for name in ("time_step.json", "checkpoint_key_history.txt"):  # its steps; its keys before a migration
+        if (ckdir / name).is_file():
+            keep.append(ckdir / name)
     keep += sorted((shear / "work").glob("shear_*.in"))
     strain = _last_strain(ckdir / "macro.partial", int(ck["sstep"]))
     key = (ckdir / "checkpoint_key.txt").read_text().strip()
-    items = [Item("run", run_id, "shear-partial", tuple(_rel(results, p) for p in keep),
-                  {"shear_step": int(ck["sstep"]), "axial_strain": strain, "checkpoint_key": key})]
+    detail = {"shear_step": int(ck["sstep"]), "axial_strain": strain, "checkpoint_key": key}
+    earlier = key_history(ckdir)
+    if earlier:
+        detail["earlier_checkpoint_keys"] = earlier
+    items = [Item("run", run_id, "shear-partial", tuple(_rel(results, p) for p in keep), detail)]
     return items + _snapshot_items(results, run_id, shear, int(ck["sstep"]))
 
 
@@ -332,7 +337,8 @@ def _drop_superseded_snapshots(state_dir: Path, manifest: dict, item: Item) -> l
     if entry is None or entry["status"] != "shear-partial":
         return []
     old_key = _saved_checkpoint_key(state_dir, entry)
-    if old_key is None or old_key == item.detail["checkpoint_key"]:
+    same_run = {item.detail["checkpoint_key"], *item.detail.get("earlier_checkpoint_keys", ())}
+    if old_key is None or old_key in same_run:  # the same run (re-keyed by a legacy migration at most)
         return []
     lines = []
     for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"

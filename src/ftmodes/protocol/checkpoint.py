@@ -40,15 +40,30 @@ def keyed_params(params: dict) -> dict:
     return {**params, "numerics": {**params["numerics"], "shear": fixed}}
 
 
-def checkpoint_key(params: dict, restart: str | Path, wet: bool) -> str:
+# Earlier control texts of shear.in (its snapshot block left out) from which a shear in progress may go on
+# under today's: a change of the template that keeps what a checkpoint means (its loop state, its
+# measurements) freezes the text it replaces here, and the runs keyed by it resume and say so
+# (``claim``, ``checkpoint_key_history.txt``). Newest first.
+LEGACY_CONTROLS = ("shear.2026-12-17.control.in",)  # before snapshots stopped shortening a run
+
+
+def legacy_control(name: str) -> str:
+    return (runner.TEMPLATE_DIR / "legacy" / name).read_text()
+
+
+def checkpoint_key(params: dict, restart: str | Path, wet: bool, control: str | None = None) -> str:
     """sha256 of the params (step size aside: ``STEP_SIZE_KEYS``), the control law and the input restart.
 
-    Every byte hashed here is part of a running study's checkpoints: changing what goes in (or its order)
-    makes every shear in progress start afresh."""
+    ``control``: the control text to key with (default today's shear.in; ``legacy_checkpoint_keys`` passes
+    the frozen earlier ones). Every byte hashed here is part of a running study's checkpoints: changing
+    what goes in (or its order) makes every shear in progress start afresh, unless the text it replaces
+    goes into ``LEGACY_CONTROLS``."""
     digest = hashlib.sha256(json.dumps(keyed_params(params), sort_keys=True, default=str).encode())
     # the control law lives in the templates (loop, measurements incl. the UFR, wet measurements): a resumed
-    # run must not switch to another one mid-shear
-    digest.update(control_text((runner.TEMPLATE_DIR / "shear.in").read_text()).encode())
+    # run must not switch to another one mid-shear, other than by a declared legacy migration
+    if control is None:
+        control = control_text((runner.TEMPLATE_DIR / "shear.in").read_text())
+    digest.update(control.encode())
     digest.update((runner.TEMPLATE_DIR / "_measure.in").read_bytes())
     if wet:
         digest.update(capillary_inputs.measure_lines(params).encode())
@@ -56,6 +71,11 @@ def checkpoint_key(params: dict, restart: str | Path, wet: bool) -> str:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def legacy_checkpoint_keys(params: dict, restart: str | Path, wet: bool) -> dict[str, str]:
+    """The keys the same run had under each frozen earlier control text: {key: control name}."""
+    return {checkpoint_key(params, restart, wet, legacy_control(name)): name for name in LEGACY_CONTROLS}
 
 
 def latest_checkpoint(ckdir: Path, last_key: str = "yhi") -> dict | None:
@@ -83,13 +103,38 @@ def truncate_rows(path: Path, keep) -> None:
     runner.atomic_write_text(path, "\n".join(kept) + ("\n" if kept else ""))
 
 
-def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...], last_key: str = "yhi") -> dict | None:
+KEY_HISTORY = "checkpoint_key_history.txt"
+
+
+def key_history(ckdir: Path) -> list[str]:
+    """The keys a run's checkpoints had before a legacy migration, oldest first."""
+    path = Path(ckdir) / KEY_HISTORY
+    return [line.split()[0] for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+
+
+def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...], last_key: str = "yhi",
+          legacy_keys: dict[str, str] | None = None, logger=None) -> dict | None:
     """The newest checkpoint of ``ckdir`` if it belongs to ``key``; else (another key, or none yet) drop the
     old checkpoints and ``partial_files`` and record ``key``, so that a re-run with other settings (or a
-    recompressed sample) starts afresh instead of resuming someone else's shear."""
+    recompressed sample) starts afresh instead of resuming someone else's shear.
+
+    ``legacy_keys`` ({key: control name}, ``legacy_checkpoint_keys``): the same run under an earlier control
+    text; its checkpoints are kept and re-keyed, the old key appended to ``checkpoint_key_history.txt``."""
     key_file = ckdir / "checkpoint_key.txt"
-    if not key_file.is_file() or key_file.read_text().strip() != key:
-        for stale in list(ckdir.glob("ckpt.*")) + list(partial_files):
+    stored = key_file.read_text().strip() if key_file.is_file() else None
+    if stored is not None and stored != key and stored in (legacy_keys or {}):
+        history = ckdir / KEY_HISTORY
+        ck = latest_checkpoint(ckdir, last_key)
+        line = f"{stored} {legacy_keys[stored]} until shear step {int(ck['sstep']) if ck else 0}\n"
+        runner.atomic_write_text(history, (history.read_text() if history.is_file() else "") + line)
+        runner.atomic_write_text(key_file, key + "\n")
+        if logger is not None:
+            logger.warning("checkpoints of %s were made under the control text %s; the run goes on under "
+                           "today's from shear step %s (recorded in %s)", ckdir, legacy_keys[stored],
+                           int(ck["sstep"]) if ck else 0, KEY_HISTORY)
+        return ck
+    if stored != key:
+        for stale in list(ckdir.glob("ckpt.*")) + list(partial_files) + [ckdir / KEY_HISTORY]:
             stale.unlink(missing_ok=True)
         runner.atomic_write_text(key_file, key + "\n")
     return latest_checkpoint(ckdir, last_key)

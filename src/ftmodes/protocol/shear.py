@@ -281,7 +281,8 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     t_start = time.monotonic()
 
     key = checkpoint.checkpoint_key(params, inputs["restart"], wet)
-    ck = checkpoint.claim(ckdir, key, (folders["macro_part"], folders["snaplog"]))
+    ck = checkpoint.claim(ckdir, key, (folders["macro_part"], folders["snaplog"]),
+                          legacy_keys=checkpoint.legacy_checkpoint_keys(params, inputs["restart"], wet), logger=logger)
     loop, box, restart = _start(params, ck, folders, state0, rate_cap0, snaps, inputs["restart"], logger)
     session = len(list(work.glob("shear_*.in")))
     values = common_values(params, stage_friction(params), numerics.size_classes(params),
@@ -313,6 +314,8 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
             "sessions": session + 1, "lateral_stress_max_deviation": lateral_deviation(macro, sigma3),
             "lateral_stress_max_deviation_interval_mean": lateral_deviation(macro, sigma3, "_interval_mean"),
             "lateral_servo": design, "lateral_tolerance": float(sh["lateral_tolerance"]), "time_step": step_rule,
+            "control_history": [line for line in ((ckdir / checkpoint.KEY_HISTORY).read_text().splitlines()
+                                                  if (ckdir / checkpoint.KEY_HISTORY).is_file() else []) if line],
             "ufr_limit": float(params["shear"]["ufr_limit"])}
     publish_macro(folders["macro_part"], Path(outputs["macro"]), step_rule["history"])
     runner.atomic_write_json(Path(outputs["snapshots"]), meta)
