@@ -43,8 +43,9 @@ DEFAULT_VARIANTS = {"kept": KEPT, "default": {}}
 def _params(run_id: str, overrides: dict, target: float | None = None) -> tuple[dict, ftconfig.Run]:
     raw = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     raw.setdefault("numerics", {}).setdefault("shear", {}).update(overrides)
-    if target is not None:
+    if target is not None:  # the snapshots past it go (those before keep their indices in the loop state)
         raw["shear"]["target_axial_strain"] = target
+        raw["shear"]["snapshot_strains"] = [s for s in raw["shear"]["snapshot_strains"] if s <= target]
     cfg = ftconfig.validate_config(raw)
     run = ftconfig.run_table(cfg)[run_id]
     return ftconfig.shear_parameters(cfg, run), run

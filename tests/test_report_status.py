@@ -1,0 +1,82 @@
+"""ftmodes.report.status on a results folder made by hand: a shear in progress (checkpoint, partial series,
+step record, LIGGGHTS log), a finished run and runs not started. The rates and projections are checked
+against numbers worked out by hand from what the files hold."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ftmodes import config as ftconfig
+from ftmodes import job_resources
+from ftmodes.report import status
+
+RUN = "hertz-narrow-dense-dry-p10kPa-seed1"
+HEADER = "# step time axial_strain volumetric_strain sigma1 sigma2 sigma3 p q stress_ratio void_ratio ufr"
+
+
+def _shear_in_progress(results: Path, step_change: bool) -> None:
+    ck = results / "runs" / RUN / "checkpoints"
+    ck.mkdir(parents=True)
+    # 1000 steps per 1e-4 of strain (1e7 steps per unit strain) up to strain 0.02 at step 200 000
+    rows = [f"{s} {s * 1e-9} {s * 1e-7} 0 1 1 1 1 1 1 0.6 0.001" for s in range(0, 200_001, 1000)]
+    (ck / "macro.partial").write_text(HEADER + "\n" + "\n".join(rows) + "\n")
+    (ck / "ckpt.150000.restart").write_text("restart")
+    (ck / "ckpt.150000.state").write_text("sstep=150000 xlo=0 yhi=1\n")
+    history = [{"from_shear_step": 0, "dt": 1e-9}]
+    if step_change:  # the step doubled at 190 000: only 10 rows at it, too few for the rate (rescaled)
+        history.append({"from_shear_step": 190_000, "dt": 2e-9})
+    (ck / "time_step.json").write_text(json.dumps({"dt": history[-1]["dt"], "history": history}))
+    work = results / "runs" / RUN / "shear" / "work"
+    work.mkdir(parents=True)
+    (work / "shear_0.log").write_text("Loop time of 100 on 1 procs for 10000 steps with 9000 atoms\n")
+    # the newest session: 2 x 300 steps in 1.8 s on 1 rank and 1 x 400 steps in 0.6 s on 2 ranks
+    (work / "shear_1.log").write_text(
+        "Loop time of 0.9 on 1 procs for 300 steps with 9431 atoms, finish time x\nthermo\n"
+        "Loop time of 0.9 on 1 procs for 300 steps with 9431 atoms\n"
+        "Loop time of 0 on 1 procs for 0 steps with 9431 atoms\n"
+        "Loop time of 0.6 on 2 procs for 400 steps with 9431 atoms\n")
+
+
+@pytest.mark.parametrize("step_change", [False, True])
+def test_a_shear_in_progress_gets_its_rate_cost_and_projection(tmp_path, step_change):
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    _shear_in_progress(tmp_path, step_change)
+    table = status.shears_in_progress(tmp_path, cfg)
+    assert list(table["run"]) == [RUN]
+    row = table.iloc[0]
+    assert row["strain"] == pytest.approx(0.02) and row["checkpoint_strain"] == pytest.approx(0.015)
+    # 1e5 steps per percent at the old step; half as many at a doubled one
+    assert row["steps_per_percent"] == pytest.approx(1e5 / (2 if step_change else 1))
+    # (0.9 + 0.9 + 2 x 0.6) core-seconds over 1000 steps
+    assert row["ms_per_step"] == pytest.approx(3.0)
+    per_percent = row["steps_per_percent"] * 3e-3 / 3600
+    assert row["core_h_per_percent"] == pytest.approx(per_percent, rel=1e-2)  # rounded to 3 decimals
+    assert row["core_h_to_target"] == pytest.approx(28 * per_percent, rel=1e-2)  # 2 % of 30 % done
+
+    left = status.work_left(tmp_path, cfg, table)
+    assert len(left) == len(ftconfig.run_table(cfg))  # nothing finished, every run is left
+    mine = left[left["run"] == RUN].iloc[0]
+    assert mine["left"] == "prepare, compress, shear from 2.00 %"
+    sample = ftconfig.run_table(cfg)[RUN].state
+    expected = (job_resources.expected_seconds("prepare", ftconfig.prepare_parameters(cfg, sample.sample))
+                + job_resources.expected_seconds("compress", ftconfig.compress_parameters(cfg, sample))) / 3600
+    assert mine["core_h"] == pytest.approx(expected + row["core_h_to_target"], abs=0.06)
+
+
+def test_no_log_falls_back_to_the_estimate_and_a_finished_run_is_not_left(tmp_path):
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    _shear_in_progress(tmp_path, False)
+    for log in (tmp_path / "runs" / RUN / "shear" / "work").glob("*.log"):
+        log.unlink()
+    row = status.shears_in_progress(tmp_path, cfg).iloc[0]
+    assert row["cost_source"] == "estimate"
+    params = ftconfig.shear_parameters(cfg, ftconfig.run_table(cfg)[RUN])
+    estimate = job_resources.expected_seconds("shear", params) / job_resources.stage_steps("shear", params)
+    assert row["ms_per_step"] == pytest.approx(1e3 * estimate, abs=0.01)
+    assert status.measured_step_cost(tmp_path / "missing.log") is None
+    (tmp_path / "runs" / RUN / "shear" / "snapshots.json").write_text("{}")  # finished
+    assert status.shears_in_progress(tmp_path, cfg).empty
+    assert RUN not in set(status.work_left(tmp_path, cfg, status.shears_in_progress(tmp_path, cfg))["run"])
