@@ -52,12 +52,14 @@ def liggghts_mpi_path():
         pytest.skip(f"needs the MPI LIGGGHTS build: {err}")
 
 
-def kill_after_checkpoints(proc, ckdir: Path, count: int, what: str, timeout_s: float, poll_s: float = 0.05) -> None:
+def kill_after_checkpoints(proc, ckdir: Path, count: int, what: str, timeout_s: float, poll_s: float = 0.05,
+                           pattern: str = "ckpt.*.state") -> None:
     """SIGKILL the process group of ``proc`` (a driver started with start_new_session=True, and LIGGGHTS)
-    once ``ckdir`` holds ``count`` complete checkpoint state files, so that it dies well inside the stage."""
+    once ``ckdir`` holds ``count`` files matching ``pattern`` (complete checkpoint state files; digests:
+    sealed checkpoints), so that it dies well inside the stage."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and proc.poll() is None:
-        if len(list(Path(ckdir).glob("ckpt.*.state"))) >= count:
+        if len(list(Path(ckdir).glob(pattern))) >= count:
             break
         time.sleep(poll_s)
     assert proc.poll() is None, f"the {what} finished before it could be killed (make it longer)"

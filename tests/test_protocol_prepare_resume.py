@@ -3,6 +3,11 @@
 * A preparation killed with SIGKILL (LIGGGHTS and its Python driver, the whole process group) in the middle
   of a radius-expansion pass and run again resumes from the pass's last checkpoint: the same particles, a
   growth log without repeated steps, and the jammed packing of an uninterrupted preparation, step for step.
+* A preparation killed there whose newest checkpoint restart is then cut to half its size (what a full disk
+  leaves: LIGGGHTS does not check its writes, the small state file is whole) names that checkpoint in its
+  log and resumes from the one before, step for step the uninterrupted preparation: with the checkpoint's
+  digest (a size and sha256 the run wrote once the restart was proven whole) and without one (a checkpoint
+  written before digests: the restart's own structure is checked).
 * A pass that finished is read back, not run again, when the preparation runs once more; a pass of other
   settings starts afresh.
 """
@@ -10,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,7 +24,7 @@ import pytest
 from conftest import kill_after_checkpoints
 
 from ftmodes import config as ftconfig
-from ftmodes.protocol import prepare
+from ftmodes.protocol import checkpoint, prepare
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.timeout(600)]
 
@@ -27,7 +33,7 @@ CONFIG = {"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5}}
 
 DRIVER = """
 import json, sys
-from ftmodes.protocol import prepare
+from ftmodes.protocol import checkpoint, prepare
 prepare.CHECKPOINT_EVERY_STEPS = int(sys.argv[3])
 params, out = json.loads(sys.argv[1]), sys.argv[2]
 prepare.prepare_sample(params, {}, {"restart": out + "/prepared.restart", "summary": out + "/prepared.json"},
@@ -90,6 +96,53 @@ def test_a_killed_preparation_resumes_from_its_checkpoint(reference, tmp_path, m
         assert resumed["phi_jam"] == pytest.approx(uninterrupted["phi_jam"], rel=1e-12)
     assert summary["void_ratio"] == pytest.approx(ref["void_ratio"], rel=1e-12)
     assert not list(checkpoints.glob("ckpt.*"))  # a finished pass keeps its packing, not its checkpoints
+
+
+def _killed(params: dict, out: Path, liggghts_path, count: int, pattern: str) -> Path:
+    """``out`` with a preparation killed inside pass 1 once its checkpoints hold ``count`` files matching
+    ``pattern``; returns the pass's checkpoint folder."""
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(out), str(EVERY)],
+                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "FTMODES_LIGGGHTS": str(liggghts_path)})
+    checkpoints = out / "prepare_work" / "pass1" / "checkpoints"
+    kill_after_checkpoints(proc, checkpoints, count, "preparation", timeout_s=300, poll_s=0.02, pattern=pattern)
+    assert not (out / "prepared.restart").exists()  # a killed preparation publishes nothing
+    return checkpoints
+
+
+def test_a_cut_newest_checkpoint_is_named_and_the_previous_one_resumes(reference, tmp_path, monkeypatch,
+                                                                        liggghts_path):
+    ref_dir, ref = reference
+    monkeypatch.setenv("FTMODES_LIGGGHTS", str(liggghts_path))
+    monkeypatch.setattr(prepare, "CHECKPOINT_EVERY_STEPS", EVERY)
+    params = _params()
+    # two sealed checkpoints: the newest to damage and one before it
+    sealed = _killed(params, tmp_path / "sealed", liggghts_path, 2, "ckpt.*" + checkpoint.DIGEST_SUFFIX)
+    legacy_out = tmp_path / "legacy"
+    shutil.copytree(tmp_path / "sealed", legacy_out)
+    legacy = legacy_out / "prepare_work" / "pass1" / "checkpoints"
+    for digest in legacy.glob("ckpt.*" + checkpoint.DIGEST_SUFFIX):
+        digest.unlink()
+    for out, ckdir in ((tmp_path / "sealed", sealed), (legacy_out, legacy)):
+        complete = checkpoint.complete_checkpoints(ckdir, prepare.CHECKPOINT_LAST_KEY)
+        assert len(complete) >= 2
+        newest, previous = complete[0], complete[1]
+        restart = Path(newest["restart"])
+        os.truncate(restart, restart.stat().st_size // 2)
+        summary = _prepare(params, out)
+        log = (out / "log").read_text()
+        assert f"checkpoint at step {int(newest['sstep'])} passed over" in log and str(restart) in log, log
+        assert f"resumed from its checkpoint at step {int(previous['sstep'])}" in log
+        steps = _progress_steps(out / "prepare_work" / "pass1")
+        assert steps == sorted(set(steps))
+        for resumed, uninterrupted in zip(summary["passes"], ref["passes"]):
+            assert resumed["steps"] == uninterrupted["steps"]
+            assert resumed["phi_jam"] == pytest.approx(uninterrupted["phi_jam"], rel=1e-12)
+        assert summary["void_ratio"] == pytest.approx(ref["void_ratio"], rel=1e-12)
+        # bit for bit: the packing the resumed preparation publishes is the uninterrupted one's
+        assert (out / "prepare_work" / "pass1" / "jammed.dump").read_bytes() == (
+            ref_dir / "prepare_work" / "pass1" / "jammed.dump").read_bytes()
 
 
 def test_a_finished_pass_is_read_back_and_other_settings_start_afresh(reference, monkeypatch, liggghts_path):

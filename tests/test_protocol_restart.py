@@ -3,6 +3,10 @@
 * A shear killed with SIGKILL (LIGGGHTS and its Python driver, the whole process group) and run again
   resumes from its last checkpoint and ends like an uninterrupted shear of the same sample, within the
   noise of the method (the resumed session rebuilds the servo state and the wall meshes).
+* Killed there, with its newest checkpoint's restart then cut to half (a full disk leaves that: the state
+  file whole, the restart short), it names that checkpoint in its log and resumes from the one before:
+  exactly the run resumed from that one with the newest removed by hand, and within the method's noise of
+  the uninterrupted shear; the finished run keeps only its two newest good checkpoints.
 * A shear whose lateral servo is unstable (loop gain 0.5 per step: the walls overshoot and lose the
   sample) fails with a diagnostic BlowUpError and leaves no macro series or snapshot index behind.
 * A servo speed LIGGGHTS would refuse is rejected before LIGGGHTS starts, naming the keys.
@@ -11,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -22,7 +27,7 @@ from conftest import kill_after_checkpoints
 
 from ftmodes import config as ftconfig
 from ftmodes.io.dumps import read_macro
-from ftmodes.protocol import runner, stages
+from ftmodes.protocol import checkpoint, runner, stages
 from ftmodes.solver import SolverError
 
 pytestmark = pytest.mark.liggghts
@@ -69,37 +74,84 @@ stages.shear(params, {"restart": restart}, {"macro": out + "/macro.txt", "snapsh
 """
 
 
-@pytest.mark.timeout(600)
-def test_killed_shear_resumes_from_checkpoint_and_matches(compressed, tmp_path):
-    params = _shear_params()
-    plain = tmp_path / "plain"
-    stages.shear(params, {"restart": compressed}, {"macro": plain / "macro.txt", "snapshots": plain / "s.json"},
-                 tmp_path / "log", {"checkpoint_dir": plain / "ck"})
-    reference = _read_macro(plain / "macro.txt")
+@pytest.fixture(scope="module")
+def uninterrupted(compressed, tmp_path_factory) -> pd.DataFrame:
+    """The macro series of the shear run once, without a kill."""
+    plain = tmp_path_factory.mktemp("plain")
+    stages.shear(_shear_params(), {"restart": compressed},
+                 {"macro": plain / "macro.txt", "snapshots": plain / "s.json"}, plain / "log",
+                 {"checkpoint_dir": plain / "ck"})
+    return _read_macro(plain / "macro.txt")
 
-    out, ck = tmp_path / "killed", tmp_path / "killed" / "ck"
+
+def _killed_shear(params: dict, compressed: Path, out: Path, pattern: str = "ckpt.*.state") -> Path:
+    """``out`` with the shear killed once its checkpoint folder holds two files matching ``pattern``."""
+    ck = out / "ck"
     out.mkdir()
     proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(compressed), str(out), str(ck)],
                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    kill_after_checkpoints(proc, ck, 2, "shear", timeout_s=300)  # two checkpoints: well inside the shear
+    kill_after_checkpoints(proc, ck, 2, "shear", timeout_s=300, pattern=pattern)  # well inside the shear
     assert not (out / "macro.txt").exists()  # a killed run publishes nothing
-    partial = _read_macro(ck / "macro.partial")
-    assert partial["axial_strain"].iloc[-1] < STRAIN
+    assert _read_macro(ck / "macro.partial")["axial_strain"].iloc[-1] < STRAIN
+    return ck
 
+
+def _resume(params: dict, compressed: Path, out: Path) -> tuple[dict, pd.DataFrame]:
     meta = stages.shear(params, {"restart": compressed}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
-                        tmp_path / "log", {"checkpoint_dir": ck})
-    assert meta["sessions"] == 2  # it resumed instead of starting over
+                        out / "log", {"checkpoint_dir": out / "ck"})
     resumed = _read_macro(out / "macro.txt")
+    assert meta["sessions"] == 2  # it resumed instead of starting over
     assert np.all(np.diff(resumed["step"]) > 0)
     assert resumed["axial_strain"].iloc[-1] >= STRAIN - 1e-9
+    return meta, resumed
+
+
+def _within_noise(resumed: pd.DataFrame, reference: pd.DataFrame) -> None:
     # same physics: the end state of the resumed run matches the uninterrupted one within the method's noise
     # (5 d̄ RVE: q/p fluctuates by ~0.05 between checks; e is smooth)
     last = slice(-10, None)
     assert abs(resumed["stress_ratio"].iloc[last].mean() - reference["stress_ratio"].iloc[last].mean()) < 0.1
     assert abs(resumed["void_ratio"].iloc[-1] - reference["void_ratio"].iloc[-1]) < 0.01
+
+
+@pytest.mark.timeout(600)
+def test_killed_shear_resumes_from_checkpoint_and_matches(compressed, uninterrupted, tmp_path):
+    params = _shear_params()
+    out = tmp_path / "killed"
+    _killed_shear(params, compressed, out)
+    meta, resumed = _resume(params, compressed, out)
+    _within_noise(resumed, uninterrupted)
     # the snapshot at the final strain exists once
     snaps = json.loads((out / "s.json").read_text())["snapshots"]
     assert [s["target_strain"] for s in snaps] == [0.0, STRAIN]
+
+
+@pytest.mark.timeout(900)
+def test_a_cut_newest_checkpoint_is_named_and_the_shear_resumes_from_the_one_before(compressed, uninterrupted,
+                                                                                   tmp_path):
+    params = _shear_params()
+    damaged = tmp_path / "damaged"
+    ck = _killed_shear(params, compressed, damaged, pattern="ckpt.*" + checkpoint.DIGEST_SUFFIX)
+    newest, previous = checkpoint.complete_checkpoints(ck)[:2]
+    by_hand = tmp_path / "by_hand"  # the same kill, the newest checkpoint removed instead of damaged
+    shutil.copytree(damaged, by_hand)
+    for path in (by_hand / "ck").glob(f"ckpt.{int(newest['sstep'])}.*"):
+        path.unlink()
+    restart = Path(newest["restart"])
+    os.truncate(restart, restart.stat().st_size // 2)
+
+    meta, resumed = _resume(params, compressed, damaged)
+    log = (damaged / "log").read_text()
+    assert f"checkpoint at step {int(newest['sstep'])} passed over" in log and str(restart) in log, log
+    assert f"(shear step {int(previous['sstep'])})" in log
+    _, reference = _resume(params, compressed, by_hand)
+    # a resume from one checkpoint is deterministic (same binary and machine): nothing of the damaged one
+    # reached the run
+    pd.testing.assert_frame_equal(resumed, reference, check_exact=True)
+    _within_noise(resumed, uninterrupted)
+    good = [c for c in checkpoint.complete_checkpoints(ck) if checkpoint.restart_damage(c["restart"]) is None]
+    assert len(good) == checkpoint.KEEP == len(checkpoint.complete_checkpoints(ck))
+    assert all(checkpoint.digest_path(c["restart"]).is_file() for c in good)
 
 
 @pytest.mark.timeout(600)

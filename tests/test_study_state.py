@@ -13,6 +13,7 @@ import pytest
 
 from ftmodes import config as ftconfig
 from ftmodes import study_state
+from ftmodes.protocol import checkpoint
 from test_workflow import job_counts, plan
 
 FINISHED = "hertz-narrow-dense-dry-sstar0.001-seed1"
@@ -27,9 +28,17 @@ def _write(path: Path, text: str, mtime: float) -> None:
     os.utime(path, (mtime, mtime))
 
 
+def _sealed_restart(path: Path, text: str, mtime: float) -> None:
+    """A checkpoint restart with its digest, as a running stage seals it (ftmodes.protocol.checkpoint): these
+    tests' restarts are not LIGGGHTS files, a restart without a digest is checked for its LIGGGHTS layout."""
+    _write(path, text, mtime)
+    checkpoint.write_digest(path)
+    os.utime(checkpoint.digest_path(path), (mtime, mtime))
+
+
 def _checkpoint(results: Path, run_id: str, step: int, mtime: float, key: str = "key") -> None:
     ck = results / "runs" / run_id / "checkpoints"
-    _write(ck / f"ckpt.{step}.restart", f"restart at {step}", mtime)
+    _sealed_restart(ck / f"ckpt.{step}.restart", f"restart at {step}", mtime)
     _write(ck / f"ckpt.{step}.state", CHECKPOINT_STATE.format(step=step), mtime)
     _write(ck / "checkpoint_key.txt", f"{key}\n", mtime)
     _write(ck / "macro.partial", f"# step time axial_strain\n{step} 0.1 0.0123\n", mtime)
@@ -124,6 +133,24 @@ def test_save_is_deterministic_and_incremental(tmp_path):
     assert not any(n.endswith("ckpt.20000.restart") for n in names)
     manifest = study_state.read_manifest(state_dir)
     assert manifest["items"][f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"]["shear_step"] == 40000
+
+
+def test_a_cut_newest_checkpoint_is_never_saved(tmp_path, caplog):
+    """A running shear's newest checkpoint whose restart no longer matches its digest (a full disk, a bad
+    copy) is named and passed over: the save takes the one before."""
+    source, state_dir = tmp_path / "results", tmp_path / "study-state"
+    _study(source)
+    _checkpoint(source, PARTIAL, 40000, 1.7e9 + 60)
+    restart = source / "runs" / PARTIAL / "checkpoints" / "ckpt.40000.restart"
+    os.truncate(restart, restart.stat().st_size // 2)
+    study_state.save(source, state_dir)
+    with tarfile.open(state_dir / f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}") as tar:
+        names = tar.getnames()
+    assert any(n.endswith("ckpt.20000.restart") for n in names) and any(n.endswith("ckpt.20000.digest") for n in names)
+    assert not any("ckpt.40000." in n for n in names)
+    assert study_state.read_manifest(state_dir)["items"][f"runs/{PARTIAL}{study_state.ARCHIVE_SUFFIX}"][
+        "shear_step"] == 20000
+    assert f"{restart}: " in caplog.text and "passed over" in caplog.text
 
 
 def _archive_bytes(state_dir: Path) -> dict[str, bytes]:
@@ -257,7 +284,7 @@ def _preparation_in_progress(results: Path, sample_id: str, step: int, mtime: fl
     _write(work / "pass1" / "progress.txt", "step=100 phase=0\n", mtime)
     ck = work / "pass2" / "checkpoints"
     for s in (step - 100, step):
-        _write(ck / f"ckpt.{s}.restart", f"restart at {s}", mtime)
+        _sealed_restart(ck / f"ckpt.{s}.restart", f"restart at {s}", mtime)
         _write(ck / f"ckpt.{s}.state", f"sstep={s} phase=1 njam=0\n", mtime)
     _write(ck / "checkpoint_key.txt", "k2\n", mtime)
     _write(work / "pass2" / "progress.txt", f"step={step} phase=1\n", mtime)
@@ -280,7 +307,7 @@ def test_a_preparation_in_progress_travels_and_never_goes_backwards(tmp_path):
     work = fresh / "samples" / sample_id / "prepare_work"
     assert (work / "pass1" / "jammed.dump").is_file() and (work / "pass2" / "checkpoints" / "ckpt.300.state").is_file()
     # a preparation that got further here is kept: its newer checkpoint and nothing older mixed in
-    _write(work / "pass2" / "checkpoints" / "ckpt.400.restart", "restart at 400", 2000.0)
+    _sealed_restart(work / "pass2" / "checkpoints" / "ckpt.400.restart", "restart at 400", 2000.0)
     _write(work / "pass2" / "checkpoints" / "ckpt.400.state", "sstep=400 phase=1 njam=1\n", 2000.0)
     assert study_state.restore(state, fresh) == [f"kept      samples/{sample_id}.tar.xz (results already hold it)"]
     # one that is behind the archive gets the archive, without its stale checkpoints
@@ -288,7 +315,7 @@ def test_a_preparation_in_progress_travels_and_never_goes_backwards(tmp_path):
     _preparation_in_progress(behind, sample_id, 150, 500.0)
     assert study_state.restore(state, behind) == [f"restored  samples/{sample_id}.tar.xz (prepare-partial)"]
     names = sorted(p.name for p in (behind / "samples" / sample_id / "prepare_work" / "pass2" / "checkpoints").glob("ckpt.*"))
-    assert names == ["ckpt.300.restart", "ckpt.300.state"]
+    assert names == ["ckpt.300.digest", "ckpt.300.restart", "ckpt.300.state"]
     # once prepared, the sample replaces its partial archive
     _write(results / "samples" / sample_id / "prepared.restart", "prepared", 3000.0)
     _write(results / "samples" / sample_id / "prepared.json", "{}", 3000.0)

@@ -11,7 +11,8 @@ One archive per item (``samples/<sample_id>``, ``states/<state_id>``, ``runs/<ru
 ``study-state/``, with ``MANIFEST.json`` listing each archive's content, size and digest:
 
 - a prepared sample, a compressed or wetted state: its restart file and JSON summary;
-- an unfinished shear: the newest complete checkpoint (restart + loop state), the key that ties it to its
+- an unfinished shear: the newest good checkpoint (restart + loop state + its digest, if it has one: a
+  checkpoint whose restart is short or damaged is never saved, ftmodes.protocol.checkpoint), the key that ties it to its
   parameters, the step it was started with, the partial macro series and snapshot log and the inputs of
   earlier sessions (their count numbers the next one); each snapshot it has written is an archive of its
   own (``runs/<run_id>.snapshots/<step>``), written once, so a later save stores only the new checkpoint;
@@ -40,6 +41,8 @@ from pathlib import Path
 
 from ftmodes.io.dumps import DumpFormatError, read_macro
 from ftmodes.protocol import runner
+from ftmodes.protocol.checkpoint import digest_path
+from ftmodes.protocol.checkpoint import file_sha256 as _file_sha256
 
 ARCHIVE_SUFFIX = ".tar.xz"
 MANIFEST = "MANIFEST.json"
@@ -100,8 +103,8 @@ def _prepare_progress(pass_dirs: list[Path]) -> tuple[list[Path], tuple[int, int
         ck = latest_pass_checkpoint(pass_dir)
         if ck is not None:
             restart = Path(ck["restart"])
-            keep += [restart, restart.with_suffix(".state"), pass_dir / "checkpoints" / "checkpoint_key.txt",
-                     pass_dir / "progress.txt"]
+            keep += [restart, restart.with_suffix(".state"), digest_path(restart),
+                     pass_dir / "checkpoints" / "checkpoint_key.txt", pass_dir / "progress.txt"]
             progress = (index, int(ck["sstep"]))
         break
     return [p for p in keep if p.is_file()], progress
@@ -151,6 +154,8 @@ def _run_items(results: Path, run_dir: Path) -> list[Item]:
         return []
     restart = Path(ck["restart"])
     keep = [restart, restart.with_suffix(".state")]
+    if digest_path(restart).is_file():  # checkpoints written before digests have none
+        keep.append(digest_path(restart))
     keep += [ckdir / name for name in ("checkpoint_key.txt", "macro.partial", "snapshots.log")]
     missing = [p for p in keep if not p.is_file()]
     if missing:
@@ -235,12 +240,6 @@ def _upgrade_content_digests(state_dir: Path, manifest: dict) -> None:
         if archive.is_file() and _file_sha256(archive) == entry.get("archive_sha256"):
             entry["content_digest"] = _archive_content_digest(archive)
         entry.pop("content_sha256", None)
-
-
-def _hash_into(digest, path: Path) -> None:
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
 
 
 def _write_archive(results: Path, files: tuple[str, ...], target: Path) -> None:
@@ -343,10 +342,6 @@ def _drop_superseded_snapshots(state_dir: Path, manifest: dict, item: Item) -> l
     return lines
 
 
-def _file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    _hash_into(digest, path)
-    return digest.hexdigest()
 
 
 def _already_there(results: Path, entry: dict) -> bool:

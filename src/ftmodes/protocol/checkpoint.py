@@ -1,13 +1,30 @@
-"""The shear's checkpoints: the key that ties them to one set of parameters, one control law and one input
-state; the newest complete checkpoint; and the partial series cut back to it on resume."""
+"""The shear's checkpoints (and the preparation's): the key that ties them to one set of parameters, one
+control law and one input state; the newest good checkpoint; and the partial series cut back to it on resume.
+
+A checkpoint is ``ckpt.<step>.restart`` (LIGGGHTS write_restart) and ``ckpt.<step>.state`` (the loop state,
+printed after the restart is written). LIGGGHTS does not check its writes, so on a full disk the restart
+can be short while the state file is whole. While a stage runs, :func:`sealing` proves each new restart
+whole (ftmodes.io.restart) and records its size and sha256 in ``ckpt.<step>.digest``, written last; a reader
+takes a checkpoint only if its restart matches its digest, or, without one (written before digests, or
+killed before it was sealed), passes the structural check. A bad checkpoint is named in the log and the
+previous good one is used; the two newest good ones are kept.
+"""
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
+from ftmodes.io.restart import restart_problem
 from ftmodes.protocol import capillary_inputs, runner
+
+DIGEST_SUFFIX = ".digest"
+# good checkpoints kept while a stage runs: the newest, and one to fall back to if the newest is damaged later
+KEEP = 2
 
 
 def control_text(template: str) -> str:
@@ -43,10 +60,53 @@ def checkpoint_key(params: dict, restart: str | Path, wet: bool) -> str:
     return digest.hexdigest()
 
 
-def latest_checkpoint(ckdir: Path, last_key: str = "yhi") -> dict | None:
-    """The newest complete checkpoint (its state file is written after its restart file, and ``last_key``
-    is the last value it prints)."""
-    best = None
+def file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def digest_path(restart: str | Path) -> Path:
+    """The sidecar that proves ``restart`` whole: ``ckpt.<step>.digest`` beside ``ckpt.<step>.restart``."""
+    return Path(restart).with_suffix(DIGEST_SUFFIX)
+
+
+def write_digest(restart: str | Path) -> None:
+    """Record the size and sha256 of ``restart`` (proven whole by the caller) in its digest sidecar."""
+    restart = Path(restart)
+    runner.atomic_write_json(digest_path(restart), {"bytes": restart.stat().st_size, "sha256": file_sha256(restart)})
+
+
+def restart_damage(restart: str | Path) -> str | None:
+    """Why the checkpoint restart ``restart`` must not be used (a sentence naming it), or None.
+
+    With a digest: its size and sha256 must match. Without one: the structural check, as for the study's
+    checkpoints written before digests existed."""
+    restart = Path(restart)
+    sidecar = digest_path(restart)
+    if not restart.is_file():
+        return f"{restart}: missing"
+    if not sidecar.is_file():
+        return restart_problem(restart)
+    try:
+        sealed = json.loads(sidecar.read_text())
+        size, sha = int(sealed["bytes"]), sealed["sha256"]
+    except (ValueError, KeyError, TypeError) as err:
+        return f"{sidecar}: unreadable digest ({err})"
+    actual = restart.stat().st_size
+    if actual != size:
+        return f"{restart}: {actual} bytes where its digest {sidecar.name} says {size} (cut short or replaced)"
+    if file_sha256(restart) != sha:
+        return f"{restart}: sha256 differs from its digest {sidecar.name} (damaged)"
+    return None
+
+
+def complete_checkpoints(ckdir: Path, last_key: str = "yhi") -> list[dict]:
+    """The checkpoints of ``ckdir`` whose state file is whole (``last_key`` is the last value it prints) and
+    whose restart exists, newest first; their restarts are not checked here."""
+    found = []
     for state_path in Path(ckdir).glob("ckpt.*.state"):
         restart = state_path.with_suffix(".restart")
         if not restart.is_file():
@@ -54,9 +114,67 @@ def latest_checkpoint(ckdir: Path, last_key: str = "yhi") -> dict | None:
         state = runner.read_keyvalues(state_path)
         if last_key not in state:  # truncated state file
             continue
-        if best is None or state["sstep"] > best["sstep"]:
-            best = {**state, "restart": restart}
-    return best
+        found.append({**state, "restart": restart})
+    return sorted(found, key=lambda ck: ck["sstep"], reverse=True)
+
+
+def latest_checkpoint(ckdir: Path, last_key: str = "yhi", logger: logging.Logger | None = None) -> dict | None:
+    """The newest good checkpoint: complete, its restart whole (``restart_damage``). Each newer bad one is
+    named in ``logger`` (default: this module's, which reaches stderr) as passed over."""
+    logger = logger or logging.getLogger(__name__)
+    for ck in complete_checkpoints(ckdir, last_key):
+        damage = restart_damage(ck["restart"])
+        if damage is None:
+            return ck
+        logger.warning("checkpoint at step %d passed over, its restart is not usable: %s", ck["sstep"], damage)
+    return None
+
+
+def seal(ckdir: Path, last_key: str, logger: logging.Logger, judged: set, keep: int = KEEP) -> None:
+    """Write the digest of every new complete checkpoint whose restart is whole (name the others once in
+    ``logger``; ``judged`` holds the restarts already seen), then drop the checkpoints older than the
+    ``keep`` newest good ones."""
+    good = 0
+    for ck in complete_checkpoints(ckdir, last_key):
+        restart = Path(ck["restart"])
+        if good >= keep:
+            for name in (restart, restart.with_suffix(".state"), digest_path(restart)):
+                name.unlink(missing_ok=True)
+            continue
+        if digest_path(restart).is_file():
+            good += 1
+            continue
+        seen = (restart, restart.stat().st_size, restart.stat().st_mtime_ns)
+        if seen in judged:  # judged bad as it is now (a rewrite changes its size or time)
+            continue
+        problem = restart_problem(restart)
+        if problem is None:
+            write_digest(restart)
+            good += 1
+        else:
+            judged.add(seen)
+            logger.warning("checkpoint at step %d is not usable (a resume takes the previous one): %s",
+                           ck["sstep"], problem)
+
+
+@contextmanager
+def sealing(ckdir: Path, last_key: str, logger: logging.Logger, poll_s: float = 1.0):
+    """Seal the checkpoints LIGGGHTS writes into ``ckdir`` while the block runs (a thread polling every
+    ``poll_s``), and once more when it ends, also on an error."""
+    stop, judged = threading.Event(), set()
+
+    def watch():
+        while not stop.wait(poll_s):
+            seal(ckdir, last_key, logger, judged)
+
+    thread = threading.Thread(target=watch, name=f"seal {ckdir}", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+        seal(ckdir, last_key, logger, judged)
 
 
 def truncate_rows(path: Path, keep) -> None:
@@ -68,13 +186,26 @@ def truncate_rows(path: Path, keep) -> None:
     runner.atomic_write_text(path, "\n".join(kept) + ("\n" if kept else ""))
 
 
-def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...], last_key: str = "yhi") -> dict | None:
-    """The newest checkpoint of ``ckdir`` if it belongs to ``key``; else (another key, or none yet) drop the
-    old checkpoints and ``partial_files`` and record ``key``, so that a re-run with other settings (or a
-    recompressed sample) starts afresh instead of resuming someone else's shear."""
+def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...], last_key: str = "yhi",
+          logger: logging.Logger | None = None) -> dict | None:
+    """The newest good checkpoint of ``ckdir`` if it belongs to ``key``; else (another key, or none yet) drop
+    the old checkpoints and ``partial_files`` and record ``key``, so that a re-run with other settings (or a
+    recompressed sample) starts afresh instead of resuming someone else's shear.
+
+    The checkpoints after the one taken (passed over as bad, or left incomplete by a kill) are dropped: the
+    resumed run writes them again, and none of their old files may stand beside a new restart."""
+    logger = logger or logging.getLogger(__name__)
     key_file = ckdir / "checkpoint_key.txt"
     if not key_file.is_file() or key_file.read_text().strip() != key:
         for stale in list(ckdir.glob("ckpt.*")) + list(partial_files):
             stale.unlink(missing_ok=True)
         runner.atomic_write_text(key_file, key + "\n")
-    return latest_checkpoint(ckdir, last_key)
+    ck = latest_checkpoint(ckdir, last_key, logger)
+    after = ck["sstep"] if ck else -1
+    dropped = [p for p in ckdir.glob("ckpt.*") if p.name.split(".")[1].isdigit() and int(p.name.split(".")[1]) > after]
+    for stale in dropped:
+        stale.unlink()
+    if ck is None and any(p.suffix == ".state" for p in dropped):
+        logger.warning("no usable checkpoint in %s (every one passed over, see above): starting from the beginning",
+                       ckdir)
+    return ck

@@ -48,9 +48,9 @@ def pass_dirs(work: Path) -> list[Path]:
     return sorted(Path(work).glob("pass*"), key=lambda p: int(p.name[len("pass"):] or 0))
 
 
-def latest_pass_checkpoint(pass_folder: Path) -> dict | None:
-    """The newest complete checkpoint of a pass still running (or killed)."""
-    return checkpoint.latest_checkpoint(Path(pass_folder) / "checkpoints", CHECKPOINT_LAST_KEY)
+def latest_pass_checkpoint(pass_folder: Path, logger=None) -> dict | None:
+    """The newest good checkpoint of a pass still running (or killed): ftmodes.protocol.checkpoint."""
+    return checkpoint.latest_checkpoint(Path(pass_folder) / "checkpoints", CHECKPOINT_LAST_KEY, logger)
 
 
 def pass_key(params: dict, phi_guess: float) -> str:
@@ -88,7 +88,7 @@ def _expand_once(params: dict, phi_guess: float, work: Path, binary: runner.Solv
     done = json.loads(finished.read_text()) if finished.is_file() else None
     if done is None or done.get("key") != key or not (work / "jammed.dump").is_file():
         latest = checkpoint.claim(ckdir, key, (work / "jammed.txt", work / "jammed.dump", finished),
-                                  last_key=CHECKPOINT_LAST_KEY)
+                                  last_key=CHECKPOINT_LAST_KEY, logger=logger)
         wall_time = _run_pass(params, phi_guess, diameters, types, classes, box, work, latest, rng, binary, logger)
         runner.atomic_write_json(finished, {"key": key, "wall_time_s": wall_time})
         for stale in ckdir.glob("ckpt.*"):  # the finished pass is its jammed packing now
@@ -148,7 +148,8 @@ def _run_pass(params: dict, phi_guess: float, diameters: np.ndarray, types: np.n
                   jam_coordination=prep["jam_coordination"], jam_relax_steps=prep["jam_relax_steps"],
                   max_steps=prep["max_steps"], checkpoint_dir=str((work / "checkpoints").resolve()),
                   checkpoint_every=CHECKPOINT_EVERY_STEPS, **start)
-    return runner.run_input("prepare.in", values, work, "prepare", binary, num["timeout_s"])
+    with checkpoint.sealing(work / "checkpoints", CHECKPOINT_LAST_KEY, logger):
+        return runner.run_input("prepare.in", values, work, "prepare", binary, num["timeout_s"])
 
 
 def _settle(params: dict, result: dict, work: Path, binary: runner.Solver) -> dict:

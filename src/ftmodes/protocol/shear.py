@@ -226,7 +226,7 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     t_start = time.monotonic()
 
     key = checkpoint.checkpoint_key(params, inputs["restart"], wet)
-    ck = checkpoint.claim(ckdir, key, (folders["macro_part"], folders["snaplog"]))
+    ck = checkpoint.claim(ckdir, key, (folders["macro_part"], folders["snaplog"]), logger=logger)
     loop, box, restart = _start(params, ck, folders, state0, rate_cap0, snaps, inputs["restart"], logger)
     session = len(list(work.glob("shear_*.in")))
     values = common_values(params, stage_friction(params), numerics.size_classes(params),
@@ -244,7 +244,9 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     values.update(read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids,
                   **_loop_values(params, loop, folders, sigma3, box0, snaps, step_rule, dt))
     (work / "finished.txt").unlink(missing_ok=True)
-    wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary, params["numerics"]["timeout_s"])
+    with checkpoint.sealing(ckdir, "yhi", logger):
+        wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary,
+                                     params["numerics"]["timeout_s"])
     if not (work / "finished.txt").is_file():
         raise runner.BlowUpError(f"shear ended without reaching the target strain (log {work})")
     macro = check_macro(folders["macro_part"], macro_columns(params), float(params["shear"]["target_axial_strain"]))
