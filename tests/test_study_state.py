@@ -217,15 +217,46 @@ def test_restore_never_goes_backwards(tmp_path):
     assert (target / "samples" / "hooke-wide-dense-seed1" / "prepared.restart").read_text() == "local"
 
 
-def test_damaged_archive_is_named(tmp_path):
+def test_damaged_archive_is_named_and_the_rest_is_restored(tmp_path, capsys):
     source, state_dir = tmp_path / "results", tmp_path / "study-state"
     _study(source)
     study_state.save(source, state_dir)
     archive = state_dir / f"runs/{FINISHED}{study_state.ARCHIVE_SUFFIX}"
     archive.write_bytes(archive.read_bytes()[:-10])
-    with pytest.raises(study_state.StudyStateError, match=FINISHED):
+    with pytest.raises(study_state.StudyStateError, match=FINISHED) as info:
         study_state.restore(state_dir, tmp_path / "fresh")
+    assert str(archive) in str(info.value) and "1 archive(s) refused" in str(info.value)
+    assert not (tmp_path / "fresh" / "runs" / FINISHED).exists()
+    restored = [f for e in study_state.read_manifest(state_dir)["items"].values() if e["id"] != FINISHED
+                for f in e["files"]]
+    assert len(restored) > 40 and all((tmp_path / "fresh" / f).is_file() for f in restored)
+    capsys.readouterr()
     assert study_state.main(["restore", "--state-dir", str(state_dir), "--results", str(tmp_path / "x")]) == 1
+    out = capsys.readouterr()
+    assert f"REFUSED   runs/{FINISHED}" in out.out and "restored  runs/" + PARTIAL in out.out
+    assert str(archive) in out.err
+
+
+def test_a_second_save_or_restore_of_one_state_stops_at_once(tmp_path):
+    """Two saves (or a save and a restore) of one state directory would mix their archives: the second
+    stops, naming the directory, and changes nothing."""
+    import fcntl
+
+    source, state_dir = tmp_path / "results", tmp_path / "study-state"
+    _study(source)
+    study_state.save(source, state_dir)
+    before = _archive_bytes(state_dir)
+    _checkpoint(source, PARTIAL, 40000, 1.7e9 + 60)
+    fd = os.open(state_dir, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running save holds it
+        for call in (lambda: study_state.save(source, state_dir), lambda: study_state.restore(state_dir, tmp_path / "x"),
+                     lambda: study_state.describe(state_dir)):
+            with pytest.raises(study_state.StudyStateError, match="in use by another"):
+                call()
+    finally:
+        os.close(fd)
+    assert _archive_bytes(state_dir) == before and not (tmp_path / "x" / "runs").exists()
 
 
 def test_incomplete_checkpoint_is_refused(tmp_path):

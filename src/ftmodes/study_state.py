@@ -28,14 +28,17 @@ nothing to the repository, also after a restore on a new machine (which shifts t
 from __future__ import annotations
 
 import argparse
+import fcntl
 import hashlib
 import io
 import json
 import lzma
 import os
+import shutil
 import sys
 import tarfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,6 +49,9 @@ from ftmodes.protocol.checkpoint import file_sha256 as _file_sha256
 
 ARCHIVE_SUFFIX = ".tar.xz"
 MANIFEST = "MANIFEST.json"
+# a save's plan while it moves its archives in place (``recover``), and the suffix of what it has not moved yet
+JOURNAL = "SAVE-JOURNAL.json"
+PENDING = ".pending"
 DEFAULT_DIR = "study-state"
 # xz preset: 6 is the default; binary restart files (doubles) compress by ~2x whatever the preset.
 XZ_PRESET = 6
@@ -252,11 +258,88 @@ def _write_archive(results: Path, files: tuple[str, ...], target: Path) -> None:
             info.mode = 0o644
             with open(results / name, "rb") as handle:
                 tar.addfile(info, handle)
-    payload = lzma.compress(buffer.getvalue(), preset=XZ_PRESET)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(target.name + ".tmp")
-    tmp.write_bytes(payload)
-    os.replace(tmp, target)
+    _write_synced(target, lzma.compress(buffer.getvalue(), preset=XZ_PRESET))
+
+
+def _write_synced(path: Path, payload: bytes) -> None:
+    """``payload`` into ``path``, on the disk before this returns (a later rename must not expose less)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as handle:
+        handle.write(payload)
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def _sync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def _locked(folder: Path, what: str, create: bool = True):
+    """Hold an exclusive lock on the directory ``folder`` (flock: released when the process dies, so a killed
+    save leaves no stale lock); a second save, restore or show of it stops at once, naming it. A folder
+    that does not exist and is not to be created has nothing to guard."""
+    if not folder.is_dir() and not create:
+        yield
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise StudyStateError(f"{folder} is in use by another study_state save, restore or show ({what} "
+                                  "not started; nothing was touched)") from None
+        yield
+    finally:
+        os.close(fd)
+
+
+def recover(state_dir: str | Path) -> list[str]:
+    """Finish or undo a save that was interrupted (its journal says which); returns what was done.
+
+    A save writes its archives and its manifest under pending names, then the journal, then renames the new
+    manifest over the old one: the commit point. Before it, the old state stands and the pending files are
+    dropped (rolled back); after it, the pending archives are moved in place and the removed ones deleted
+    (rolled forward). Either way the state directory ends as one consistent state."""
+    state_dir = Path(state_dir)
+    journal, lines = state_dir / JOURNAL, []
+    if not state_dir.is_dir():
+        return lines
+    if journal.is_file():
+        plan = json.loads(journal.read_text())
+        manifest = state_dir / MANIFEST
+        if manifest.is_file() and _file_sha256(manifest) == plan["manifest_sha256"]:
+            for pending, final in plan["moves"]:
+                if (state_dir / pending).is_file():
+                    os.replace(state_dir / pending, state_dir / final)
+            for name in plan["removals"]:
+                (state_dir / name).unlink(missing_ok=True)
+            lines.append(f"recovered an interrupted save: rolled forward ({len(plan['moves'])} archives moved in place)")
+        else:
+            lines.append("recovered an interrupted save: rolled back (its manifest was not committed)")
+        _sync_dir(state_dir)
+        journal.unlink()
+    # pending files of a save killed before its journal: no manifest names them
+    for stray in sorted(state_dir.rglob("*" + PENDING)) + sorted(state_dir.rglob(f"*{ARCHIVE_SUFFIX}.tmp")):
+        stray.unlink()
+        lines.append(f"dropped   {stray.relative_to(state_dir).as_posix()} (left by an interrupted save)")
+    return lines
+
+
+def _commit(state_dir: Path, manifest: dict, moves: list[tuple[str, str]], removals: list[str]) -> None:
+    """Make the new state current: manifest, journal, the manifest's rename (the commit), then the archives."""
+    text = (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode()
+    _write_synced(state_dir / (MANIFEST + PENDING), text)
+    runner.atomic_write_text(state_dir / JOURNAL, json.dumps(
+        {"manifest_sha256": hashlib.sha256(text).hexdigest(), "moves": moves, "removals": removals}) + "\n")
+    os.replace(state_dir / (MANIFEST + PENDING), state_dir / MANIFEST)
+    _sync_dir(state_dir)
+    recover(state_dir)
 
 
 def read_manifest(state_dir: str | Path) -> dict:
@@ -273,42 +356,47 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
     """Pack every item of ``results`` into ``state_dir``; returns one line per item saying what changed.
 
     Items no longer in ``results`` keep their archive (a partial results dir must not erase the study);
-    an item that moved on (a shear that finished, a new checkpoint) replaces its own archive.
+    an item that moved on (a shear that finished, a new checkpoint) replaces its own archive. Atomic: an
+    interruption at any instant leaves the old state or the new one (``recover``, run first by every
+    command).
     """
     results, state_dir = Path(results), Path(state_dir)
     if not results.is_dir():
         raise StudyStateError(f"results directory {results} does not exist")
-    manifest = read_manifest(state_dir)
-    _upgrade_content_digests(state_dir, manifest)
-    lines = []
-    items = collect(results)
-    finished = {item.item_id for item in items if item.kind == "run" and item.status == "finished"}
-    for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"
-                 and e["id"].split("/")[0] in finished]:
-        # a finished run's archive holds what its analysis made of the snapshots: drop the raw ones
-        (state_dir / name).unlink(missing_ok=True)
-        del manifest["items"][name]
-        lines.append(f"removed   {name} (its run is finished)")
-    for item in items:
-        if item.kind == "run" and item.status == "shear-partial":
-            lines += _drop_superseded_snapshots(state_dir, manifest, item)
-    for item in items:
-        digest = _content_digest(results, item.files)
-        entry = manifest["items"].get(item.archive_name, {})
-        target = state_dir / item.archive_name
-        if entry.get("content_digest") == digest and target.is_file():
-            lines.append(f"unchanged {item.archive_name} ({item.status})")
-            continue
-        _write_archive(results, item.files, target)
-        manifest["items"][item.archive_name] = {
-            "kind": item.kind, "id": item.item_id, "status": item.status, "files": list(item.files),
-            "content_digest": digest, "archive_bytes": target.stat().st_size,
-            "archive_sha256": _file_sha256(target), "content_bytes": sum((results / f).stat().st_size
-                                                                       for f in item.files),
-            "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
-        lines.append(f"saved     {item.archive_name} ({item.status}, {target.stat().st_size / 1e6:.2f} MB)")
-    manifest["items"] = dict(sorted(manifest["items"].items()))
-    runner.atomic_write_text(state_dir / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    with _locked(state_dir, "save"):
+        lines = recover(state_dir)
+        manifest = read_manifest(state_dir)
+        _upgrade_content_digests(state_dir, manifest)
+        items = collect(results)
+        moves, removals = [], []
+        finished = {item.item_id for item in items if item.kind == "run" and item.status == "finished"}
+        for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"
+                     and e["id"].split("/")[0] in finished]:
+            # a finished run's archive holds what its analysis made of the snapshots: drop the raw ones
+            removals.append(name)
+            del manifest["items"][name]
+            lines.append(f"removed   {name} (its run is finished)")
+        for item in items:
+            if item.kind == "run" and item.status == "shear-partial":
+                lines += _drop_superseded_snapshots(state_dir, manifest, item, removals)
+        for item in items:
+            digest = _content_digest(results, item.files)
+            entry = manifest["items"].get(item.archive_name, {})
+            if entry.get("content_digest") == digest and (state_dir / item.archive_name).is_file():
+                lines.append(f"unchanged {item.archive_name} ({item.status})")
+                continue
+            pending = item.archive_name + PENDING
+            _write_archive(results, item.files, state_dir / pending)
+            moves.append((pending, item.archive_name))
+            size = (state_dir / pending).stat().st_size
+            manifest["items"][item.archive_name] = {
+                "kind": item.kind, "id": item.item_id, "status": item.status, "files": list(item.files),
+                "content_digest": digest, "archive_bytes": size, "archive_sha256": _file_sha256(state_dir / pending),
+                "content_bytes": sum((results / f).stat().st_size for f in item.files),
+                "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
+            lines.append(f"saved     {item.archive_name} ({item.status}, {size / 1e6:.2f} MB)")
+        manifest["items"] = dict(sorted(manifest["items"].items()))
+        _commit(state_dir, manifest, moves, removals)
     return lines
 
 
@@ -324,9 +412,9 @@ def _saved_checkpoint_key(state_dir: Path, entry: dict) -> str | None:
         return tar.extractfile(name).read().decode().strip()
 
 
-def _drop_superseded_snapshots(state_dir: Path, manifest: dict, item: Item) -> list[str]:
+def _drop_superseded_snapshots(state_dir: Path, manifest: dict, item: Item, removals: list[str]) -> list[str]:
     """A shear that started afresh (new parameters or a re-made input state: another checkpoint key) makes
-    the snapshots saved from its old start meaningless: drop their archives before saving the new ones."""
+    the snapshots saved from its old start meaningless: their archives go (into ``removals``) with the save."""
     entry = manifest["items"].get(item.archive_name)
     if entry is None or entry["status"] != "shear-partial":
         return []
@@ -336,7 +424,7 @@ def _drop_superseded_snapshots(state_dir: Path, manifest: dict, item: Item) -> l
     lines = []
     for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"
                  and e["id"].split("/")[0] == item.item_id]:
-        (state_dir / name).unlink(missing_ok=True)
+        removals.append(name)
         del manifest["items"][name]
         lines.append(f"removed   {name} (its run started afresh under another checkpoint key)")
     return lines
@@ -364,55 +452,94 @@ def _already_there(results: Path, entry: dict) -> bool:
     return ck is not None and int(ck["sstep"]) >= int(entry.get("shear_step", 0))
 
 
+class RestoreRefused(StudyStateError):
+    """Some archives could not be restored (named); every other one was. ``lines`` says what was done."""
+
+    def __init__(self, message: str, lines: list[str]):
+        super().__init__(message)
+        self.lines = lines
+
+
+def _archive_problem(state_dir: Path, name: str, entry: dict) -> str | None:
+    """Why the archive ``name`` must not be restored (naming it), or None."""
+    archive = state_dir / name
+    if not archive.is_file():
+        return f"{state_dir / MANIFEST} lists {name}, but {archive} is missing"
+    if _file_sha256(archive) != entry["archive_sha256"]:
+        return (f"{archive}: digest differs from {state_dir / MANIFEST} (damaged or replaced by hand; re-save "
+                "or check it out again)")
+    return None
+
+
+def _extract(archive: Path, entry: dict, results: Path, shift: float) -> None:
+    """Unpack ``archive`` into ``results`` file by file, each under a temporary name renamed into place
+    (a killed restore leaves no partial file under a real name), with its saved mtime moved by ``shift``."""
+    with tarfile.open(archive, mode="r:xz") as tar:
+        members = tar.getmembers()
+        bad = [m.name for m in members if m.name not in entry["files"] or not m.isfile()]
+        if bad:
+            raise StudyStateError(f"{archive}: member {bad[0]} is not a file of its entry in {MANIFEST}")
+        root = results.resolve()
+        for member in members:
+            target = results / member.name
+            if not target.resolve().is_relative_to(root):
+                raise StudyStateError(f"{archive}: member {member.name} points outside {results}")
+            target.parent.mkdir(parents=True, exist_ok=True)
+            tmp = target.with_name(f".{target.name}.restoring")
+            with tar.extractfile(member) as source, open(tmp, "wb") as handle:
+                shutil.copyfileobj(source, handle)
+            os.utime(tmp, (member.mtime + shift, member.mtime + shift))
+            os.replace(tmp, target)
+
+
 def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results") -> list[str]:
     """Unpack every archive whose item ``results`` lacks (or holds less far); returns one line per item.
 
     Nothing in ``results`` is overwritten by an older state: an item already there, or a shear that got
     further than its archive, is left alone. Restored files get their saved mtimes shifted to end at now, so
     restore an item's inputs together with it: an upstream state restored under a downstream output that
-    results already hold would make that output look outdated.
+    results already hold would make that output look outdated. An archive that is missing or does not match
+    the manifest is refused; the others are restored, then :class:`RestoreRefused` names the refused ones.
     """
     state_dir, results = Path(state_dir), Path(results)
-    manifest = read_manifest(state_dir)
-    # Snakemake re-runs a job whose script is newer than its outputs, and a fresh clone's scripts are as new
-    # as the checkout: restored files are moved forward in time together, the newest to now, which keeps
-    # their order (every output stays newer than its inputs).
-    newest = max((entry["newest_mtime"] for entry in manifest["items"].values()), default=0.0)
-    shift = max(0.0, time.time() - newest)
-    lines = []
-    for name, entry in manifest["items"].items():
-        archive = state_dir / name
-        if not archive.is_file():
-            raise StudyStateError(f"{state_dir / MANIFEST} lists {name}, but {archive} is missing")
-        if _file_sha256(archive) != entry["archive_sha256"]:
-            raise StudyStateError(f"{archive}: digest differs from {state_dir / MANIFEST} (damaged or "
-                                  "replaced by hand; re-save or check it out again)")
-        if _already_there(results, entry):
-            lines.append(f"kept      {name} (results already hold it)")
-            continue
-        if entry["kind"] == "run":
-            # a stale partial shear of another checkpoint must not mix with the restored one
-            for stale in (results / "runs" / entry["id"] / "checkpoints").glob("ckpt.*"):
-                stale.unlink()
-        if entry["status"] == "prepare-partial":  # the same for a preparation's passes
-            for pass_folder in _pass_dirs(results / "samples" / entry["id"]):
-                for stale in (pass_folder / "checkpoints").glob("ckpt.*"):
+    with _locked(state_dir, "restore", create=False), _locked(results, "restore"):
+        lines = recover(state_dir)
+        manifest = read_manifest(state_dir)
+        # Snakemake re-runs a job whose script is newer than its outputs, and a fresh clone's scripts are as
+        # new as the checkout: restored files are moved forward in time together, the newest to now, which
+        # keeps their order (every output stays newer than its inputs).
+        newest = max((entry["newest_mtime"] for entry in manifest["items"].values()), default=0.0)
+        shift = max(0.0, time.time() - newest)
+        refused = []
+        for name, entry in manifest["items"].items():
+            problem = _archive_problem(state_dir, name, entry)
+            if problem is not None:
+                refused.append(problem)
+                lines.append(f"REFUSED   {name} (see below)")
+                continue
+            if _already_there(results, entry):
+                lines.append(f"kept      {name} (results already hold it)")
+                continue
+            if entry["kind"] == "run":
+                # a stale partial shear of another checkpoint must not mix with the restored one
+                for stale in (results / "runs" / entry["id"] / "checkpoints").glob("ckpt.*"):
                     stale.unlink()
-        with tarfile.open(archive, mode="r:xz") as tar:
-            members = tar.getmembers()
-            bad = [m.name for m in members if m.name not in entry["files"]]
-            if bad:
-                raise StudyStateError(f"{archive}: member {bad[0]} is not in {MANIFEST}")
-            tar.extractall(results, members=members, filter="data")
-        for member in members:
-            os.utime(results / member.name, (member.mtime + shift, member.mtime + shift))
-        lines.append(f"restored  {name} ({entry['status']})")
+            if entry["status"] == "prepare-partial":  # the same for a preparation's passes
+                for pass_folder in _pass_dirs(results / "samples" / entry["id"]):
+                    for stale in (pass_folder / "checkpoints").glob("ckpt.*"):
+                        stale.unlink()
+            _extract(state_dir / name, entry, results, shift)
+            lines.append(f"restored  {name} ({entry['status']})")
+    if refused:
+        raise RestoreRefused(f"{len(refused)} archive(s) refused, the rest restored:\n" + "\n".join(refused), lines)
     return lines
 
 
 def describe(state_dir: str | Path = DEFAULT_DIR) -> list[str]:
-    manifest = read_manifest(state_dir)
-    lines, total = [], 0
+    with _locked(Path(state_dir), "show", create=False):
+        lines = recover(state_dir)
+        manifest = read_manifest(state_dir)
+    total = 0
     for name, entry in manifest["items"].items():
         total += entry["archive_bytes"]
         extra = ""
@@ -444,6 +571,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             lines = describe(args.state_dir)
     except StudyStateError as err:
+        if isinstance(err, RestoreRefused):
+            print("\n".join(err.lines))
         print(f"study_state: ERROR: {err}", file=sys.stderr)
         return 1
     print("\n".join(lines))

@@ -1,0 +1,120 @@
+"""An interrupted `study_state save` leaves the old state or the new one, never a mix.
+
+* `python -m ftmodes.study_state save` killed with SIGKILL at seeded random instants of its run (archives
+  being compressed, the manifest and journal being written, archives being moved in place): the next
+  command (`show` here) finishes or undoes it, the state directory then holds exactly the old state or
+  exactly the new one (manifest and every archive it lists, their digests matching, no stray files), a
+  restore of it completes, and the save run again ends with the same bytes as an uninterrupted save.
+* A crash right before and right after the commit point (the manifest's rename) is rolled back and forward.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_study_state import FINISHED, PARTIAL, _archive_bytes, _checkpoint, _study
+
+from ftmodes import study_state
+
+KILLS = 6
+
+
+def _moved_on(results: Path) -> None:
+    """The study a while later: a new checkpoint of the running shear and a finished run whose netCDF is
+    large enough (random bytes: xz gains nothing) that compressing it takes about a second."""
+    _checkpoint(results, PARTIAL, 40000, 1.7e9 + 60)
+    path = results / "runs" / FINISHED / "macro.nc"
+    path.write_bytes(np.random.default_rng(5).bytes(1 << 20))
+    os.utime(path, (1.7e9 + 200, 1.7e9 + 200))
+
+
+def _consistent(state_dir: Path) -> dict:
+    """The manifest of ``state_dir``, checked: every archive it lists is there and matches, nothing else is."""
+    manifest = study_state.read_manifest(state_dir)
+    for name, entry in manifest["items"].items():
+        assert study_state._archive_problem(state_dir, name, entry) is None
+    files = {p.relative_to(state_dir).as_posix() for p in state_dir.rglob("*") if p.is_file()}
+    assert files == set(manifest["items"]) | {study_state.MANIFEST}, files ^ (set(manifest["items"]) | {"MANIFEST.json"})
+    return manifest
+
+
+def _save_command(results: Path, state_dir: Path) -> list[str]:
+    return [sys.executable, "-m", "ftmodes.study_state", "save", "--results", str(results), "--state-dir",
+            str(state_dir)]
+
+
+@pytest.fixture()
+def old_and_new(tmp_path):
+    """results moved on since state ``old`` was saved; ``new``: the same save, uninterrupted."""
+    results, old = tmp_path / "results", tmp_path / "old"
+    _study(results)
+    study_state.save(results, old)
+    _moved_on(results)
+    new = tmp_path / "new"
+    shutil.copytree(old, new)
+    start = time.monotonic()
+    subprocess.run(_save_command(results, new), check=True, capture_output=True)
+    return results, old, new, time.monotonic() - start
+
+
+@pytest.mark.timeout(300)
+def test_a_save_killed_at_any_instant_leaves_the_old_or_the_new_state(old_and_new, tmp_path):
+    results, old, new, duration = old_and_new
+    old_manifest, new_manifest = study_state.read_manifest(old), study_state.read_manifest(new)
+    assert old_manifest != new_manifest
+    outcomes = []
+    # over the whole run (start-up and collection, compression, commit) and a little past its end
+    for k, instant in enumerate(sorted(np.random.default_rng(22).uniform(0.2, 1.1, KILLS) * duration)):
+        state_dir = tmp_path / f"killed{k}"
+        shutil.copytree(old, state_dir)
+        proc = subprocess.Popen(_save_command(results, state_dir), start_new_session=True,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(instant)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:  # it had finished
+            pass
+        proc.wait(timeout=30)
+        study_state.describe(state_dir)  # any command first finishes or undoes the interrupted save
+        manifest = _consistent(state_dir)
+        assert manifest in (old_manifest, new_manifest), f"killed at {instant:.2f} s: a mixed state"
+        outcomes.append("new" if manifest == new_manifest else "old")
+        study_state.restore(state_dir, tmp_path / f"restored{k}")  # no archive refused
+        subprocess.run(_save_command(results, state_dir), check=True, capture_output=True)
+        assert _archive_bytes(state_dir) == _archive_bytes(new), f"killed at {instant:.2f} s"
+    print(f"save of {duration:.2f} s killed at {KILLS} instants: {outcomes}")
+
+
+@pytest.mark.parametrize("crash_at, outcome", [(2, "old"), (3, "new")])
+def test_a_crash_before_the_commit_rolls_back_and_after_it_rolls_forward(old_and_new, tmp_path, monkeypatch,
+                                                                          crash_at, outcome):
+    """The save's renames, in order: the journal into place (1), the manifest (2: the commit point), the
+    first archive (3). A crash at the 2nd leaves the old state, at the 3rd the new one."""
+    results, old, new, _ = old_and_new
+    state_dir = tmp_path / "crashed"
+    shutil.copytree(old, state_dir)
+    calls, replace = [], os.replace
+
+    def crashing_replace(src, dst):
+        calls.append(dst)
+        if len(calls) == crash_at:
+            raise OSError("crash")
+        replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", crashing_replace)
+    with pytest.raises(OSError, match="crash"):
+        study_state.save(results, state_dir)
+    monkeypatch.setattr(os, "replace", replace)
+    assert (state_dir / study_state.JOURNAL).is_file()
+    lines = study_state.describe(state_dir)
+    assert any(("rolled back" if outcome == "old" else "rolled forward") in line for line in lines), lines
+    expected = old if outcome == "old" else new
+    assert _consistent(state_dir) == study_state.read_manifest(expected)
+    assert _archive_bytes(state_dir) == _archive_bytes(expected)
