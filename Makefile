@@ -23,7 +23,16 @@ STAMP  := $(VENV)/.installed
 STATE  := study-state
 
 .PHONY: env liggghts liggghts-mpi liggghts-path reproduce quick test lint report bench clean-quick save-state \
-        restore-state
+        restore-state reproduce-locked
+
+# One `make reproduce` or `make restore-state` at a time on results/: a second one stops before it touches
+# anything. flock(1) holds the lock for the whole recipe and the kernel drops it when its holder dies, so a
+# killed run leaves no stale lock. (A `snakemake` started by hand meets Snakemake's own lock, .snakemake/locks.)
+LOCK_FILE ?= results/.reproduce.lock
+LOCKED     = flock --nonblock --conflict-exit-code 75 $(LOCK_FILE)
+IN_USE     = { rc=$$?; [ $$rc != 75 ] || echo "make: results/ is in use by another make reproduce or restore-state \
+($(LOCK_FILE) is locked); nothing was touched" >&2; exit $$rc; }
+RESTORE    = $(BIN)/python -m ftmodes.study_state restore --state-dir $(STATE) --results results
 
 $(STAMP): envs/requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -48,7 +57,12 @@ liggghts-path:
 
 # The solver path first, in a call of its own: after a recipe change Snakemake 9 runs only the rebuild and
 # leaves the jobs downstream of the ancient() solver input for the next call (snakemake/snakemake#4166).
-reproduce: env $(SOLVERS) restore-state
+reproduce: env
+	@mkdir -p $(dir $(LOCK_FILE))
+	@$(LOCKED) $(MAKE) --no-print-directory reproduce-locked || $(IN_USE)
+
+reproduce-locked: env $(SOLVERS)
+	$(RESTORE)
 	$(SNAKEMAKE_RUN) results/solver/liggghts.path
 	$(SNAKEMAKE_RUN)
 	$(BIN)/snakemake --cores $(CORES) --report results/report.html
@@ -60,7 +74,8 @@ quick: env liggghts
 
 # Restore the committed study state into results/ (never over newer work), so that only unfinished work runs.
 restore-state: env
-	$(BIN)/python -m ftmodes.study_state restore --state-dir $(STATE) --results results
+	@mkdir -p $(dir $(LOCK_FILE))
+	@$(LOCKED) $(RESTORE) || $(IN_USE)
 
 # Save results/ into study-state/ (only the latest state of each run; unchanged archives are not rewritten).
 save-state: env
