@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import time
 from pathlib import Path
 
@@ -65,3 +66,29 @@ def kill_after_checkpoints(proc, ckdir: Path, count: int, what: str, timeout_s: 
     assert proc.poll() is None, f"the {what} finished before it could be killed (make it longer)"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
+
+
+@pytest.fixture()
+def small_filesystem(tmp_path):
+    """A function that mounts a tmpfs of a given size (bytes) at a new folder of ``tmp_path`` and returns
+    it; ``resize(folder, size)`` frees space by growing it. Unmounted after the test. Skips, saying why,
+    where mounting is impossible (not root, no mount permission in this container)."""
+    mounted = []
+
+    def mount(size: int, name: str = "small-fs") -> Path:
+        folder = tmp_path / name
+        folder.mkdir()
+        done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+                              capture_output=True, text=True)
+        if done.returncode != 0:
+            pytest.skip(f"cannot mount a small tmpfs for the disk-full test ({done.stderr.strip() or 'mount failed'})")
+        mounted.append(folder)
+        return folder
+
+    def resize(folder: Path, size: int) -> None:
+        subprocess.run(["mount", "-o", f"remount,size={size}", str(folder)], check=True)
+
+    mount.resize = resize
+    yield mount
+    for folder in mounted:
+        subprocess.run(["umount", "-l", str(folder)], check=False)

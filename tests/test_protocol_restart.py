@@ -7,6 +7,10 @@
   file whole, the restart short), it names that checkpoint in its log and resumes from the one before:
   exactly the run resumed from that one with the newest removed by hand, and within the method's noise of
   the uninterrupted shear; the finished run keeps only its two newest good checkpoints.
+* With its checkpoints on a file system that fills up during the second checkpoint (a small tmpfs), the shear
+  fails with an error naming the folder, its free space and the checkpoint a rerun takes, and publishes
+  nothing; with space freed, the same call resumes there and ends within the method's noise of the
+  uninterrupted one.
 * A shear whose lateral servo is unstable (loop gain 0.5 per step: the walls overshoot and lose the
   sample) fails with a diagnostic BlowUpError and leaves no macro series or snapshot index behind.
 * A servo speed LIGGGHTS would refuse is rejected before LIGGGHTS starts, naming the keys.
@@ -15,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -152,6 +157,29 @@ def test_a_cut_newest_checkpoint_is_named_and_the_shear_resumes_from_the_one_bef
     good = [c for c in checkpoint.complete_checkpoints(ck) if checkpoint.restart_damage(c["restart"]) is None]
     assert len(good) == checkpoint.KEEP == len(checkpoint.complete_checkpoints(ck))
     assert all(checkpoint.digest_path(c["restart"]).is_file() for c in good)
+
+
+@pytest.mark.timeout(900)
+def test_a_disk_that_fills_during_a_checkpoint_fails_clearly_and_the_rerun_completes(compressed, uninterrupted,
+                                                                                    tmp_path, small_filesystem):
+    params = _shear_params()
+    # room for one checkpoint (its restart is about the input state's size) and the small files beside it
+    ck = small_filesystem(int(1.6 * compressed.stat().st_size) + (64 << 10), "ck")
+    out = tmp_path / "full"
+    outputs = {"macro": out / "macro.txt", "snapshots": out / "s.json"}
+    with pytest.raises(checkpoint.CheckpointWriteError) as info:
+        stages.shear(params, {"restart": compressed}, outputs, out / "log", {"checkpoint_dir": ck})
+    message = str(info.value)
+    assert "No space left on device" in message and f"bytes free on the file system of {ck}" in message, message
+    step = int(re.search(r"resumes from the checkpoint at step (\d+)", message).group(1))
+    assert not outputs["macro"].exists() and not outputs["snapshots"].exists()
+    small_filesystem.resize(ck, 64 << 20)
+    meta = stages.shear(params, {"restart": compressed}, outputs, out / "log", {"checkpoint_dir": ck})
+    assert meta["sessions"] == 2
+    assert f"(shear step {step})" in (out / "log").read_text()
+    resumed = _read_macro(outputs["macro"])
+    assert np.all(np.diff(resumed["step"]) > 0)
+    _within_noise(resumed, uninterrupted)
 
 
 @pytest.mark.timeout(600)

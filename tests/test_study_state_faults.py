@@ -6,6 +6,9 @@
   exactly the new one (manifest and every archive it lists, their digests matching, no stray files), a
   restore of it completes, and the save run again ends with the same bytes as an uninterrupted save.
 * A crash right before and right after the commit point (the manifest's rename) is rolled back and forward.
+* A save into a state folder whose file system fills up during it (a small tmpfs) stops with an error
+  naming the folder and its free space, leaves the old state whole and no pending file; with space freed,
+  the same save completes with the bytes of a save that never met a full disk.
 """
 from __future__ import annotations
 
@@ -118,3 +121,19 @@ def test_a_crash_before_the_commit_rolls_back_and_after_it_rolls_forward(old_and
     expected = old if outcome == "old" else new
     assert _consistent(state_dir) == study_state.read_manifest(expected)
     assert _archive_bytes(state_dir) == _archive_bytes(expected)
+
+
+def test_a_save_onto_a_full_disk_names_it_and_keeps_the_old_state(old_and_new, small_filesystem):
+    results, old, new, _ = old_and_new
+    old_bytes = sum(p.stat().st_size for p in old.rglob("*") if p.is_file())
+    # room for the old state and a little more, not for the new finished run's incompressible 1 MB
+    state_dir = small_filesystem(old_bytes + (256 << 10)) / "study-state"
+    shutil.copytree(old, state_dir)
+    with pytest.raises(study_state.StudyStateError, match="no space left") as info:
+        study_state.save(results, state_dir)
+    assert str(state_dir) in str(info.value) and "bytes free on the file system of" in str(info.value)
+    assert _consistent(state_dir) == study_state.read_manifest(old)  # no pending file, the old state whole
+    assert _archive_bytes(state_dir) == _archive_bytes(old)
+    small_filesystem.resize(state_dir.parent, 16 << 20)
+    study_state.save(results, state_dir)
+    assert _archive_bytes(state_dir) == _archive_bytes(new)

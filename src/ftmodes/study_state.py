@@ -28,6 +28,7 @@ nothing to the repository, also after a restore on a new machine (which shifts t
 from __future__ import annotations
 
 import argparse
+import errno
 import fcntl
 import hashlib
 import io
@@ -46,6 +47,7 @@ from ftmodes.io.dumps import DumpFormatError, read_macro
 from ftmodes.protocol import runner
 from ftmodes.protocol.checkpoint import digest_path
 from ftmodes.protocol.checkpoint import file_sha256 as _file_sha256
+from ftmodes.protocol.checkpoint import free_space
 
 ARCHIVE_SUFFIX = ".tar.xz"
 MANIFEST = "MANIFEST.json"
@@ -264,10 +266,13 @@ def _write_archive(results: Path, files: tuple[str, ...], target: Path) -> None:
 def _write_synced(path: Path, payload: bytes) -> None:
     """``payload`` into ``path``, on the disk before this returns (a later rename must not expose less)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "wb") as handle:
-        handle.write(payload)
-        handle.flush()
-        os.fsync(handle.fileno())
+    try:
+        with open(path, "wb") as handle:
+            handle.write(payload)
+            handle.flush()
+            os.fsync(handle.fileno())
+    except OSError as err:  # a failed write does not name its file
+        raise OSError(err.errno, err.strerror, str(path)) from err
 
 
 def _sync_dir(folder: Path) -> None:
@@ -364,39 +369,51 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
     if not results.is_dir():
         raise StudyStateError(f"results directory {results} does not exist")
     with _locked(state_dir, "save"):
-        lines = recover(state_dir)
-        manifest = read_manifest(state_dir)
-        _upgrade_content_digests(state_dir, manifest)
-        items = collect(results)
-        moves, removals = [], []
-        finished = {item.item_id for item in items if item.kind == "run" and item.status == "finished"}
-        for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"
-                     and e["id"].split("/")[0] in finished]:
-            # a finished run's archive holds what its analysis made of the snapshots: drop the raw ones
-            removals.append(name)
-            del manifest["items"][name]
-            lines.append(f"removed   {name} (its run is finished)")
-        for item in items:
-            if item.kind == "run" and item.status == "shear-partial":
-                lines += _drop_superseded_snapshots(state_dir, manifest, item, removals)
-        for item in items:
-            digest = _content_digest(results, item.files)
-            entry = manifest["items"].get(item.archive_name, {})
-            if entry.get("content_digest") == digest and (state_dir / item.archive_name).is_file():
-                lines.append(f"unchanged {item.archive_name} ({item.status})")
-                continue
-            pending = item.archive_name + PENDING
-            _write_archive(results, item.files, state_dir / pending)
-            moves.append((pending, item.archive_name))
-            size = (state_dir / pending).stat().st_size
-            manifest["items"][item.archive_name] = {
-                "kind": item.kind, "id": item.item_id, "status": item.status, "files": list(item.files),
-                "content_digest": digest, "archive_bytes": size, "archive_sha256": _file_sha256(state_dir / pending),
-                "content_bytes": sum((results / f).stat().st_size for f in item.files),
-                "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
-            lines.append(f"saved     {item.archive_name} ({item.status}, {size / 1e6:.2f} MB)")
-        manifest["items"] = dict(sorted(manifest["items"].items()))
-        _commit(state_dir, manifest, moves, removals)
+        try:
+            return _save(results, state_dir)
+        except OSError as err:
+            if err.errno != errno.ENOSPC:
+                raise
+            recover(state_dir)  # undo what was not committed; drops the pending archives
+            raise StudyStateError(f"no space left for the save into {state_dir} ({err.filename}; "
+                                  f"{free_space(state_dir)}): nothing was committed, the saved state is the "
+                                  "one before; free space and run the save again") from err
+
+
+def _save(results: Path, state_dir: Path) -> list[str]:
+    lines = recover(state_dir)
+    manifest = read_manifest(state_dir)
+    _upgrade_content_digests(state_dir, manifest)
+    items = collect(results)
+    moves, removals = [], []
+    finished = {item.item_id for item in items if item.kind == "run" and item.status == "finished"}
+    for name in [n for n, e in manifest["items"].items() if e["kind"] == "snapshot"
+                 and e["id"].split("/")[0] in finished]:
+        # a finished run's archive holds what its analysis made of the snapshots: drop the raw ones
+        removals.append(name)
+        del manifest["items"][name]
+        lines.append(f"removed   {name} (its run is finished)")
+    for item in items:
+        if item.kind == "run" and item.status == "shear-partial":
+            lines += _drop_superseded_snapshots(state_dir, manifest, item, removals)
+    for item in items:
+        digest = _content_digest(results, item.files)
+        entry = manifest["items"].get(item.archive_name, {})
+        if entry.get("content_digest") == digest and (state_dir / item.archive_name).is_file():
+            lines.append(f"unchanged {item.archive_name} ({item.status})")
+            continue
+        pending = item.archive_name + PENDING
+        _write_archive(results, item.files, state_dir / pending)
+        moves.append((pending, item.archive_name))
+        size = (state_dir / pending).stat().st_size
+        manifest["items"][item.archive_name] = {
+            "kind": item.kind, "id": item.item_id, "status": item.status, "files": list(item.files),
+            "content_digest": digest, "archive_bytes": size, "archive_sha256": _file_sha256(state_dir / pending),
+            "content_bytes": sum((results / f).stat().st_size for f in item.files),
+            "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
+        lines.append(f"saved     {item.archive_name} ({item.status}, {size / 1e6:.2f} MB)")
+    manifest["items"] = dict(sorted(manifest["items"].items()))
+    _commit(state_dir, manifest, moves, removals)
     return lines
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import shutil
 import threading
 from contextlib import contextmanager
 from pathlib import Path
@@ -130,10 +131,26 @@ def latest_checkpoint(ckdir: Path, last_key: str = "yhi", logger: logging.Logger
     return None
 
 
-def seal(ckdir: Path, last_key: str, logger: logging.Logger, judged: set, keep: int = KEEP) -> None:
-    """Write the digest of every new complete checkpoint whose restart is whole (name the others once in
-    ``logger``; ``judged`` holds the restarts already seen), then drop the checkpoints older than the
-    ``keep`` newest good ones."""
+def free_space(folder: Path) -> str:
+    """The free space of ``folder``'s file system, for messages about a write that did not fit."""
+    return f"{shutil.disk_usage(folder).free} bytes free on the file system of {folder}"
+
+
+class CheckpointWriteError(RuntimeError):
+    """A checkpoint (or the files written beside it) came out incomplete: the run's outputs are not trusted."""
+
+
+def seal(ckdir: Path, last_key: str, logger: logging.Logger, judged: set, problems: list[str],
+         keep: int = KEEP, final: bool = False) -> None:
+    """Write the digest of every new complete checkpoint whose restart is whole, then drop the checkpoints
+    older than the ``keep`` newest good ones. A restart that is not whole, a digest that cannot be written
+    and (``final``: LIGGGHTS has stopped) a state file left incomplete are named once in ``logger`` and
+    added to ``problems`` (``judged`` holds the restarts already seen)."""
+
+    def bad(message: str) -> None:
+        problems.append(message)
+        logger.warning("%s (%s)", message, free_space(ckdir))
+
     good = 0
     for ck in complete_checkpoints(ckdir, last_key):
         restart = Path(ck["restart"])
@@ -147,25 +164,35 @@ def seal(ckdir: Path, last_key: str, logger: logging.Logger, judged: set, keep: 
         seen = (restart, restart.stat().st_size, restart.stat().st_mtime_ns)
         if seen in judged:  # judged bad as it is now (a rewrite changes its size or time)
             continue
+        judged.add(seen)
         problem = restart_problem(restart)
-        if problem is None:
+        if problem is not None:
+            bad(f"checkpoint at step {int(ck['sstep'])} is not usable (a resume takes the previous one): {problem}")
+            continue
+        good += 1
+        try:
             write_digest(restart)
-            good += 1
-        else:
-            judged.add(seen)
-            logger.warning("checkpoint at step %d is not usable (a resume takes the previous one): %s",
-                           ck["sstep"], problem)
+        except OSError as err:  # the restart is whole: a resume may take it on its structure alone
+            bad(f"the digest of checkpoint {restart} could not be written ({err})")
+    if final:
+        complete = {Path(ck["restart"]).with_suffix(".state") for ck in complete_checkpoints(ckdir, last_key)}
+        left = sorted(set(Path(ckdir).glob("ckpt.*.state")) - complete, key=lambda p: int(p.name.split(".")[1]))
+        if left:
+            bad(f"{len(left)} checkpoint state file(s) in {ckdir} left incomplete (steps "
+                f"{', '.join(p.name.split('.')[1] for p in left)})")
 
 
 @contextmanager
 def sealing(ckdir: Path, last_key: str, logger: logging.Logger, poll_s: float = 1.0):
     """Seal the checkpoints LIGGGHTS writes into ``ckdir`` while the block runs (a thread polling every
-    ``poll_s``), and once more when it ends, also on an error."""
-    stop, judged = threading.Event(), set()
+    ``poll_s``), and once more when it ends, also on an error. A checkpoint that came out incomplete (a full
+    disk: LIGGGHTS does not check its writes, and the rows it prints beside it are lost too) raises
+    :class:`CheckpointWriteError` once the block has ended without an error of its own."""
+    stop, judged, problems = threading.Event(), set(), []
 
     def watch():
         while not stop.wait(poll_s):
-            seal(ckdir, last_key, logger, judged)
+            seal(ckdir, last_key, logger, judged, problems)
 
     thread = threading.Thread(target=watch, name=f"seal {ckdir}", daemon=True)
     thread.start()
@@ -174,7 +201,12 @@ def sealing(ckdir: Path, last_key: str, logger: logging.Logger, poll_s: float = 
     finally:
         stop.set()
         thread.join()
-        seal(ckdir, last_key, logger, judged)
+        seal(ckdir, last_key, logger, judged, problems, final=True)
+    if problems:
+        good = latest_checkpoint(ckdir, last_key, logger)
+        raise CheckpointWriteError(
+            "; ".join(problems) + f". {free_space(ckdir)}. Its outputs are not published: free space and run it "
+            f"again, it resumes from " + (f"the checkpoint at step {int(good['sstep'])}" if good else "the start"))
 
 
 def truncate_rows(path: Path, keep) -> None:
