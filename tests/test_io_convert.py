@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import errno
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -193,3 +195,26 @@ def test_conversion_in_many_parser_blocks_is_identical(converted, tmp_path, monk
     for out, name in zip(outs, ("macro", "contacts", "particles")):
         with xr.open_dataset(out) as blocks:
             xr.testing.assert_identical(blocks.load(), ds[name].load())
+
+
+def test_a_conversion_onto_a_full_disk_names_it_and_leaves_no_file(tmp_path, small_filesystem):
+    """The netCDF library reports a full disk as "NetCDF: HDF error": the conversion says it is a full disk,
+    naming the file and the free space, leaves no file (nor temporary) there, and completes once space is
+    freed, with the datasets of a conversion that never met a full disk."""
+    make_shear_output(tmp_path / "shear", wet=True, n_side=5)
+    inputs = (tmp_path / "shear/macro.txt", tmp_path / "shear/snapshots.json", RUN)
+    full = small_filesystem(64 << 10)
+    outs = {k: full / f"{k}.nc" for k in ("macro", "contacts", "particles")}
+    with pytest.raises(OSError, match="no space left writing") as info:
+        convert_run(*inputs, outs["macro"], outs["contacts"], outs["particles"])
+    assert info.value.errno == errno.ENOSPC and f"bytes free on the file system of {full}" in str(info.value)
+    failed = Path(info.value.filename)
+    assert failed.parent == full and not failed.exists()
+    assert not [p for p in full.iterdir() if p.name.startswith(".")]  # no temporary left behind
+    small_filesystem.resize(full, 32 << 20)
+    convert_run(*inputs, outs["macro"], outs["contacts"], outs["particles"])
+    roomy = {k: tmp_path / f"{k}.nc" for k in outs}
+    convert_run(*inputs, roomy["macro"], roomy["contacts"], roomy["particles"])
+    for k in outs:
+        with xr.open_dataset(outs[k]) as written, xr.open_dataset(roomy[k]) as reference:
+            xr.testing.assert_identical(written, reference)

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any, Iterable
@@ -88,6 +90,12 @@ def write_atomic(dataset: xr.Dataset, path: str | os.PathLike, uncompressed: Ite
         dataset.to_netcdf(temporary, engine="netcdf4", format="NETCDF4",
                           encoding=encoding_for(dataset, uncompressed, fast))
         os.replace(temporary, path)
-    except BaseException:
+    except BaseException as err:
         Path(temporary).unlink(missing_ok=True)
+        # the netCDF library reports a full disk as "NetCDF: HDF error": say what it was, naming the file
+        free = shutil.disk_usage(path.parent).free
+        if isinstance(err, (OSError, RuntimeError)) and free < dataset.nbytes:
+            raise OSError(errno.ENOSPC, f"no space left writing {path} ({err}): {free} bytes free on the file "
+                                        f"system of {path.parent}, less than the data's {dataset.nbytes} bytes; "
+                                        f"nothing was written there", str(path)) from err
         raise
