@@ -170,7 +170,9 @@ def test_a_disk_that_fills_during_a_checkpoint_fails_clearly_and_the_rerun_compl
     with pytest.raises(checkpoint.CheckpointWriteError) as info:
         stages.shear(params, {"restart": compressed}, outputs, out / "log", {"checkpoint_dir": ck})
     message = str(info.value)
-    assert "No space left on device" in message and f"bytes free on the file system of {ck}" in message, message
+    # which write fails first depends on the timing (the restart, its digest, or the state file beside it)
+    assert any(sign in message for sign in ("No space left on device", "left incomplete", "is not usable")), message
+    assert f"bytes free on the file system of {ck}" in message, message
     step = int(re.search(r"resumes from the checkpoint at step (\d+)", message).group(1))
     assert not outputs["macro"].exists() and not outputs["snapshots"].exists()
     small_filesystem.resize(ck, 64 << 20)
