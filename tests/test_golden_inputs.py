@@ -214,6 +214,8 @@ class FakeSolver:
         if self.interrupt:
             ck = Path(values["ckdir"])
             self._restart(ck / "ckpt.5000.restart", "checkpoint 5000")
+            # sealed as the stage seals a checkpoint LIGGGHTS wrote (a fake restart has no LIGGGHTS layout)
+            checkpoint.write_digest(ck / "ckpt.5000.restart")
             (ck / "ckpt.5000.state").write_text(
                 f"sstep=5000 step=5100 step_start=100 rate={float(values['rate']) * 0.9:.9e} loading=1 npaused=0 "
                 f"snap_index=1 next_snap=0.02 pos_zlo={float(values['pos_zlo']) * 0.99:.12e} "

@@ -170,9 +170,9 @@ def test_a_disk_that_fills_during_a_checkpoint_fails_clearly_and_the_rerun_compl
     with pytest.raises(checkpoint.CheckpointWriteError) as info:
         stages.shear(params, {"restart": compressed}, outputs, out / "log", {"checkpoint_dir": ck})
     message = str(info.value)
-    # which write fails first depends on the timing (the restart, its digest, or the state file beside it)
-    assert any(sign in message for sign in ("No space left on device", "left incomplete", "is not usable")), message
-    assert f"bytes free on the file system of {ck}" in message, message
+    # what came out incomplete depends on where the disk filled (a restart, its digest, the state files)
+    free = int(re.search(rf"(\d+) bytes free on the file system of {re.escape(str(ck))}", message).group(1))
+    assert free < compressed.stat().st_size, message  # less than one checkpoint: the disk is what failed
     step = int(re.search(r"resumes from the checkpoint at step (\d+)", message).group(1))
     assert not outputs["macro"].exists() and not outputs["snapshots"].exists()
     small_filesystem.resize(ck, 64 << 20)
