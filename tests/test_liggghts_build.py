@@ -134,3 +134,26 @@ def test_no_build_reports_missing_cache(tmp_path):
     assert out.returncode == 1
     assert out.stdout == ""
     assert "no cached LIGGGHTS build" in out.stderr
+
+
+@pytest.mark.timeout(60)
+def test_patch_set_binary_is_the_recipe_without_the_patch(tmp_path, monkeypatch):
+    """patch_set_binary(without=[p]) gives the build key of the recipe with patches/p deleted (the key the
+    recipe had before p was added), not the full recipe's; an unknown patch name is an error, not the
+    full set. Nothing is cached in the empty cache, so both report the path they would build."""
+    from ftmodes import solver
+
+    patch = sorted(p.name for p in (BUILD_SCRIPT.parent / "patches").glob("*.patch"))[-1]
+    monkeypatch.setenv("FTMODES_CACHE", str(tmp_path / "empty"))
+    copy = _copy_build_inputs(tmp_path / "without")
+    (copy / "patches" / patch).unlink()
+    expected = subprocess.run(["bash", str(copy / "build.sh"), "--print-path", "--no-build"],
+                              capture_output=True, text=True, timeout=60).stderr
+    expected_path = expected.split("(")[1].split(" missing")[0]
+    full = _run("--print-path", "--no-build").stderr.split("(")[1].split(" missing")[0]
+    assert expected_path != full
+    with pytest.raises(solver.SolverError) as err:
+        solver.patch_set_binary([patch])
+    assert expected_path in str(err.value) and full not in str(err.value)
+    with pytest.raises(solver.SolverError, match="no patch nope.patch"):
+        solver.patch_set_binary(["nope.patch"])

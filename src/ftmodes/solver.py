@@ -14,6 +14,7 @@ import shlex
 import shutil
 import signal
 import subprocess
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,6 +47,31 @@ def liggghts_binary(flavour: str = "serial") -> Path:
         if out.returncode == 0 and out.stdout.strip():
             return Path(out.stdout.strip())
     raise SolverError(f"no {flavour} LIGGGHTS binary: run `{target}` (or set {variable})")
+
+
+def patch_set_binary(without: list[str], flavour: str = "serial", build: bool = False) -> Path:
+    """The build of envs/liggghts with the patches ``without`` (file names in patches/) left out, e.g. the
+    binary before a patch, to compare against it: envs/liggghts/build.sh run from a copy of the recipe
+    without them. The cache key hashes the recipe's files by their relative paths, so the copy's key is
+    that of this patch set (the same as the full recipe's was before the patches were added), in the
+    shared cache. ``build``: build it if not cached (else SolverError)."""
+    recipe = BUILD_SCRIPT.parent
+    missing = [name for name in without if not (recipe / "patches" / name).is_file()]
+    if missing:
+        raise SolverError(f"no patch {', '.join(missing)} in {recipe / 'patches'}")
+    with tempfile.TemporaryDirectory(prefix="ftmodes-recipe-") as tmp:
+        copy = Path(tmp) / "liggghts"
+        copy.mkdir()
+        shutil.copy2(BUILD_SCRIPT, copy / "build.sh")
+        shutil.copytree(recipe / "models", copy / "models")
+        shutil.copytree(recipe / "patches", copy / "patches",
+                        ignore=lambda folder, names: [n for n in names if n in without])
+        flags = FLAVOURS[flavour][1] + ([] if build else ["--no-build"])
+        out = subprocess.run(["bash", str(copy / "build.sh"), *flags, "--print-path"], capture_output=True,
+                             text=True)
+    if out.returncode != 0 or not out.stdout.strip():
+        raise SolverError(f"no {flavour} LIGGGHTS build without {', '.join(without)}: {out.stderr.strip()[-2000:]}")
+    return Path(out.stdout.strip())
 
 
 def binary_flavour(binary: Path) -> str:
