@@ -1,8 +1,8 @@
 """Patch 0006 (mesh contact history walks only atoms with mesh neighbours) on a full-size shear: cost per
 step with and without it, and whether it changes the trajectory.
 
-    .venv/bin/python bench/bench_wall_patch.py [RUN_ID] [--results results] [--steps 3000] [--rounds 4]
-        [--check-steps 2000] [--patch 0006-...patch] [--workdir DIR]
+    .venv/bin/python bench/bench_wall_patch.py [RUN_ID] [--results results] [--steps 3000] [--rounds 6]
+        [--check-steps 2000] [--callgrind 400] [--patch 0006-...patch] [--workdir DIR]
 
 Both binaries continue RUN_ID's shear (default hertz-narrow-dense-dry-p10kPa-seed1) from its newest
 checkpoint (results/runs/<run>/checkpoints, copied, never written) with the study's own shear input
@@ -12,10 +12,16 @@ check_every steps), stopped after a fixed number of steps, no snapshots and no c
 (envs/liggghts/build.sh, all patches); neither is built here (`make liggghts`; A is the build of the
 recipe before the patch, which `patch_set_binary(..., build=True)` makes).
 
-1. Timing: --rounds rounds of A then B (order alternating per round: ABBA...), --steps steps each, the
-   LIGGGHTS loop time per step of every run, the median and best of each and the ratio B/A of the
-   medians, plus each round's own ratio (the machine's noise is ~15 %; a round's two runs are adjacent).
-2. Same trajectory: --check-steps steps with each binary from the same checkpoint, then every atom's
+1. Timing: --rounds rounds of A then B (order alternating per round: ABBA...), --steps steps each: per
+   run LIGGGHTS' loop time per step (wall clock) and the process's CPU time per step (the run's CPU
+   seconds minus those of the same input stopped at once, i.e. restart, setup and final dumps, over the
+   steps). On cores shared with other processes the wall clock mostly measures the scheduler, the CPU
+   time far less. Printed: each run, each round's ratio B/A (its runs are adjacent), the medians, the
+   ratio of the medians and the median of the rounds' ratios.
+2. --callgrind STEPS (valgrind's callgrind; exact instruction counts, which shared cores cannot disturb):
+   both binaries for STEPS steps and for 0 steps; instructions per step of the whole step and of the
+   mesh-wall functions (difference over STEPS).
+3. Same trajectory: --check-steps steps with each binary from the same checkpoint, then every atom's
    position, velocity, force and angular velocity, every wall contact's force (compute wall/gran/local)
    and the macro rows (wall stresses every check_every steps): the max difference relative to the
    quantity's largest magnitude (0 = bit for bit).
@@ -27,8 +33,10 @@ import argparse
 import json
 import os
 import re
+import resource
 import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -109,18 +117,25 @@ def prepare(params: dict, start_restart: Path, source_ck: Path, steps: int, work
     return segment_input(params, start_restart, ckdir, steps, work, binary)
 
 
-def run(binary: Path, input_path: Path, timeout_s: float) -> tuple[float, int]:
-    """Run the segment; LIGGGHTS' summed loop time and steps."""
-    work = input_path.parent
-    for stale in ("final.dump", "walls.bin", "finished.txt", "segment.log"):
-        (work / stale).unlink(missing_ok=True)
-    macro = work / "checkpoints" / "macro.partial"
-    saved = work / "macro.start"
+def _reset_macro(work: Path) -> None:
+    """Every run of a work folder appends to the same partial macro series: start it from the checkpoint's."""
+    macro, saved = work / "checkpoints" / "macro.partial", work / "macro.start"
     if saved.is_file():
         shutil.copy(saved, macro)
     else:
         shutil.copy(macro, saved)
+
+
+def run(binary: Path, input_path: Path, timeout_s: float) -> tuple[float, int, float]:
+    """Run the segment; LIGGGHTS' summed loop time (wall clock), steps, and the CPU seconds of the process."""
+    work = input_path.parent
+    for stale in ("final.dump", "walls.bin", "finished.txt", "segment.log"):
+        (work / stale).unlink(missing_ok=True)
+    _reset_macro(work)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     runner._run(input_path, work, work / "segment.log", work / "segment.screen", timeout_s, binary)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     if not (work / "final.dump").is_file():
         raise SystemExit(f"{binary}: the segment did not finish (log {work / 'segment.log'})")
     total, steps = 0.0, 0
@@ -128,7 +143,35 @@ def run(binary: Path, input_path: Path, timeout_s: float) -> tuple[float, int]:
                          (work / "segment.log").read_text()):
         total += float(m.group(1))
         steps += int(m.group(2))
-    return total, steps
+    return total, steps, cpu
+
+
+WALL_FUNCTIONS = ("FixContactHistoryMesh::", "FixWallGran::post_force_mesh", "FixNeighlistMesh::", "memset")
+
+
+def callgrind(binary: Path, input_path: Path, timeout_s: float) -> tuple[int, dict[str, int]]:
+    """Instructions (Ir) of one run under callgrind: the total and per function (self cost)."""
+    work = input_path.parent
+    out = work / "callgrind.out"
+    _reset_macro(work)
+    cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(binary), "-in", str(input_path.resolve()),
+           "-log", str(work / "callgrind.log"), "-echo", "none", "-screen", str(work / "callgrind.screen")]
+    proc = solver.run_hard_limited(cmd, work, timeout_s)
+    if proc.returncode != 0:
+        raise SystemExit(f"callgrind run failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    text = subprocess.run(["callgrind_annotate", "--threshold=100", str(out)], capture_output=True, text=True,
+                          check=True).stdout
+    total, functions = 0, {}
+    for line in text.splitlines():
+        m = re.match(r"^\s*([\d,]+)\s+(?:\([^)]*\)\s+)?(\S.*)$", line)
+        if not m:
+            continue
+        count, name = int(m.group(1).replace(",", "")), m.group(2)
+        if "PROGRAM TOTALS" in name:
+            total = count
+        elif ":" in name:
+            functions[name.split(":", 1)[1].split(" [")[0]] = count
+    return total, functions
 
 
 def final_state(work: Path) -> dict:
@@ -185,8 +228,10 @@ def main() -> int:
     parser.add_argument("run_id", nargs="?", default="hertz-narrow-dense-dry-p10kPa-seed1")
     parser.add_argument("--results", type=Path, default=REPO / "results")
     parser.add_argument("--steps", type=int, default=3000, help="steps of each timed run")
-    parser.add_argument("--rounds", type=int, default=4, help="timed rounds (one run of each binary)")
+    parser.add_argument("--rounds", type=int, default=6, help="timed rounds (one run of each binary)")
     parser.add_argument("--check-steps", type=int, default=2000, help="steps of the trajectory check (0: none)")
+    parser.add_argument("--callgrind", type=int, default=0, metavar="STEPS",
+                        help="count instructions per step under callgrind over STEPS steps (0: no)")
     parser.add_argument("--patch", default=PATCH, help="the patch that A leaves out")
     parser.add_argument("--workdir", type=Path, default=None)
     args = parser.parse_args()
@@ -224,22 +269,47 @@ def main() -> int:
         print(f"== timing: {args.rounds} rounds x {args.steps} steps per binary, order alternating (ABBA...)")
         inputs = {tag: prepare(params, start_restart, source_ck, args.steps, work / f"time_{tag}", binaries["B"])
                   for tag in binaries}
-        per_step: dict[str, list[float]] = {"A": [], "B": []}
+        setups = {tag: prepare(params, start_restart, source_ck, 0, work / f"setup_{tag}", binaries["B"])
+                  for tag in binaries}
+        wall: dict[str, list[float]] = {"A": [], "B": []}
+        cpu: dict[str, list[float]] = {"A": [], "B": []}
         for rnd in range(args.rounds):
             order = ("A", "B") if rnd % 2 == 0 else ("B", "A")
             for tag in order:
-                loop, steps = run(binaries[tag], inputs[tag], timeout)
-                per_step[tag].append(1e3 * loop / steps)
-                print(f"  round {rnd + 1} {tag}: {steps} steps, {1e3 * loop / steps:.3f} ms/step "
-                      f"(load {os.getloadavg()[0]:.2f})", flush=True)
-            print(f"  round {rnd + 1}: B/A = {per_step['B'][-1] / per_step['A'][-1]:.3f}")
-        med = {tag: statistics.median(v) for tag, v in per_step.items()}
-        for tag, v in per_step.items():
-            print(f"  {tag}: median {med[tag]:.3f} ms/step, best {min(v):.3f}, worst {max(v):.3f}")
-        ratios = [b / a for a, b in zip(per_step["A"], per_step["B"])]
-        print(f"  B/A: median of the rounds' ratios {statistics.median(ratios):.3f} (range {min(ratios):.3f}-"
-              f"{max(ratios):.3f}); ratio of the medians {med['B'] / med['A']:.3f}; best/best "
-              f"{min(per_step['B']) / min(per_step['A']):.3f}")
+                loop, steps, cpu_run = run(binaries[tag], inputs[tag], timeout)
+                _, _, cpu_setup = run(binaries[tag], setups[tag], timeout)
+                wall[tag].append(1e3 * loop / steps)
+                cpu[tag].append(1e3 * (cpu_run - cpu_setup) / steps)
+                print(f"  round {rnd + 1} {tag}: {steps} steps, loop {wall[tag][-1]:.3f} ms/step wall clock, "
+                      f"{cpu[tag][-1]:.3f} ms/step CPU (run {cpu_run:.2f} s - setup-only run {cpu_setup:.2f} s; "
+                      f"load {os.getloadavg()[0]:.2f})", flush=True)
+            print(f"  round {rnd + 1}: B/A = {wall['B'][-1] / wall['A'][-1]:.3f} wall clock, "
+                  f"{cpu['B'][-1] / cpu['A'][-1]:.3f} CPU")
+        for label, series in (("wall clock", wall), ("CPU", cpu)):
+            med = {tag: statistics.median(v) for tag, v in series.items()}
+            ratios = [b / a for a, b in zip(series["A"], series["B"])]
+            print(f"  {label}: A median {med['A']:.3f} ms/step (best {min(series['A']):.3f}), B median "
+                  f"{med['B']:.3f} (best {min(series['B']):.3f}); B/A: ratio of the medians "
+                  f"{med['B'] / med['A']:.3f}, median of the rounds' ratios {statistics.median(ratios):.3f} "
+                  f"(range {min(ratios):.3f}-{max(ratios):.3f}), best/best {min(series['B']) / min(series['A']):.3f}")
+    if args.callgrind > 0:
+        print(f"== instructions per step (callgrind, {args.callgrind} steps minus 0 steps)")
+        counts = {}
+        for tag, binary in binaries.items():
+            full = prepare(params, start_restart, source_ck, args.callgrind, work / f"cg_{tag}", binaries["B"])
+            empty = prepare(params, start_restart, source_ck, 0, work / f"cg0_{tag}", binaries["B"])
+            (n_total, n_funcs), (z_total, z_funcs) = (callgrind(binary, path, 20 * timeout) for path in (full, empty))
+            counts[tag] = ((n_total - z_total) / args.callgrind,
+                           {f: (n_funcs.get(f, 0) - z_funcs.get(f, 0)) / args.callgrind for f in n_funcs})
+        (a_total, a_funcs), (b_total, b_funcs) = counts["A"], counts["B"]
+        print(f"  whole step: A {a_total / 1e6:.2f} M, B {b_total / 1e6:.2f} M instructions, B/A {b_total / a_total:.3f}")
+        names = sorted({f for f in (*a_funcs, *b_funcs) if any(key in f for key in WALL_FUNCTIONS)},
+                       key=lambda f: -a_funcs.get(f, 0))
+        for name in names:
+            a, b = a_funcs.get(name, 0), b_funcs.get(name, 0)
+            if max(a, b) >= 1e-4 * a_total:
+                print(f"  {name[:90]:90s} A {a / 1e6:7.3f} M ({100 * a / a_total:5.2f} %)  "
+                      f"B {b / 1e6:7.3f} M ({100 * b / b_total:5.2f} %)")
     print(json.dumps({"max_relative_difference": worst}))
     return 0
 
