@@ -2,15 +2,15 @@
 step with and without it, and whether it changes the trajectory.
 
     .venv/bin/python bench/bench_wall_patch.py [RUN_ID] [--results results] [--steps 3000] [--rounds 6]
-        [--check-steps 2000] [--callgrind 400] [--patch 0006-...patch] [--workdir DIR]
+        [--check-steps 2000] [--callgrind 400] [--patch 0006-...patch] [--build-baseline] [--workdir DIR]
 
 Both binaries continue RUN_ID's shear (default hertz-narrow-dense-dry-p10kPa-seed1) from its newest
 checkpoint (results/runs/<run>/checkpoints, copied, never written) with the study's own shear input
 (shear.in rendered as a resumed shear renders it: walls, servo, control loop, measurements every
 check_every steps), stopped after a fixed number of steps, no snapshots and no checkpoints.
 "A" is the build without --patch (ftmodes.solver.patch_set_binary), "B" the project's build
-(envs/liggghts/build.sh, all patches); neither is built here (`make liggghts`; A is the build of the
-recipe before the patch, which `patch_set_binary(..., build=True)` makes).
+(envs/liggghts/build.sh, all patches; `make liggghts`). A is the build of the recipe before the patch,
+found in the cache; --build-baseline builds it if missing (else the bench says so and skips).
 
 1. Timing: --rounds rounds of A then B (order alternating per round: ABBA...), --steps steps each: per
    run LIGGGHTS' loop time per step (wall clock) and the process's CPU time per step (the run's CPU
@@ -233,6 +233,7 @@ def main() -> int:
     parser.add_argument("--callgrind", type=int, default=0, metavar="STEPS",
                         help="count instructions per step under callgrind over STEPS steps (0: no)")
     parser.add_argument("--patch", default=PATCH, help="the patch that A leaves out")
+    parser.add_argument("--build-baseline", action="store_true", help="build A if it is not cached")
     parser.add_argument("--workdir", type=Path, default=None)
     args = parser.parse_args()
     cfg = ftconfig.validate_config(ftconfig.load_config(REPO / "config" / "config.yaml"))
@@ -246,7 +247,12 @@ def main() -> int:
     if not start_restart.is_file() or checkpoint.latest_checkpoint(source_ck) is None:
         print(f"skipped: needs {start_restart} and a checkpoint in {source_ck}")
         return 0
-    binaries = {"A": solver.patch_set_binary([args.patch]), "B": solver.liggghts_binary()}
+    try:
+        baseline = solver.patch_set_binary([args.patch], build=args.build_baseline)
+    except solver.SolverError as err:
+        print(f"skipped: {err}\n(build it with --build-baseline: one LIGGGHTS build, 3-15 min)")
+        return 0
+    binaries = {"A": baseline, "B": solver.liggghts_binary()}
     work = args.workdir or Path(tempfile.mkdtemp(prefix="ftmodes-bench-wallpatch-"))
     timeout = float(params["numerics"]["timeout_s"])
     ck = checkpoint.latest_checkpoint(source_ck)
