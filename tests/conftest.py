@@ -52,6 +52,23 @@ def liggghts_mpi_path():
         pytest.skip(f"needs the MPI LIGGGHTS build: {err}")
 
 
+MODEL_HEADERS = Path(__file__).resolve().parents[1] / "envs" / "liggghts" / "models"
+
+
+def compile_model_check(source: Path, folder: Path) -> Path:
+    """Compile a standalone check program against the model headers (envs/liggghts/models); skips without g++."""
+    import shutil
+    import subprocess
+
+    compiler = shutil.which("g++")
+    if compiler is None:
+        pytest.skip("needs g++")
+    exe = folder / source.stem
+    subprocess.run([compiler, "-O2", "-std=c++11", "-I", str(MODEL_HEADERS), str(source), "-o", str(exe)],
+                   check=True, capture_output=True, text=True, timeout=120)
+    return exe
+
+
 def kill_after_checkpoints(proc, ckdir: Path, count: int, what: str, timeout_s: float, poll_s: float = 0.05) -> None:
     """SIGKILL the process group of ``proc`` (a driver started with start_new_session=True, and LIGGGHTS)
     once ``ckdir`` holds ``count`` complete checkpoint state files, so that it dies well inside the stage."""

@@ -11,28 +11,20 @@ used).
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
+from conftest import compile_model_check
 
-REPO = Path(__file__).resolve().parents[1]
 SOURCE = Path(__file__).parent / "capillary_table_check.cpp"
-MODELS = REPO / "envs" / "liggghts" / "models"
 
 F_TOL, V_TOL = 1e-8, 3e-8
 
 
 @pytest.fixture(scope="module")
 def checker(tmp_path_factory):
-    compiler = shutil.which("g++")
-    if compiler is None:
-        pytest.skip("needs g++")
-    exe = tmp_path_factory.mktemp("table") / "capillary_table_check"
-    subprocess.run([compiler, "-O2", "-std=c++11", "-I", str(MODELS), str(SOURCE), "-o", str(exe)], check=True,
-                   capture_output=True, text=True, timeout=120)
-    return exe
+    return compile_model_check(SOURCE, tmp_path_factory.mktemp("check"))
 
 
 def run_check(exe, suction, theta_deg, rmin, rmax, nsamples=300):

@@ -2,7 +2,8 @@
    ftmodes: geometry of the constant-suction toroidal capillary bridge, and its table.
 
    Pure C++ (no LIGGGHTS types): included by cohesion_model_capillary_toroidal.h and by the standalone
-   accuracy check tests/capillary_table_check.cpp. See envs/liggghts/README.md.
+   accuracy check tests/capillary_table_check.cpp. The table (class Table) also holds the capillary/exact
+   model's node values (Table::load, capillary_exact_table.h). See envs/liggghts/README.md.
 
    Meridian = circular arc of radius r_ext whose centre is r_int + r_ext from the axis;
    filling half-angles phi1, phi2 at the sphere centres; contact angle theta; gap D:
@@ -347,9 +348,7 @@ namespace FtmodesCapillary {
       rhi_ = exp(l1) * (1.0 - 1e-14);
       if (rlo_ > rmin) rlo_ = rmin;
       if (rhi_ < rmax) rhi_ = rmax;
-      coef_.assign((size_t)nr * nr * nu * NCOEF, 0.0);
-      drup_.assign((size_t)nr * nr, 0.0);
-      fold_.assign((size_t)nr * nr, 0.0);
+      allocate(nr);
       std::vector<double> Hn(nu + 1), Vn(nu + 1);
       for (int a = 0; a < nr; ++a) {
         for (int b = 0; b <= a; ++b) {
@@ -360,22 +359,50 @@ namespace FtmodesCapillary {
           characterise(p, br);
           if (!br.ok) return false;
           if (!curve(p, br, Hn, Vn)) return false;
-          for (int ab = 0; ab < 2; ++ab) {
-            const size_t node = ab ? (size_t)b * nr + a : (size_t)a * nr + b;
-            drup_[node] = br.D_rup;
-            fold_[node] = br.phi_fold;
-            for (int i = 0; i < nu; ++i) {
-              double *c = &coef_[(node * nu + i) * NCOEF], cf[4], cv[4];
-              cubic_coefficients(Hn, i, cf);
-              cubic_coefficients(Vn, i, cv);
-              c[C_G0] = cf[0]; c[C_V0] = cv[0];
-              for (int m = 1; m < 4; ++m) { c[C_G1 + m - 1] = cf[m]; c[C_V1 + m - 1] = cv[m]; }
-            }
-          }
+          store_node((size_t)a * nr + b, br.D_rup, br.phi_fold, Hn, Vn);
+          store_node((size_t)b * nr + a, br.D_rup, br.phi_fold, Hn, Vn);
         }
       }
       nr_ = nr;
       return true;
+    }
+
+    // A table of node values computed elsewhere (capillary/exact: by the project's Young-Laplace solver):
+    // nr radius nodes at ln R = lr0 + a dlr, nu v intervals; per node pair (a, b), row-major, D_rup and
+    // H_j = F (R1 + R2) / r, V_j at v_j = j / nu (j = 0..nu). The range is the grid's own.
+    bool load(const double lr0, const double dlr, const int nr, const int nu, const std::vector<double> &drup,
+              const std::vector<double> &H, const std::vector<double> &V)
+    {
+      nr_ = 0;
+      const size_t nodes = (size_t)nr * nr;
+      if (nr < 4 || nu < 3 || drup.size() != nodes || H.size() != nodes * (nu + 1) || V.size() != H.size())
+        return false;
+      nu_ = nu;
+      lr0_ = lr0;
+      dlr_ = dlr;
+      // the end nodes themselves are inside (a radius a round-off beyond them extrapolates by ~1e-14)
+      rlo_ = exp(lr0) * (1.0 - 1e-14);
+      rhi_ = exp(lr0 + (nr - 1) * dlr) * (1.0 + 1e-14);
+      allocate(nr);
+      std::vector<double> Hn(nu + 1), Vn(nu + 1);
+      for (size_t node = 0; node < nodes; ++node) {
+        if (!(drup[node] > 0.0)) return false;
+        Hn.assign(H.begin() + node * (nu + 1), H.begin() + (node + 1) * (nu + 1));
+        Vn.assign(V.begin() + node * (nu + 1), V.begin() + (node + 1) * (nu + 1));
+        store_node(node, drup[node], 0.0, Hn, Vn);
+      }
+      nr_ = nr;
+      return true;
+    }
+
+    // Largest D_rup / (R1 + R2) over the nodes (the contact distance a run with this table needs).
+    double max_rupture_ratio() const
+    {
+      double ratio = 0.0;
+      for (int a = 0; a < nr_; ++a)
+        for (int b = 0; b < nr_; ++b)
+          ratio = std::max(ratio, drup_[(size_t)a * nr_ + b] / (exp(lr0_ + a * dlr_) + exp(lr0_ + b * dlr_)));
+      return ratio;
     }
 
     // Interpolation weights and stencil of one bridge in the radius directions. False outside the table.
@@ -491,6 +518,28 @@ namespace FtmodesCapillary {
     }
 
   private:
+    void allocate(const int nr)
+    {
+      coef_.assign((size_t)nr * nr * nu_ * NCOEF, 0.0);
+      drup_.assign((size_t)nr * nr, 0.0);
+      fold_.assign((size_t)nr * nr, 0.0);
+    }
+
+    // the cubics of every v interval of one node pair from its node values
+    void store_node(const size_t node, const double drup, const double fold, const std::vector<double> &Hn,
+                    const std::vector<double> &Vn)
+    {
+      drup_[node] = drup;
+      fold_[node] = fold;
+      for (int i = 0; i < nu_; ++i) {
+        double *c = &coef_[(node * nu_ + i) * NCOEF], cf[4], cv[4];
+        cubic_coefficients(Hn, i, cf);
+        cubic_coefficients(Vn, i, cv);
+        c[C_G0] = cf[0]; c[C_V0] = cv[0];
+        for (int m = 1; m < 4; ++m) { c[C_G1 + m - 1] = cf[m]; c[C_V1 + m - 1] = cv[m]; }
+      }
+    }
+
     void one_axis(const double R, int &j0, double w[4]) const
     {
       const double x = (log(R) - lr0_) / dlr_;

@@ -58,6 +58,7 @@ COHESION_MODEL(COHESION_CAPILLARY_TOROIDAL,capillary/toroidal,10)
 #include <algorithm>
 #include <vector>
 #include <cstring>
+#include <string>
 
 namespace MODEL_PARAMS
 {
@@ -104,7 +105,17 @@ namespace ContactModels {
     // entries. Each pass the outputs are the account plus the bridges apart (and exact bridges) of that pass.
 
     CohesionModel(LAMMPS * lmp, IContactHistorySetup * hsetup, class ContactModelBase * cmb) :
+      CohesionModel(lmp, hsetup, cmb, "capillary/toroidal") {}
+
+    virtual ~CohesionModel() {}
+
+  protected:
+    // `law`: the model's name in messages. capillary/exact (cohesion_model_capillary_exact.h) is this model
+    // with another source of the bridge (its table and rupture distance): the hooks form(), build_tables(),
+    // max_rupture_ratio() and law_unchanged() below.
+    CohesionModel(LAMMPS * lmp, IContactHistorySetup * hsetup, class ContactModelBase * cmb, const char * law) :
       CohesionModelBase(lmp, hsetup, cmb),
+      law_(law), caller_(std::string("cohesion model ") + law),
       suction_(0.0), tension_(0.0), contactAngle_(NULL),
       form_initial_(true), use_table_(true), first_pass_done_(false), is_wall_(cmb->is_wall()),
       fix_volume_(NULL), fix_count_(NULL), fix_virial_(NULL), history_offset_(0), required_cdf_(1.0), ntypes_(0),
@@ -116,13 +127,15 @@ namespace ContactModels {
         const int off = hsetup->add_history_value(names[k], "0");   // "0": no sign flip when i/j swap
         if (k == 0) history_offset_ = off;
         else if (off != history_offset_ + k)
-          error->all(FLERR, "cohesion model capillary/toroidal: internal error (history values not contiguous)");
+          error->all(FLERR, (caller_ + ": internal error (history values not contiguous)").c_str());
       }
       if (is_wall_ && comm->me == 0)
-        error->warning(FLERR, "cohesion model capillary/toroidal: walls are dry (no bridges with walls)");
+        error->warning(FLERR, (caller_ + ": walls are dry (no bridges with walls)").c_str());
       // created at pair_style time so that an input can define computes on them before the first run
       if (!is_wall_) create_output_fixes();
     }
+
+  public:
 
     void registerSettings(Settings & settings)
     {
@@ -139,29 +152,30 @@ namespace ContactModels {
       registry.registerProperty("matricSuction", &MODEL_PARAMS::createMatricSuctionToroidal);
       registry.registerProperty("surfaceTension", &MODEL_PARAMS::createSurfaceTension);
       registry.registerProperty("contactAngle", &MODEL_PARAMS::createContactAngle);
-      registry.connect("matricSuction", suction_, "cohesion_model capillary/toroidal");
-      registry.connect("surfaceTension", tension_, "cohesion_model capillary/toroidal");
-      registry.connect("contactAngle", contactAngle_, "cohesion_model capillary/toroidal");
+      const std::string connector = std::string("cohesion_model ") + law_;
+      registry.connect("matricSuction", suction_, connector.c_str());
+      registry.connect("surfaceTension", tension_, connector.c_str());
+      registry.connect("contactAngle", contactAngle_, connector.c_str());
 
       char msg[300];
       if (!(suction_ >= 0.0)) {
-        snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: matricSuction must be >= 0 Pa (got %g)", suction_);
+        snprintf(msg, sizeof msg, "%s: matricSuction must be >= 0 Pa (got %g)", caller_.c_str(), suction_);
         error->all(FLERR, msg);
       }
       if (!(tension_ > 0.0)) {
-        snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: surfaceTension must be > 0 N/m (got %g)", tension_);
+        snprintf(msg, sizeof msg, "%s: surfaceTension must be > 0 N/m (got %g)", caller_.c_str(), tension_);
         error->all(FLERR, msg);
       }
       const int nt = atom->ntypes;
       for (int t = 1; t <= nt; ++t) {
         if (contactAngle_[t] < 0.0 || contactAngle_[t] > 0.5 * M_PI + 1e-12) {
-          snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: contactAngle must be between 0 and 90 degrees (type %d: %g)",
-                   t, contactAngle_[t] * 180.0 / M_PI);
+          snprintf(msg, sizeof msg, "%s: contactAngle must be between 0 and 90 degrees (type %d: %g)",
+                   caller_.c_str(), t, contactAngle_[t] * 180.0 / M_PI);
           error->all(FLERR, msg);
         }
       }
       if (force->cg_active())
-        error->cg(FLERR, "cohesion model capillary/toroidal");
+        error->cg(FLERR, caller_.c_str());
 
       // mean contact angle of each type pair, and the distinct angles (one table each)
       std::vector<double> theta_pair((nt + 1) * (nt + 1), 0.0), angles;
@@ -190,25 +204,13 @@ namespace ContactModels {
       MPI_Allreduce(&rmax_loc, &rmax, 1, MPI_DOUBLE, MPI_MAX, world);
       double theta_max = 0.0;
       for (int t = 1; t <= atom->ntypes; ++t) theta_max = std::max(theta_max, contactAngle_[t]);
-      double ratio = 0.0;
-      if (rmax > 0.0) {
-        const double pairs[3][2] = {{rmin, rmin}, {rmax, rmin}, {rmax, rmax}};
-        for (int k = 0; k < 3; ++k)
-          for (int ith = 0; ith < 2; ++ith) {
-            const double th = ith ? theta_max : 0.0;
-            ratio = std::max(ratio, rupture_ratio(pairs[k][0], pairs[k][1], th));
-          }
-      } else {
-        // no atoms yet: zero suction is the largest D_rup/(R1+R2) for any radius
-        ratio = std::max(rupture_ratio(1.0, 1.0, 0.0, 0.0), rupture_ratio(1.0, 1.0, theta_max, 0.0));
-      }
+      const double ratio = max_rupture_ratio(rmin, rmax, theta_max, angles);
       required_cdf_ = 1.0 + 1.02 * ratio + 1e-6;
       neighbor->register_contact_dist_factor(required_cdf_);
 
       // tables: rebuilt (and all bridges' cached constants invalidated) only when something changed
       const bool same = (suction_ == built_suction_ && tension_ == built_tension_ && angles == angles_ &&
-                         theta_pair == theta_pair_ && use_table_ == built_use_table_ &&
-                         (!use_table_ || rmax <= 0.0 || (rmin >= table_rmin_ && rmax <= table_rmax_)));
+                         theta_pair == theta_pair_ && law_unchanged(rmin, rmax));
       // stride of the contact history (all models' values) of consecutive pairs, for the prefetch below
       PairGran * const pg = static_cast<PairGran*>(force->pair_match("gran", 0));
       history_stride_ = pg ? pg->dnum() : 0;
@@ -312,7 +314,34 @@ namespace ContactModels {
       close_slow(h, scdata, i_forces, j_forces);
     }
 
-  private:
+  protected:
+    // --- the law's hooks (capillary/exact overrides them) ---
+    // D_rup / (R1 + R2) that the neighbor lists must reach, for the radius range present (rmax = 0: no atoms)
+    virtual double max_rupture_ratio(const double rmin, const double rmax, const double theta_max,
+                                     const std::vector<double> &)
+    {
+      double ratio = 0.0;
+      if (rmax > 0.0) {
+        const double pairs[3][2] = {{rmin, rmin}, {rmax, rmin}, {rmax, rmax}};
+        for (int k = 0; k < 3; ++k)
+          for (int ith = 0; ith < 2; ++ith) {
+            const double th = ith ? theta_max : 0.0;
+            ratio = std::max(ratio, rupture_ratio(pairs[k][0], pairs[k][1], th));
+          }
+      } else {
+        // no atoms yet: zero suction is the largest D_rup/(R1+R2) for any radius
+        ratio = std::max(rupture_ratio(1.0, 1.0, 0.0, 0.0), rupture_ratio(1.0, 1.0, theta_max, 0.0));
+      }
+      return ratio;
+    }
+
+    // the law's own state (beyond S, T and the angles) is what the present tables were built for
+    virtual bool law_unchanged(const double rmin, const double rmax)
+    {
+      return use_table_ == built_use_table_ &&
+             (!use_table_ || rmax <= 0.0 || (rmin >= table_rmin_ && rmax <= table_rmax_));
+    }
+
     static const int NU = 128;                  // v intervals of the table
     // table resolution: ln R node spacing 0.0125 (R1, R2), at most 64 nodes per radius axis
     static double table_dlr() { return 0.0125; }
@@ -518,7 +547,7 @@ namespace ContactModels {
     // New bridge (or constants recomputed) at gap `gap` (<= 0: contact). Sets H_B, H_RSUM, H_KEY and H_G0..
     // (the cubics of the interval of the present gap, or the exact constants). Returns false (and no
     // bridge) if the gap is beyond D_rup (only possible for the initial wetting) or no bridge exists.
-    bool form(double * h, const SurfacesCloseData & d, const int tp, const double gap)
+    virtual bool form(double * h, const SurfacesCloseData & d, const int tp, const double gap)
     {
       Params p;
       make_params(d, tp, p);
@@ -541,24 +570,9 @@ namespace ContactModels {
         if (!b.ok) { clear(h); return false; }
         phi_fold = b.phi_fold; D_rup = b.D_rup;
       }
-      if (!(D_rup > 0.0) || gap >= D_rup) { clear(h); return false; }
-      if (D_rup > (neighbor->contactDistanceFactor - 1.0) * d.radsum) {
-        char msg[400];
-        snprintf(msg, sizeof msg, "cohesion model capillary/toroidal: rupture distance %g of a bridge (R1=%g, R2=%g) exceeds the "
-                 "contact distance; use 'neigh_modify contact_distance_factor %.4f' or larger", D_rup, p.R1, p.R2,
-                 1.0 + 1.05 * D_rup / d.radsum);
-        error->one(FLERR, msg);
-      }
-      h[H_B] = FtmodesCapillary::inverse_rupture_span(d.radsum, D_rup);
-      h[H_RSUM] = d.radsum;
+      if (!start_bridge(h, d, p, gap, D_rup)) return false;
       if (tabulated) {
-        const double v2 = 1.0 - (std::max(d.rsq, d.radsum * d.radsum) - d.radsum * d.radsum) * h[H_B];
-        int i; double t;
-        locate(sqrt(std::max(v2, 0.0)), i, t);
-        double c[Table::NCOEF];
-        tab->collapse(st, i, d.radsum, c);
-        store_cubics(h, c);
-        h[H_KEY] = key_base_[tp] + i;
+        cache_interval(h, d, tp, *tab, st);
       } else {
         if (!b.ok) {
           FtmodesCapillary::characterise(p, b);
@@ -571,7 +585,36 @@ namespace ContactModels {
       return true;
     }
 
-    void build_tables(const double rmin, const double rmax)
+    // A bridge of rupture distance D_rup at gap `gap`: false (and no bridge) beyond it; else H_B, H_RSUM set.
+    bool start_bridge(double * h, const SurfacesCloseData & d, const Params & p, const double gap, const double D_rup)
+    {
+      if (!(D_rup > 0.0) || gap >= D_rup) { clear(h); return false; }
+      if (D_rup > (neighbor->contactDistanceFactor - 1.0) * d.radsum) {
+        char msg[400];
+        snprintf(msg, sizeof msg, "%s: rupture distance %g of a bridge (R1=%g, R2=%g) exceeds the "
+                 "contact distance; use 'neigh_modify contact_distance_factor %.4f' or larger", caller_.c_str(), D_rup,
+                 p.R1, p.R2, 1.0 + 1.05 * D_rup / d.radsum);
+        error->one(FLERR, msg);
+      }
+      h[H_B] = FtmodesCapillary::inverse_rupture_span(d.radsum, D_rup);
+      h[H_RSUM] = d.radsum;
+      return true;
+    }
+
+    // a table bridge: the cubics of the v interval of its present gap, and its key
+    void cache_interval(double * h, const SurfacesCloseData & d, const int tp, const Table & tab,
+                        const Table::Stencil & st)
+    {
+      const double v2 = 1.0 - (std::max(d.rsq, d.radsum * d.radsum) - d.radsum * d.radsum) * h[H_B];
+      int i; double t;
+      locate(sqrt(std::max(v2, 0.0)), i, t);
+      double c[Table::NCOEF];
+      tab.collapse(st, i, d.radsum, c);
+      store_cubics(h, c);
+      h[H_KEY] = key_base_[tp] + i;
+    }
+
+    virtual void build_tables(const double rmin, const double rmax)
     {
       for (size_t a = 0; a < angles_.size(); ++a) {
         Params p0;
@@ -606,19 +649,19 @@ namespace ContactModels {
     // per-atom outputs: water volume share and bridge count (fix property/atom, IDs = property names)
     void create_output_fixes()
     {
-      fix_account_ = static_cast<FixPropertyAtom*>(modify->find_fix_property("capillaryAccount", "property/atom", "vector", 2, 0, "cohesion model capillary/toroidal", false));
+      fix_account_ = static_cast<FixPropertyAtom*>(modify->find_fix_property("capillaryAccount", "property/atom", "vector", 2, 0, caller_.c_str(), false));
       if (!fix_account_) {
         const char *arg[10] = {"capillaryAccount", "all", "property/atom", "capillaryAccount", "vector", "no", "no", "no", "0.", "0."};
-        fix_account_ = static_cast<FixPropertyAtom*>(modify->add_fix_property_atom(10, const_cast<char**>(arg), "cohesion model capillary/toroidal"));
+        fix_account_ = static_cast<FixPropertyAtom*>(modify->add_fix_property_atom(10, const_cast<char**>(arg), caller_.c_str()));
       }
       // the account's virial is a fix of its own: restarts written before it existed hold a 2-vector account
       const char *names[4] = {"capillaryVolume", "capillaryBridges", "capillaryVirial", "capillaryAccountVirial"};
       FixPropertyAtom **fixes[4] = {&fix_volume_, &fix_count_, &fix_virial_, &fix_account_virial_};
       for (int k = 0; k < 4; ++k) {
-        *fixes[k] = static_cast<FixPropertyAtom*>(modify->find_fix_property(names[k], "property/atom", "scalar", 0, 0, "cohesion model capillary/toroidal", false));
+        *fixes[k] = static_cast<FixPropertyAtom*>(modify->find_fix_property(names[k], "property/atom", "scalar", 0, 0, caller_.c_str(), false));
         if (!*fixes[k]) {
           const char *arg[9] = {names[k], "all", "property/atom", names[k], "scalar", "no", "no", "no", "0."};
-          *fixes[k] = modify->add_fix_property_atom(9, const_cast<char**>(arg), "cohesion model capillary/toroidal");
+          *fixes[k] = modify->add_fix_property_atom(9, const_cast<char**>(arg), caller_.c_str());
         }
       }
     }
@@ -651,6 +694,8 @@ namespace ContactModels {
       if (d.j < nacc_) { acc[ACC * d.j] += 0.5 * V; acc[ACC * d.j + 1] += 1.0; acc[ACC * d.j + 2] += 0.5 * virial; }
     }
 
+    const char *law_;                                                 // the model's name
+    std::string caller_;                                              // "cohesion model <name>" (messages)
     double suction_, tension_;
     double *contactAngle_;
     bool form_initial_, use_table_, first_pass_done_, is_wall_;

@@ -47,7 +47,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from . import toroidal
 
-__all__ = ["ExactBridge", "solve_exact_bridge", "exact_rupture_distance"]
+__all__ = ["ExactBridge", "solve_exact_bridge", "solve_exact_bridges", "exact_rupture_distance"]
 
 _RTOL = 1e-12
 
@@ -163,23 +163,59 @@ def exact_rupture_distance(r1, r2, suction_pa, surface_tension=0.073, contact_an
 
 
 def solve_exact_bridge(r1, r2, gap, suction_pa, surface_tension=0.073, contact_angle_rad=0.0) -> ExactBridge | None:
-    """Exact bridge on the stable branch at surface gap ``gap`` (<= 0 treated as 0); None beyond rupture."""
+    """Exact bridge on the stable branch at surface gap ``gap`` (<= 0 treated as 0); None beyond rupture
+    (more than 1e-14 relative beyond the fold)."""
+    return solve_exact_bridges(r1, r2, [gap], suction_pa, surface_tension, contact_angle_rad)[0]
+
+
+def solve_exact_bridges(r1, r2, gaps, suction_pa, surface_tension=0.073, contact_angle_rad=0.0) -> list:
+    """``solve_exact_bridge`` at each of ``gaps`` (one setup for all; after the first, each neck radius is
+    bracketed next to the one predicted from the previous solutions, a few shots instead of a search of the
+    whole stable branch: a table's curve in a fraction of the time)."""
     length, k, rho1, rho2, theta, y_guess = _scaled(r1, r2, suction_pa, surface_tension, contact_angle_rad)
     y_fold, gap_fold, y_top = _exact_fold(k, rho1, rho2, theta, y_guess)
-    target = max(float(gap), 0.0) / length
-    if target > gap_fold:
-        return None
-    gap_top = _gap_of(y_top, k, rho1, rho2, theta)
-    if not gap_top < target:
-        raise NotImplementedError("young_laplace: stable neck would lie outside the triple lines "
-                                  "(large contact angle / very unequal spheres) - not supported")
-    if target == gap_fold:
-        y0 = y_fold
-    else:
-        y0 = brentq(lambda y: _gap_of(y, k, rho1, rho2, theta) - target, y_fold, y_top, xtol=1e-14 * y_fold,
-                    rtol=1e-13)
+    gap_top = None
+    solved: list = []  # (target, y0) of the solutions so far
+
+    def residual(y, target):
+        return _gap_of(y, k, rho1, rho2, theta) - target
+
+    out = []
+    for gap in gaps:
+        target = max(float(gap), 0.0) / length
+        if target > gap_fold * (1 + 1e-14):
+            out.append(None)
+            continue
+        # a gap given as the rupture distance itself may exceed the fold by the round-off of the scaling
+        target = min(target, gap_fold)
+        if gap_top is None:
+            gap_top = _gap_of(y_top, k, rho1, rho2, theta)
+            if not gap_top < target:
+                raise NotImplementedError("young_laplace: stable neck would lie outside the triple lines "
+                                          "(large contact angle / very unequal spheres) - not supported")
+        if target == gap_fold:
+            y0 = y_fold
+        else:
+            lo, hi = y_fold, y_top
+            if len(solved) >= 2:
+                (t1, y1), (t2, y2) = solved[-2], solved[-1]
+                guess = y2 + (target - t2) * (y2 - y1) / (t2 - t1) if t2 != t1 else y2
+                width = 1e-3 * (y_top - y_fold)
+                for _ in range(8):  # widen until the root is bracketed (D decreases along the branch)
+                    a, b = max(guess - width, y_fold), min(guess + width, y_top)
+                    if residual(a, target) >= 0 >= residual(b, target):
+                        lo, hi = a, b
+                        break
+                    width *= 8
+            y0 = brentq(residual, lo, hi, args=(target,), xtol=1e-14 * y_fold, rtol=1e-13)
+        solved.append((target, y0))
+        out.append(_bridge(y0, target, length, k, rho1, rho2, theta, surface_tension))
+    return out
+
+
+def _bridge(y0, target, length, k, rho1, rho2, theta, tension) -> ExactBridge:
+    """The bridge of neck radius y0 (dimensionless) at the dimensionless gap target."""
     shot = _shoot(y0, k, rho1, rho2, theta)
-    tension = surface_tension
     unit_force = tension * length  # dimensionless force F / (T L) = pi k y^2 + 2 pi y cos(psi)
 
     def invariant(y, psi):

@@ -1,22 +1,49 @@
-"""Capillary (wet) lines of the LIGGGHTS templates: the project's `capillary/toroidal` cohesion model.
+"""Capillary (wet) lines of the LIGGGHTS templates: the project's cohesion models `capillary/toroidal` (the
+paper's) and `capillary/exact` (params["capillary"]["model"] == "exact").
 
-Usage and the water-volume / bridge-count expressions follow envs/liggghts/README.md (the model fills the
+Usage and the water-volume / bridge-count expressions follow envs/liggghts/README.md (both models fill the
 per-atom properties `capillaryVolume` (half the volume of each bridge) and `capillaryBridges`).
 """
 
 from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ftmodes.capillary import exact_table
+
+
+def bridge_law(params: dict) -> str:
+    """The wet stage's bridge law; params of the paper's toroidal law carry no `model` key."""
+    return params["capillary"].get("model", "toroidal")
+
+
+def exact_table_dir() -> Path:
+    """Where the exact law's tables are kept (built once per suction, tension, angle and radius range, shared
+    by every stage and run that needs the same one): beside the LIGGGHTS builds."""
+    return Path(os.environ.get("FTMODES_CACHE", Path.home() / ".cache" / "ftmodes")) / "capillary-exact"
+
+
+def exact_table_of(params: dict) -> tuple[Path, str]:
+    """(path, key) of the exact law's table for a wet stage (built here if it does not exist yet)."""
+    return exact_table.ensure(exact_table.spec_for(params), exact_table_dir())
 
 
 def cohesion_values(params: dict, n_types: int) -> dict:
     cap = params["capillary"]
     suction_pa = 1e3 * float(params["suction_kpa"])
     angles = " ".join([f"{cap['contact_angle_deg']:.6f}"] * n_types)
-    fixes = "\n".join([
+    lines = [
         f"fix             cap_S all property/global matricSuction scalar {suction_pa:.9e}",
         f"fix             cap_T all property/global surfaceTension scalar {cap['surface_tension_n_per_m']:.9e}",
         f"fix             cap_theta all property/global contactAngle peratomtype {angles}",
-    ])
-    return {"cohesion": "capillary/toroidal", "cohesion_fixes": fixes}
+    ]
+    if bridge_law(params) == "exact":
+        # the model refuses a table whose checksum is not this key: the input pins the table it was written for
+        path, key = exact_table_of(params)
+        lines += [f"variable        capillaryExactTable string {path}",
+                  f"variable        capillaryExactTableKey string {key}"]
+    return {"cohesion": f"capillary/{bridge_law(params)}", "cohesion_fixes": "\n".join(lines)}
 
 
 def measure_lines(params: dict) -> str:
