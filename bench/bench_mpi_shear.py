@@ -45,7 +45,7 @@ def shear_params(state_id: str, config_path: Path) -> dict:
     params = {**ftconfig.sample_parameters(config, state.sample), "run": runs[0].describe(),
               "stress_kind": state.stress_kind, "stress_value": state.stress_value, "shear": dict(config["shear"])}
     if state.suction_kpa is not None:
-        params.update(suction_kpa=state.suction_kpa, capillary=config["capillary"])
+        params.update(suction_kpa=state.suction_kpa, capillary=ftconfig.capillary_parameters(config, state.bridge_law))
     return ftconfig.for_stage(params, "shear")
 
 

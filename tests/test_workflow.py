@@ -74,9 +74,12 @@ def test_lint_is_clean():
 
 
 @pytest.mark.timeout(600)
-def test_new_suction_reruns_only_the_new_wet_chains(tmp_path):
-    """With every output of the default study present and recorded, adding a suction plans exactly the
-    new wet chains plus the cross-run summary and report (which must include it)."""
+@pytest.mark.parametrize("edit", ["suctions_kpa=[20,50]", "capillary={model: [toroidal, exact]}"],
+                         ids=["second-suction", "exact-bridge-law"])
+def test_new_suction_reruns_only_the_new_wet_chains(tmp_path, edit):
+    """With every output of the default study present and recorded, adding a suction (or the exact bridge
+    law beside the toroidal one) plans exactly the new wet chains plus the cross-run summary and report
+    (which must include them): not one toroidal job."""
     files = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True)
     for name in files.stdout.split():
         src = REPO / name
@@ -99,7 +102,7 @@ def test_new_suction_reruns_only_the_new_wet_chains(tmp_path):
     assert touch.returncode == 0, touch.stderr
     unchanged = subprocess.run([*SNAKEMAKE, "-n"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert "Nothing to be done" in unchanged.stdout + unchanged.stderr
-    more = subprocess.run([*SNAKEMAKE, "-n", "--quiet", "rules", "--config", "suctions_kpa=[20,50]"],
+    more = subprocess.run([*SNAKEMAKE, "-n", "--quiet", "rules", "--config", edit],
                           cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert more.returncode == 0, more.stderr
     counts = job_counts(more.stdout + more.stderr)

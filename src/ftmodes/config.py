@@ -140,6 +140,9 @@ def _check_semantics(config: dict[str, Any]) -> None:
     lo, hi = config["analysis"]["pdf_range"]
     if lo >= hi:
         raise ConfigError(f"config key 'analysis.pdf_range': lower bound {lo} must be below {hi}")
+    if "exact" in bridge_laws(config) and config["capillary"]["contact_angle_deg"] >= 90:
+        raise ConfigError("config key 'capillary.model': the exact bridge needs capillary.contact_angle_deg < 90 "
+                          f"(got {config['capillary']['contact_angle_deg']})")
     target = config["shear"]["target_axial_strain"]
     for index, strain in enumerate(config["shear"]["snapshot_strains"]):
         if strain > target + 1e-12:
@@ -183,6 +186,7 @@ class State:
     stress_kind: str  # "dimensionless" (eq 14/15) or "absolute"
     stress_value: float  # σ* (dimensionless) or kPa
     suction_kpa: float | None = None
+    bridge_law: str = layout.DEFAULT_BRIDGE_LAW  # capillary.model of a wet state
 
     @property
     def stress_tag(self) -> str:
@@ -196,7 +200,7 @@ class State:
     def state_id(self) -> str:
         if self.suction_kpa is None:
             return self.compressed_id
-        return layout.wet_state_id(self.compressed_id, layout.suction_tag(self.suction_kpa))
+        return layout.wet_state_id(self.compressed_id, layout.suction_tag(self.suction_kpa), self.bridge_law)
 
     @property
     def moisture(self) -> str:
@@ -214,13 +218,16 @@ class Run:
     def run_id(self) -> str:
         s = self.state
         return layout.run_id(s.sample.contact_model, s.sample.psd, s.sample.density, s.suction_kpa, s.stress_tag,
-                             s.sample.seed)
+                             s.sample.seed, s.bridge_law)
 
     def describe(self) -> dict[str, Any]:
         """Flat description of the run (stored in every output file's attributes)."""
         s = self.state
+        # the law only where it is not the paper's: a toroidal run's description (part of its params and
+        # checkpoint key) is the one of before the choice existed
+        law = {} if s.bridge_law == layout.DEFAULT_BRIDGE_LAW else {"capillary_model": s.bridge_law}
         return {
-            "run_id": self.run_id, "study": self.study,
+            "run_id": self.run_id, "study": self.study, **law,
             "contact_model": s.sample.contact_model, "psd": s.sample.psd, "density": s.sample.density,
             "seed": s.sample.seed, "moisture": s.moisture,
             "suction_kpa": s.suction_kpa if s.suction_kpa is not None else float("nan"),
@@ -250,13 +257,27 @@ def expand_runs(config: dict[str, Any]) -> list[Run]:
                     if wet["dry_reference"]:
                         runs.append(Run(State(sample, "absolute", wet["confining_stress_kpa"]), "wet"))
                     for suction in config["suctions_kpa"]:
-                        state = State(sample, "absolute", wet["confining_stress_kpa"], float(suction))
-                        runs.append(Run(state, "wet"))
+                        for law in bridge_laws(config):
+                            state = State(sample, "absolute", wet["confining_stress_kpa"], float(suction), law)
+                            runs.append(Run(state, "wet"))
     ids = [r.run_id for r in runs]
     duplicates = {i for i in ids if ids.count(i) > 1}
     if duplicates:
         raise ConfigError(f"config key 'suctions_kpa': values give duplicate runs {sorted(duplicates)}")
     return runs
+
+
+def bridge_laws(config: dict[str, Any]) -> list[str]:
+    """The bridge laws of the wet runs (capillary.model: one name or a list; left out, the paper's)."""
+    model = config["capillary"].get("model", layout.DEFAULT_BRIDGE_LAW)
+    return [model] if isinstance(model, str) else list(model)
+
+
+def capillary_parameters(config: dict[str, Any], law: str) -> dict[str, Any]:
+    """A wet stage's capillary params: the physical constants, and the law where it is not the paper's (so
+    that a toroidal stage's params, and a shear's checkpoint key, are those of before the choice existed)."""
+    cap = {k: v for k, v in config["capillary"].items() if k != "model"}
+    return cap if law == layout.DEFAULT_BRIDGE_LAW else {**cap, "model": law}
 
 
 def run_table(config: dict[str, Any]) -> dict[str, Run]:
@@ -331,7 +352,7 @@ def wet_parameters(config: dict[str, Any], state: State) -> dict[str, Any]:
         "stress_kind": state.stress_kind,
         "stress_value": state.stress_value,
         "suction_kpa": state.suction_kpa,
-        "capillary": config["capillary"],
+        "capillary": capillary_parameters(config, state.bridge_law),
     }, "wet")
 
 
@@ -353,7 +374,7 @@ def shear_parameters(config: dict[str, Any], run: Run) -> dict[str, Any]:
     params = {**sample_parameters(config, state.sample), "run": run.describe(),
               "stress_kind": state.stress_kind, "stress_value": state.stress_value, "shear": config["shear"]}
     if state.suction_kpa is not None:
-        params.update(suction_kpa=state.suction_kpa, capillary=config["capillary"])
+        params.update(suction_kpa=state.suction_kpa, capillary=capillary_parameters(config, state.bridge_law))
     params = for_stage(params, "shear")
     other = {key for model, keys in MODEL_SHEAR_KEYS.items() if model != state.sample.contact_model for key in keys}
     shear_numerics = {k: v for k, v in params["numerics"]["shear"].items() if k not in other}

@@ -180,6 +180,16 @@ properties:
     properties:
       surface_tension_n_per_m: {type: number, exclusiveMinimum: 0, default: 0.073}
       contact_angle_deg: {type: number, minimum: 0, maximum: 90, default: 0.0}
+      model:
+        description: >
+          Bridge law of the wet runs: toroidal (the paper's toroidal meniscus, LIGGGHTS capillary/toroidal) or
+          exact (the exact Young-Laplace meniscus, capillary/exact, tabulated by ftmodes.capillary.young_laplace
+          at stage time); a list runs each wet state with every law named (toroidal runs keep their ids,
+          exact runs and states carry "-exact"). Exact needs contact_angle_deg < 90. Left out: toroidal (no
+          default is filled in, so that a configuration without the key is the one of before the choice).
+        oneOf:
+          - {enum: [toroidal, exact]}
+          - {type: array, minItems: 1, uniqueItems: true, items: {enum: [toroidal, exact]}}
   numerics:
     description: Solver numerics of the LIGGGHTS protocol (time step, servo, rates, checkpoints); docs/protocol.md.
     type: object

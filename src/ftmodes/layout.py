@@ -45,18 +45,27 @@ def suction_tag(suction_kpa: float) -> str:
     return number_tag(suction_kpa)
 
 
-def wet_state_id(compressed: str, suction: str) -> str:
-    """A wetted state's id from its compressed state and its suction tag (a number, or a wildcard)."""
-    return f"{compressed}-s{suction}kPa"
+# the bridge law of the paper (capillary.model); its ids carry no law tag, so they are those of before the choice
+DEFAULT_BRIDGE_LAW = "toroidal"
 
 
-def moisture_tag(suction_kpa: float | None) -> str:
-    return "dry" if suction_kpa is None else f"wet-s{suction_tag(suction_kpa)}kPa"
+def law_tag(law: str) -> str:
+    """'' for the paper's toroidal bridge, '-exact' for the exact Young-Laplace one."""
+    return "" if law == DEFAULT_BRIDGE_LAW else f"-{law}"
+
+
+def wet_state_id(compressed: str, suction: str, law: str = DEFAULT_BRIDGE_LAW) -> str:
+    """A wetted state's id from its compressed state, its suction tag (a number, or a wildcard) and its bridge law."""
+    return f"{compressed}-s{suction}kPa{law_tag(law)}"
+
+
+def moisture_tag(suction_kpa: float | None, law: str = DEFAULT_BRIDGE_LAW) -> str:
+    return "dry" if suction_kpa is None else f"wet-s{suction_tag(suction_kpa)}kPa{law_tag(law)}"
 
 
 def run_id(contact_model: str, psd: str, density: str, suction_kpa: float | None, stress: str,
-           seed: int | str) -> str:
-    return f"{contact_model}-{psd}-{density}-{moisture_tag(suction_kpa)}-{stress}-seed{seed}"
+           seed: int | str, law: str = DEFAULT_BRIDGE_LAW) -> str:
+    return f"{contact_model}-{psd}-{density}-{moisture_tag(suction_kpa, law)}-{stress}-seed{seed}"
 
 
 _SAMPLE = re.compile(r"^(?P<contact_model>[^-]+)-(?P<psd>[^-]+)-(?P<density>[^-]+)-seed(?P<seed>\d+)")

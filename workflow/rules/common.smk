@@ -20,9 +20,13 @@ LIGGGHTS_RECIPE = sorted(["envs/liggghts/build.sh"] + [str(p) for d in ("patches
                                                         for p in Path("envs/liggghts", d).rglob("*") if p.is_file()])
 
 
+WET_STATES = {sid: s for sid, s in STATES.items() if s.suction_kpa is not None}
+
+
 wildcard_constraints:
     sample_id="|".join(SAMPLES) or "NONE",
     compressed_id="|".join(COMPRESSED) or "NONE",
+    wet_state_id="|".join(WET_STATES) or "NONE",
     run_id="|".join(RUNS) or "NONE",
 
 
@@ -34,12 +38,13 @@ def compress_params(wildcards):
     return ftconfig.compress_parameters(config, COMPRESSED[wildcards.compressed_id])
 
 
-def wet_state_id(wildcards):
-    return layout.wet_state_id(wildcards.compressed_id, wildcards.suction_tag)
-
-
 def wet_params(wildcards):
-    return ftconfig.wet_parameters(config, STATES[wet_state_id(wildcards)])
+    return ftconfig.wet_parameters(config, WET_STATES[wildcards.wet_state_id])
+
+
+def wet_source(wildcards):
+    """The compressed state a wetted state (of either bridge law) starts from."""
+    return WET_STATES[wildcards.wet_state_id].compressed_id
 
 
 def state_restart(run_id):

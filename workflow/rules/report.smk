@@ -12,7 +12,7 @@ rule capillary_comparison:
                       caption="../report/capillary.rst", category="Capillary model"),
     params:
         mean_diameter_m=config["material"]["mean_diameter_m"],
-        capillary=config["capillary"],
+        capillary=ftconfig.capillary_parameters(config, layout.DEFAULT_BRIDGE_LAW),
         suctions_kpa=config["suctions_kpa"],
     log:
         layout.log_file(RESULTS, "capillary_comparison"),

@@ -47,20 +47,18 @@ rule wet_sample:
     input:
         # ancient: a rebuilt solver (same or new key) does not invalidate finished simulations; see README
         solver=ancient(rules.build_liggghts.output),
-        restart=layout.compressed_restart(RESULTS, "{compressed_id}"),
-        summary=layout.compressed_summary(RESULTS, "{compressed_id}"),
+        restart=lambda w: layout.compressed_restart(RESULTS, wet_source(w)),
+        summary=lambda w: layout.compressed_summary(RESULTS, wet_source(w)),
     output:
-        restart=layout.wetted_restart(RESULTS, layout.wet_state_id("{compressed_id}", "{suction_tag}")),
-        summary=layout.wetted_summary(RESULTS, layout.wet_state_id("{compressed_id}", "{suction_tag}")),
-    wildcard_constraints:
-        suction_tag=r"[0-9.]+",
+        restart=layout.wetted_restart(RESULTS, "{wet_state_id}"),
+        summary=layout.wetted_summary(RESULTS, "{wet_state_id}"),
     params:
         state=wet_params,
     threads: 1
     resources:
         **stage_resources("wet", wet_params),
     log:
-        layout.log_file(RESULTS, "wet_sample", layout.wet_state_id("{compressed_id}", "{suction_tag}")),
+        layout.log_file(RESULTS, "wet_sample", "{wet_state_id}"),
     conda:
         "../../envs/ftmodes.yaml"
     script:

@@ -14,8 +14,9 @@ from ftmodes.capillary import exact_table
 
 
 def bridge_law(params: dict) -> str:
-    """The wet stage's bridge law; params of the paper's toroidal law carry no `model` key."""
-    return params["capillary"].get("model", "toroidal")
+    """The wet stage's bridge law; params of the paper's toroidal law carry no `model` key (and params
+    without a capillary section are the toroidal law's too, as before the choice existed)."""
+    return params.get("capillary", {}).get("model", "toroidal")
 
 
 def exact_table_dir() -> Path:

@@ -37,6 +37,9 @@ def checkpoint_key(params: dict, restart: str | Path, wet: bool) -> str:
     digest.update((runner.TEMPLATE_DIR / "_measure.in").read_bytes())
     if wet:
         digest.update(capillary_inputs.measure_lines(params).encode())
+        if capillary_inputs.bridge_law(params) == "exact":
+            # the exact law's table: another table (a changed solver) must not continue this shear
+            digest.update(capillary_inputs.exact_table_of(params)[1].encode())
     with open(restart, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
