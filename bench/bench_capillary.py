@@ -135,6 +135,16 @@ uncompute       vs
 uncompute       rad
 """
 
+# the end of each variant: a warm-up run (not in the per-step figure), then the timed run
+TIMED_RUN = """thermo          {warmup}
+print           "BENCH-BEGIN {name}-warmup"
+run             {warmup}
+print           "BENCH-END {name}-warmup"
+print           "BENCH-BEGIN {name}"
+run             {steps}
+print           "BENCH-END {name}"
+"""
+
 # each variant: `clear`, the same restart, a warm-up run (not in the per-step figure), the timed run
 RUN_DRY = """
 clear
@@ -143,14 +153,7 @@ pair_style      gran model hertz tangential history
 pair_coeff      * *
 {neigh}
 thermo_style    custom step atoms ke
-thermo          {warmup}
-print           "BENCH-BEGIN {name}-warmup"
-run             {warmup}
-print           "BENCH-END {name}-warmup"
-print           "BENCH-BEGIN {name}"
-run             {steps}
-print           "BENCH-END {name}"
-"""
+""" + TIMED_RUN
 
 # The restart holds the dry contact history, which the wet pair style cannot read: the dry style takes it
 # (run 0), then the wet pair_style starts a new history. Its warm-up run includes the initial wetting
@@ -167,14 +170,7 @@ pair_coeff      * *
 compute         nb all reduce sum f_capillaryBridges
 compute         vw all reduce sum f_capillaryVolume
 thermo_style    custom step atoms ke c_nb c_vw
-thermo          {warmup}
-print           "BENCH-BEGIN {name}-warmup"
-run             {warmup}
-print           "BENCH-END {name}-warmup"
-print           "BENCH-BEGIN {name}"
-run             {steps}
-print           "BENCH-END {name}"
-"""
+""" + TIMED_RUN
 
 
 def wet_contact_distance_factor() -> float:

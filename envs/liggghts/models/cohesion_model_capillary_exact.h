@@ -41,7 +41,12 @@ namespace ContactModels {
 
   public:
     CohesionModel(LAMMPS * lmp, IContactHistorySetup * hsetup, class ContactModelBase * cmb) :
-      Law(lmp, hsetup, cmb, "capillary/exact") {}
+      Law(lmp, hsetup, cmb, "capillary/exact")
+    {
+      // the contact history has the toroidal model's layout and names: the keys of this law's bridges start
+      // at another generation, so that toroidal bridges of a restart are recomputed, never used as exact ones
+      generation_ = 1 << 20;
+    }
 
     void registerSettings(Settings & settings)
     {

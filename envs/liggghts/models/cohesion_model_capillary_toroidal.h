@@ -167,7 +167,10 @@ namespace ContactModels {
         error->all(FLERR, msg);
       }
       const int nt = atom->ntypes;
-      for (int t = 1; t <= nt; ++t) {
+      // contactAngle holds the types up to the largest one in use (by atoms or fixes such as walls), not
+      // atom->ntypes: a type above it has no particle at this init, and its pairs get the first angle
+      const int nt_used = std::min(nt, registry.max_type());
+      for (int t = 1; t <= nt_used; ++t) {
         if (contactAngle_[t] < 0.0 || contactAngle_[t] > 0.5 * M_PI + 1e-12) {
           snprintf(msg, sizeof msg, "%s: contactAngle must be between 0 and 90 degrees (type %d: %g)",
                    caller_.c_str(), t, contactAngle_[t] * 180.0 / M_PI);
@@ -180,8 +183,8 @@ namespace ContactModels {
       // mean contact angle of each type pair, and the distinct angles (one table each)
       std::vector<double> theta_pair((nt + 1) * (nt + 1), 0.0), angles;
       std::vector<int> angle_of_pair((nt + 1) * (nt + 1), 0);
-      for (int ti = 1; ti <= nt; ++ti)
-        for (int tj = 1; tj <= nt; ++tj) {
+      for (int ti = 1; ti <= nt_used; ++ti)
+        for (int tj = 1; tj <= nt_used; ++tj) {
           const double th = 0.5 * (contactAngle_[ti] + contactAngle_[tj]);
           const int k = ti * (nt + 1) + tj;
           theta_pair[k] = th;
@@ -190,6 +193,9 @@ namespace ContactModels {
           if (a == angles.size()) angles.push_back(th);
           angle_of_pair[k] = (int)a;
         }
+      for (int ti = 1; ti <= nt; ++ti)
+        for (int tj = 1; tj <= nt; ++tj)
+          if (ti > nt_used || tj > nt_used) theta_pair[ti * (nt + 1) + tj] = angles[0];   // index 0 already
 
       create_output_fixes();
 
@@ -203,7 +209,7 @@ namespace ContactModels {
       MPI_Allreduce(&rmin_loc, &rmin, 1, MPI_DOUBLE, MPI_MIN, world);
       MPI_Allreduce(&rmax_loc, &rmax, 1, MPI_DOUBLE, MPI_MAX, world);
       double theta_max = 0.0;
-      for (int t = 1; t <= atom->ntypes; ++t) theta_max = std::max(theta_max, contactAngle_[t]);
+      for (int t = 1; t <= nt_used; ++t) theta_max = std::max(theta_max, contactAngle_[t]);
       const double ratio = max_rupture_ratio(rmin, rmax, theta_max, angles);
       required_cdf_ = 1.0 + 1.02 * ratio + 1e-6;
       neighbor->register_contact_dist_factor(required_cdf_);
