@@ -115,3 +115,18 @@ def test_exact_stage_renders_the_exact_model_with_its_table_and_key(raw_config, 
     first = checkpoint.checkpoint_key(params, restart, wet=True)
     monkeypatch.setattr(capillary_inputs, "exact_table_of", lambda params: (table, "ffffffffffffffff"))
     assert checkpoint.checkpoint_key(params, restart, wet=True) != first
+
+
+def test_quick_comparison_config_runs_both_laws_on_three_seeds():
+    """config/quick-bridge-law.yaml (on top of config/quick.yaml): the wet study only, dry references and
+    s = 20 kPa with each law, seeds 1-3 (the issue's quick-size comparison)."""
+    raw = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    for name in ("quick.yaml", "quick-bridge-law.yaml"):   # Snakemake merges config files key by key
+        extra = yaml.safe_load((REPO / "config" / name).read_text())
+        for key, value in extra.items():
+            raw[key] = {**raw[key], **value} if isinstance(value, dict) and isinstance(raw.get(key), dict) else value
+    runs = ftconfig.run_table(ftconfig.validate_config(raw)).values()
+    assert len(runs) == 18 and {r.study for r in runs} == {"wet"}
+    laws = {(r.state.sample.density, r.state.bridge_law) for r in runs if r.state.suction_kpa == 20.0}
+    assert laws == {(d, law) for d in ("dense", "loose") for law in ("toroidal", "exact")}
+    assert {r.state.sample.seed for r in runs} == {1, 2, 3}
