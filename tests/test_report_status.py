@@ -11,6 +11,7 @@ import pytest
 
 from ftmodes import config as ftconfig
 from ftmodes import job_resources
+from ftmodes.protocol import checkpoint
 from ftmodes.report import status
 
 RUN = "hertz-narrow-dense-dry-p10kPa-seed1"
@@ -24,6 +25,7 @@ def _shear_in_progress(results: Path, step_change: bool) -> None:
     rows = [f"{s} {s * 1e-9} {s * 1e-7} 0 1 1 1 1 1 1 0.6 0.001" for s in range(0, 200_001, 1000)]
     (ck / "macro.partial").write_text(HEADER + "\n" + "\n".join(rows) + "\n")
     (ck / "ckpt.150000.restart").write_text("restart")
+    checkpoint.write_digest(ck / "ckpt.150000.restart")  # sealed: the stand-in restart is taken as whole
     (ck / "ckpt.150000.state").write_text("sstep=150000 xlo=0 yhi=1\n")
     history = [{"from_shear_step": 0, "dt": 1e-9}]
     if step_change:  # the step doubled at 190 000: only 10 rows at it, too few for the rate (rescaled)
