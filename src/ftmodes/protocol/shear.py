@@ -122,11 +122,12 @@ def publish_macro(partial: Path, out: Path, history: list[dict]) -> None:
         return
     first_change = history[1]["from_shear_step"]
     lines = partial.read_text().splitlines()
-    for index, line in enumerate(lines):
-        words = line.split()
-        if line.startswith("#") or not words or float(words[0]) <= first_change:
-            continue
-        words[1] = f"{macro_time(np.array([float(words[0])]), history)[0]:.15g}"
+    later = [i for i, line in enumerate(lines) if line.split() and not line.startswith("#")
+             and float(line.split()[0]) > first_change]
+    times = macro_time(np.array([float(lines[i].split()[0]) for i in later]), history)
+    for index, time_s in zip(later, times):
+        words = lines[index].split()
+        words[1] = f"{time_s:.15g}"
         lines[index] = " ".join(words)
     runner.atomic_write_text(out, "\n".join(lines) + "\n")
 

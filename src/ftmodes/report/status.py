@@ -103,10 +103,10 @@ def shears(results: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def measured_step_cost(log: Path, last_runs: int = 400) -> tuple[float, int] | None:
+def measured_step_cost(log: Path | None, last_runs: int = 400) -> tuple[float, int] | None:
     """Core-seconds per step of the newest ``last_runs`` runs of a LIGGGHTS log (wall time x ranks over
-    steps), and the steps it rests on; None without a measured run."""
-    if not log.is_file():
+    steps), and the steps it rests on; None without a log or a measured run."""
+    if log is None or not log.is_file():
         return None
     runs = [m for m in (LOOP_LINE.match(line) for line in log.read_text(errors="replace").splitlines()) if m]
     runs = [(float(m[1]), int(m[2]), int(m[3])) for m in runs if int(m[3]) > 0][-last_runs:]
@@ -148,8 +148,7 @@ def shear_progress(results: Path, run_id: str, params: dict) -> dict | None:
     d_strain = float(recent["axial_strain"].iloc[-1] - recent["axial_strain"].iloc[0])
     steps_per_percent = (rescale * float(recent["step"].iloc[-1] - recent["step"].iloc[0]) / (100 * d_strain)
                          if d_strain > 0 else float("nan"))
-    measured = measured_step_cost(_newest_log(Path(layout.run_dir(results, run_id)) / "shear" / "work")
-                                  or Path("/nonexistent"))
+    measured = measured_step_cost(_newest_log(Path(layout.run_dir(results, run_id)) / "shear" / "work"))
     if measured is not None:
         cost, source = measured[0], f"measured ({measured[1]} steps)"
     else:
