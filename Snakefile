@@ -31,4 +31,6 @@ rule all:
     input:
         f"{RESULTS}/summary.csv",
         f"{RESULTS}/report/replication.md",
+        # the bridge-law comparison where capillary.model lists both laws
+        [f"{RESULTS}/report/bridge_law/comparison.md"] if len(ftconfig.bridge_laws(config)) > 1 else [],
     default_target: True

@@ -51,3 +51,30 @@ rule report:
         "../../envs/ftmodes.yaml"
     script:
         "../../scripts/report.py"
+
+
+# Where capillary.model lists both laws: the exact meniscus against the paper's toroidal bridge on the same
+# compressed states (ftmodes.report.bridge_law), its table and figure.
+rule bridge_law_comparison:
+    input:
+        summary=layout.results_file(RESULTS, "summary.csv"),
+        macros=expand(layout.run_file(RESULTS, "{run_id}", "macro.nc"), run_id=RUNS),
+        analyses=expand(layout.run_file(RESULTS, "{run_id}", "analysis.nc"), run_id=RUNS),
+    output:
+        per_seed=layout.results_file(RESULTS, "report/bridge_law/per_seed.csv"),
+        table=layout.results_file(RESULTS, "report/bridge_law/comparison.csv"),
+        markdown=layout.results_file(RESULTS, "report/bridge_law/comparison.md"),
+        figure=report(layout.results_file(RESULTS, "report/bridge_law/bridge_law.png"),
+                      caption="../report/bridge_law.rst", category="Capillary model"),
+    params:
+        runs=lambda w: [RUNS[r].describe() for r in RUNS],
+        config=config,
+    threads: 1
+    resources:
+        **stage_resources("report"),
+    log:
+        layout.log_file(RESULTS, "bridge_law_comparison"),
+    conda:
+        "../../envs/ftmodes.yaml"
+    script:
+        "../../scripts/bridge_law_comparison.py"

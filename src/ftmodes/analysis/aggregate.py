@@ -30,17 +30,18 @@ import pandas as pd
 import xarray as xr
 from scipy import stats
 
+from ftmodes import layout
 from ftmodes.analysis.collapse import ks_matrix
 from ftmodes.analysis.distributions import QUANTITIES
 from ftmodes.analysis.fits import ESTIMATORS
 from ftmodes.analysis.quality import read_shear_index, shear_quality
 from ftmodes.io.netcdf import write_atomic
 
-RUN_COLUMNS = ["run_id", "study", "contact_model", "psd", "density", "moisture", "suction_kpa", "stress_kind",
-               "stress_value", "seed"]
+RUN_COLUMNS = ["run_id", "study", "contact_model", "psd", "density", "moisture", "suction_kpa", "capillary_model",
+               "stress_kind", "stress_value", "seed"]
 # what makes a condition: everything in the run description but the seed (and the ids derived from it)
-CONDITION_COLUMNS = ["study", "contact_model", "psd", "density", "moisture", "suction_kpa", "stress_kind",
-                     "stress_value"]
+CONDITION_COLUMNS = ["study", "contact_model", "psd", "density", "moisture", "suction_kpa", "capillary_model",
+                     "stress_kind", "stress_value"]
 SCALARS = ["e_initial", "e_critical", "e_initial_interior", "e_critical_interior", "interior_margin", "q_p_peak", "strain_at_q_p_peak", "q_p_critical", "degree_of_saturation",
            "coordination_number", "coordination_number_contacts", "K_eq18", "d_min", "d_max", "d_mean",
            "critical_stationary", "q_p_slope", "q_p_relative_drift", "e_slope", "e_relative_drift"]
@@ -138,6 +139,10 @@ def dynamic_columns(ds: xr.Dataset) -> dict[str, float]:
 def summary_row(ds: xr.Dataset, run: dict[str, Any], macro: xr.Dataset | None = None,
                 shear_index: dict[str, Any] | None = None, shear_dir: str | Path | None = None) -> dict[str, Any]:
     row = {key: run.get(key, ds.attrs.get(key)) for key in RUN_COLUMNS}
+    # the bridge law of a wet run ("" dry): a toroidal run's description carries none (its ids and keys
+    # are those of before the choice), so without this column an exact run would count as a seed of its twin
+    row["capillary_model"] = ("" if str(row.get("moisture")) != "wet" else
+                              str(row.get("capillary_model") or layout.DEFAULT_BRIDGE_LAW))
     for key in SCALARS:
         row[key] = float(ds[key].values) if key in ds else math.nan
     row.update(k_columns(ds))

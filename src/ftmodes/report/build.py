@@ -17,7 +17,8 @@ from .replication import matrix_notes, replication_table, write_replication
 log = logging.getLogger("ftmodes.report")
 
 #: summary.csv columns shown in the report's run table (those present), in this order
-SUMMARY_COLUMNS = ["run_id", "contact_model", "psd", "density", "moisture", "suction_kpa", "seed", "e_initial",
+SUMMARY_COLUMNS = ["run_id", "contact_model", "psd", "density", "moisture", "suction_kpa", "capillary_model", "seed",
+                   "e_initial",
                    "e_critical", "e_critical_interior", "q_p_peak", "q_p_peak_smoothed", "q_p_critical", "degree_of_saturation",
                    "coordination_number", "K_eq17", "K_gamma", "K_gamma_ci_low", "K_gamma_ci_high",
                    "K_gamma_without_weakest", "K_gamma_all", "K_gamma_elastic", "K_gamma_ft", "K_eq18",

@@ -20,12 +20,15 @@ import xarray as xr
 
 from ftmodes import layout
 
-from .style import suction_of
+from .style import bridge_law_of, suction_of
 
 log = logging.getLogger("ftmodes.report")
 
 DESCRIPTION_KEYS = ("run_id", "study", "contact_model", "psd", "density", "seed", "moisture", "suction_kpa",
-                    "stress_kind", "stress_value", "sample_id", "compressed_id", "state_id")
+                    "capillary_model", "stress_kind", "stress_value", "sample_id", "compressed_id", "state_id")
+#: what ``ReportData.select`` keeps when no ``bridge_law`` filter is given: dry runs and the paper's law, so
+#: every paper figure and claim stands on the paper's toroidal bridge; the law comparison asks for both
+PAPER_BRIDGE_LAWS = (None, layout.DEFAULT_BRIDGE_LAW)
 
 
 def _as_list(value) -> list:
@@ -44,7 +47,8 @@ def _clean_attr(value):
 
 def condition_key(desc: Mapping[str, Any]) -> tuple:
     return (str(desc.get("study")), str(desc.get("contact_model")), str(desc.get("psd")),
-            str(desc.get("density")), "wet" if suction_of(desc) is not None else "dry", suction_of(desc))
+            str(desc.get("density")), "wet" if suction_of(desc) is not None else "dry", suction_of(desc),
+            bridge_law_of(desc))
 
 
 @dataclass
@@ -187,12 +191,16 @@ class ReportData:
 
     # -- selection -----------------------------------------------------------------------------------
     def select(self, **filters) -> list[RunData]:
-        """Runs whose description matches every filter (a value, or a collection of allowed values)."""
+        """Runs whose description matches every filter (a value, or a collection of allowed values).
+
+        ``bridge_law`` (None for a dry run, else ``capillary.model``) defaults to ``PAPER_BRIDGE_LAWS``."""
+        filters.setdefault("bridge_law", PAPER_BRIDGE_LAWS)
         out = []
         for run in self.runs.values():
             ok = True
             for key, wanted in filters.items():
-                value = suction_of(run.desc) if key == "suction_kpa" else run.desc.get(key)
+                value = (suction_of(run.desc) if key == "suction_kpa" else
+                         bridge_law_of(run.desc) if key == "bridge_law" else run.desc.get(key))
                 if isinstance(wanted, (list, tuple, set, frozenset)):
                     ok &= value in wanted
                 else:

@@ -48,6 +48,20 @@ def fraction_below(pdf, bin_lower, bin_upper, threshold: float, below_range: flo
     return float(np.sum(mass[..., mask], axis=-1)) + extra
 
 
+#: a "weak" force is below half the mean (paper 4.2)
+WEAK_FORCE = 0.5
+
+
+def weak_fraction(cond, state: str, quantity: str, threshold: float = WEAK_FORCE) -> float:
+    """Seed-mean share of ``quantity`` below ``threshold`` × its mean in a ``data.Condition`` (NaN without a
+    PDF); tensile (negative) normal forces lie below the histogram range but are weak forces too."""
+    pdf = None if cond is None else cond.mean_pdf(state, quantity)
+    if pdf is None:
+        return math.nan
+    lower, upper, _, mean, _, _ = pdf
+    return fraction_below(mean, lower, upper, threshold, cond.below_range(state, quantity))
+
+
 def fraction_above(pdf, bin_lower, bin_upper, threshold: float) -> float:
     """Probability of a normalised value above ``threshold`` within the binned range."""
     lower = np.asarray(bin_lower, dtype=float)

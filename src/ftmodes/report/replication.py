@@ -47,6 +47,7 @@ import pandas as pd
 from ftmodes import paper
 from ftmodes.config import schema_default
 
+from . import bridge_law
 from . import distributions as dist
 from .data import Condition, ReportData, RunData, summary_value
 from .figures import paper_k_eq18, pick_direction_strains
@@ -66,7 +67,7 @@ WET_Q_P_INCREASE = 0.5
 WET_Q_P_INCREASE_ABS = 0.15
 K_REL = 0.25
 KS_COLLAPSE = 0.10
-WEAK_FORCE = 0.5  # "weak" = below half the mean (paper 4.2)
+WEAK_FORCE = dist.WEAK_FORCE  # "weak" = below half the mean (paper 4.2)
 ISOTROPY_RATIO = (0.8, 1.25)
 #: a claim holds only beyond this many standard errors of sampling noise (where one can be estimated);
 #: closer than that the row is "inconclusive" (see the module docstring)
@@ -237,17 +238,7 @@ def _seeds(runs: Sequence[RunData]) -> str:
     return f"{len(seeds)} seed{'s' if len(seeds) != 1 else ''}"
 
 
-def _condition_pdf(cond: Condition | None, state: str, quantity: str):
-    return None if cond is None else cond.mean_pdf(state, quantity)
-
-
-def _weak_fraction(cond: Condition | None, state: str, quantity: str, threshold: float = WEAK_FORCE) -> float:
-    pdf = _condition_pdf(cond, state, quantity)
-    if pdf is None:
-        return math.nan
-    lower, upper, _, mean, _, _ = pdf
-    # tensile (negative) normal forces lie below the histogram range but are weak forces too
-    return dist.fraction_below(mean, lower, upper, threshold, cond.below_range(state, quantity))
+_weak_fraction = dist.weak_fraction
 
 
 def _weak_sigma(cond: Condition | None, state: str, quantity: str, threshold: float = WEAK_FORCE) -> float:
@@ -1006,11 +997,38 @@ def capillary_rows(data: ReportData) -> list[Row]:
     return rows
 
 
+#: the bridge-law quantities the replication table shows side by side (all of them: report/bridge_law/)
+BRIDGE_LAW_ROWS = ("degree_of_saturation_wetted", "delta_q_p_wet_dry", "weak_normal_force_share",
+                   "tensile_particle_share")
+
+
+def bridge_law_rows(data: ReportData) -> list[Row]:
+    """Not a paper claim: the paper's toroidal bridge against the exact meniscus on the same states, where
+    the matrix runs both laws (information; ``ftmodes.report.bridge_law``)."""
+    per_seed = bridge_law.per_seed_table(data)
+    if set(per_seed["bridge_law"]) != set(bridge_law.LAWS):
+        return []
+    rows = []
+    for _, r in bridge_law.comparison_table(per_seed).iterrows():
+        if r["metric"] not in BRIDGE_LAW_ROWS:
+            continue
+        label = bridge_law.METRICS[r["metric"]][0]
+        rows.append(Row("beyond the paper: bridge law", f"{label}, exact vs toroidal meniscus "
+                        f"({r['psd']}, {r['density']}, s = {r['suction_kpa']:g} kPa)", "toroidal (paper's model)",
+                        f"toroidal {bridge_law.cell(r, 'toroidal')}; exact {bridge_law.cell(r, 'exact')}; "
+                        f"exact − toroidal {bridge_law.cell(r, 'difference')} ({int(r['n_pairs'])} seed pairs)",
+                        "95 % t interval of the paired difference",
+                        f"info: difference {'resolved' if r['resolved'] == 'yes' else 'not resolved'}"
+                        if r["resolved"] != "n/a" else "info: fewer than 2 seed pairs",
+                        "report/bridge_law/comparison.csv"))
+    return rows
+
+
 # -------------------------------------------------------------------------------------- assembly
 
 
 CLAIM_GROUPS = (preparation_rows, dry_critical_rows, dry_pdf_rows, k_rows, wet_rows, direction_rows,
-                capillary_rows)
+                capillary_rows, bridge_law_rows)
 
 
 def replication_table(data: ReportData) -> pd.DataFrame:

@@ -19,6 +19,8 @@ import matplotlib
 matplotlib.use("Agg")  # files only, never a display
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ftmodes import layout  # noqa: E402
+
 RC_PARAMS: dict[str, Any] = {
     "figure.dpi": 100,
     "savefig.dpi": 200,
@@ -83,6 +85,15 @@ def suction_of(desc: Mapping[str, Any]) -> float | None:
     except (TypeError, ValueError):
         return None
     return None if math.isnan(value) or not is_wet(desc) else value
+
+
+def bridge_law_of(desc: Mapping[str, Any]) -> str | None:
+    """The bridge law of a wet run (``capillary.model``; a description without one is the paper's toroidal
+    law), None for a dry run."""
+    if not is_wet(desc):
+        return None
+    law = desc.get("capillary_model")
+    return str(law) if isinstance(law, str) and law else layout.DEFAULT_BRIDGE_LAW
 
 
 def suction_colours(suctions: Iterable[float]) -> dict[float, str]:

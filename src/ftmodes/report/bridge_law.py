@@ -1,0 +1,271 @@
+"""The bridge-law comparison: what the meniscus law (``capillary.model`` toroidal or exact) does to the material.
+
+A matrix entry that lists both laws wets each compressed state twice, once per law, and shears both from it,
+beside the dry run sheared from the same state. Per run this module takes:
+
+- ``degree_of_saturation_wetted``: S_r after wetting (``wetted.json``), ``degree_of_saturation``: over the
+  critical window (analysis.nc);
+- ``q_p_critical``, ``e_critical`` and ``delta_q_p_wet_dry``: the critical q/p less that of the dry run of
+  the same seed (the paper's +0.5 at 20 kPa);
+- ``weak_normal_force_share``, ``weak_tangential_force_share``: the share of interior contact forces below
+  half their mean at the critical state (tensile normal forces included, paper 4.2);
+- ``tensile_contact_share``: the share of negative normal forces at the critical state;
+- ``tensile_particle_share``: interior particles whose mean stress (eq 19) is tensile, at the last direction
+  snapshot.
+
+Per condition (PSD, density, suction) it gives each law's seed mean with its t interval, and the paired
+difference exact − toroidal with its t interval: the two runs of a seed start from the same compressed
+state, so the pairing removes the sample-to-sample spread. A difference is *resolved* when that interval
+excludes zero (two seeds at least).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from ftmodes import layout
+from ftmodes.analysis.aggregate import t_interval
+
+from . import distributions as dist
+from .data import Condition, ReportData, RunData, condition_key
+from .style import bridge_law_of, report_style, suction_of
+
+LAWS = (layout.DEFAULT_BRIDGE_LAW, "exact")
+#: metric -> (label, unit, scale for the Markdown table, digits)
+METRICS: dict[str, tuple[str, str, float, int]] = {
+    "degree_of_saturation_wetted": ("S_r after wetting", "%", 100.0, 2),
+    "degree_of_saturation": ("S_r at the critical state", "%", 100.0, 2),
+    "q_p_critical": ("critical q/p", "–", 1.0, 3),
+    "delta_q_p_wet_dry": ("Δ(q/p)_cs wet − dry (same seed)", "–", 1.0, 3),
+    "e_critical": ("critical e", "–", 1.0, 4),
+    "weak_normal_force_share": ("weak normal forces (F/F̄ < 0.5), critical", "%", 100.0, 1),
+    "weak_tangential_force_share": ("weak tangential forces (F/F̄ < 0.5), critical", "%", 100.0, 1),
+    "tensile_contact_share": ("tensile normal forces, critical", "%", 100.0, 1),
+    "tensile_particle_share": ("tensile particles (eq 19), last snapshot", "%", 100.0, 1),
+}
+CONDITION = ["psd", "density", "suction_kpa"]
+
+
+def _scalar(run: RunData, name: str) -> float:
+    ds = run.analysis
+    if ds is None or name not in ds or ds[name].ndim != 0:
+        return math.nan
+    return float(ds[name].values)
+
+
+def _state_scalar(run: RunData, name: str, state: str) -> float:
+    ds = run.analysis
+    if ds is None or name not in ds:
+        return math.nan
+    return float(ds[name].sel(state=state).values)
+
+
+def tensile_particle_share(run: RunData) -> float:
+    """Interior particles with a tensile mean stress over all interior particles, at the last snapshot."""
+    ds = run.analysis
+    if ds is None or "n_particles_sign" not in ds:
+        return math.nan
+    signs = ds["n_particles_sign"].isel(direction_strain=-1)
+    total = float(signs.sum().values)
+    if "n_particles_unloaded" in ds:
+        total += float(ds["n_particles_unloaded"].isel(direction_strain=-1).values)
+    return float(signs.sel(sign="tensile").values) / total if total > 0 else math.nan
+
+
+def run_metrics(data: ReportData, run: RunData, dry: RunData | None) -> dict[str, float]:
+    one = Condition(condition_key(run.desc), [run])
+    wetted = data.stage_json("wetted", run.desc.get("state_id", "")) or {}
+    q_p = _scalar(run, "q_p_critical")
+    return {
+        "degree_of_saturation_wetted": float(wetted.get("degree_of_saturation", math.nan)),
+        "degree_of_saturation": _scalar(run, "degree_of_saturation"),
+        "q_p_critical": q_p,
+        "delta_q_p_wet_dry": q_p - _scalar(dry, "q_p_critical") if dry is not None else math.nan,
+        "e_critical": _scalar(run, "e_critical"),
+        "weak_normal_force_share": dist.weak_fraction(one, "critical", "normal_force"),
+        "weak_tangential_force_share": dist.weak_fraction(one, "critical", "tangential_force"),
+        "tensile_contact_share": _state_scalar(run, "tensile_fraction", "critical"),
+        "tensile_particle_share": tensile_particle_share(run),
+    }
+
+
+def per_seed_table(data: ReportData) -> pd.DataFrame:
+    """One row per wet run of the wet study (either law): its condition, seed, law and every metric."""
+    every_law = (None, *LAWS)
+    dry = {(r.desc.get("psd"), r.desc.get("density"), r.desc.get("seed")): r
+           for r in data.select(study="wet", moisture="dry")}
+    rows = []
+    for run in data.select(study="wet", moisture="wet", bridge_law=every_law):
+        if run.analysis is None:
+            continue
+        desc = run.desc
+        reference = dry.get((desc.get("psd"), desc.get("density"), desc.get("seed")))
+        rows.append({"psd": desc.get("psd"), "density": desc.get("density"), "suction_kpa": suction_of(desc),
+                     "seed": int(desc.get("seed")), "bridge_law": bridge_law_of(desc), "run_id": run.run_id,
+                     "dry_run_id": reference.run_id if reference is not None else "",
+                     **run_metrics(data, run, reference)})
+    columns = [*CONDITION, "seed", "bridge_law", "run_id", "dry_run_id", *METRICS]
+    return pd.DataFrame(rows, columns=columns).sort_values([*CONDITION, "bridge_law", "seed"], ignore_index=True)
+
+
+def comparison_table(per_seed: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+    """Per condition and metric: each law's seed mean and t interval, the paired difference exact − toroidal
+    (seeds run with both laws) and its t interval, and whether it is resolved (interval excludes zero)."""
+    rows = []
+    for condition, group in per_seed.groupby(CONDITION, sort=True):
+        by_law = {law: group[group["bridge_law"] == law].set_index("seed") for law in LAWS}
+        if any(frame.empty for frame in by_law.values()):
+            continue  # a condition with one law only has nothing to compare
+        paired = sorted(set(by_law[LAWS[0]].index) & set(by_law[LAWS[1]].index))
+        for metric in METRICS:
+            row: dict[str, Any] = dict(zip(CONDITION, condition), metric=metric)
+            for law, frame in by_law.items():
+                mean, low, high, n = t_interval(frame[metric].to_numpy(dtype=float), confidence)
+                row.update({f"{law}_mean": mean, f"{law}_ci_low": low, f"{law}_ci_high": high, f"{law}_n": n})
+            diff = (by_law[LAWS[1]].loc[paired, metric] - by_law[LAWS[0]].loc[paired, metric]).to_numpy(float)
+            mean, low, high, n = t_interval(diff, confidence)
+            row.update(difference_mean=mean, difference_ci_low=low, difference_ci_high=high, n_pairs=n,
+                       resolved=("yes" if low > 0 or high < 0 else "no") if n >= 2 and math.isfinite(low)
+                       else "n/a")
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _interval_text(mean: float, low: float, high: float, scale: float, digits: int) -> str:
+    if not math.isfinite(mean):
+        return "–"
+    text = f"{scale * mean:.{digits}f}"
+    if math.isfinite(low) and math.isfinite(high):
+        text += f" [{scale * low:.{digits}f}, {scale * high:.{digits}f}]"
+    return text
+
+
+def cell(row: Mapping[str, Any], prefix: str) -> str:
+    """``mean [low, high]`` of one law (``prefix`` toroidal/exact) or of the difference, in the metric's unit."""
+    _, unit, scale, digits = METRICS[row["metric"]]
+    text = _interval_text(row[f"{prefix}_mean"], row[f"{prefix}_ci_low"], row[f"{prefix}_ci_high"], scale, digits)
+    return f"{text} {unit}" if unit != "–" and text != "–" else text
+
+
+def to_markdown(table: pd.DataFrame, per_seed: pd.DataFrame, confidence: float = 0.95) -> str:
+    lines = ["# Bridge law: toroidal (the paper's) against the exact Young–Laplace meniscus", "",
+             f"Seed means with {100 * confidence:g} % t intervals; the difference is exact − toroidal, paired "
+             "by seed (both laws wet the same compressed state), with its t interval; *resolved* when that "
+             "interval excludes zero. Definitions: `ftmodes.report.bridge_law`.", ""]
+    for condition, group in table.groupby(CONDITION, sort=True):
+        psd, density, suction = condition
+        seeds = per_seed[(per_seed["psd"] == psd) & (per_seed["density"] == density)
+                         & (per_seed["suction_kpa"] == suction)]
+        lines += [f"## {psd}, {density}, s = {suction:g} kPa "
+                  f"(seeds: {' '.join(str(s) for s in sorted(seeds['seed'].unique()))})", "",
+                  "| quantity | toroidal | exact | exact − toroidal | pairs | resolved |",
+                  "|---|---|---|---|---|---|"]
+        for _, row in group.iterrows():
+            lines.append(f"| {METRICS[row['metric']][0]} | {cell(row, LAWS[0])} | {cell(row, LAWS[1])} | "
+                         f"{cell(row, 'difference')} | {int(row['n_pairs'])} | {row['resolved']} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def pair_classes(psd: Mapping[str, float], mean_diameter_m: float) -> list[tuple[str, float, float]]:
+    """(label, r1, r2) of the smallest, mean and largest sphere pairs of a PSD (``min_ratio``/``max_ratio`` of d̄)."""
+    r_min, r_max = psd["min_ratio"] * mean_diameter_m / 2, psd["max_ratio"] * mean_diameter_m / 2
+    r_mean = mean_diameter_m / 2
+    return [("smallest pair", r_min, r_min), ("smallest–largest", r_min, r_max), ("mean pair", r_mean, r_mean),
+            ("largest pair", r_max, r_max)]
+
+
+def force_curves(pairs: Sequence[tuple[str, float, float]], suction_kpa: float, surface_tension: float,
+                 contact_angle_rad: float, n_gaps: int = 40) -> pd.DataFrame:
+    """F(D) of both laws per pair class, from contact to the longer (exact) rupture distance."""
+    from ftmodes.capillary import toroidal, young_laplace
+    from ftmodes.capillary.comparison import toroidal_vs_exact
+
+    frames = []
+    for label, r1, r2 in pairs:
+        rupture = max(toroidal.rupture_distance(r1, r2, suction_kpa * 1e3, surface_tension, contact_angle_rad),
+                      young_laplace.exact_rupture_distance(r1, r2, suction_kpa * 1e3, surface_tension,
+                                                           contact_angle_rad))
+        gaps_over_r = np.linspace(0.0, 0.999 * rupture / r1, n_gaps)
+        frame = toroidal_vs_exact(r1, r2, [suction_kpa * 1e3], gaps_over_r, surface_tension, contact_angle_rad)
+        frames.append(frame.assign(pair=label, r1_m=r1, r2_m=r2))
+    return pd.concat(frames, ignore_index=True)
+
+
+FIGURE_METRICS = ("degree_of_saturation", "delta_q_p_wet_dry", "weak_normal_force_share", "tensile_particle_share",
+                  "e_critical")
+
+
+def comparison_figure(curves: pd.DataFrame, per_seed: pd.DataFrame, table: pd.DataFrame, path: str | Path,
+                      suction_kpa: float) -> None:
+    """F(D) per pair class for both laws beside the system-level metrics of each law (seeds as points,
+    seed mean with its t interval as a bar), per density."""
+    import matplotlib.pyplot as plt
+
+    with report_style():
+        fig, axes = plt.subplots(2, 3, figsize=(12, 7.2), constrained_layout=True)
+        ax = axes[0, 0]
+        colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        pairs = list(curves.groupby("pair", sort=False))
+        for k, (label, sub) in enumerate(pairs):
+            colour = plt.cm.viridis(0.85 * k / max(1, len(pairs) - 1))  # the laws' colours are the other panels' 
+            ax.plot(sub["gap_m"] * 1e9, sub["force_toroidal_n"] * 1e6, color=colour, label=label)
+            ax.plot(sub["gap_m"] * 1e9, sub["force_exact_n"] * 1e6, color=colour, ls="--")
+        ax.set_xlabel("separation D (nm)")
+        ax.set_ylabel("bridge force F (µN)")
+        ax.set_title(f"pair law, s = {suction_kpa:g} kPa (solid toroidal, dashed exact)", fontsize=9)
+        ax.legend(fontsize=7)
+        markers = {LAWS[0]: "o", LAWS[1]: "s"}
+        densities = sorted(per_seed["density"].unique())
+        for ax, metric in zip(axes.flat[1:], FIGURE_METRICS):
+            label, unit, scale, _ = METRICS[metric]
+            for i, density in enumerate(densities):
+                for j, law in enumerate(LAWS):
+                    x = i + (j - 0.5) * 0.3
+                    seeds = per_seed[(per_seed["density"] == density) & (per_seed["bridge_law"] == law)
+                                     & (per_seed["suction_kpa"] == suction_kpa)]
+                    ax.plot(np.full(len(seeds), x), scale * seeds[metric], markers[law], color=colours[j],
+                            alpha=0.5, ms=4, label=law if i == 0 else None)
+                    row = table[(table["density"] == density) & (table["metric"] == metric)
+                                & (table["suction_kpa"] == suction_kpa)]
+                    if not row.empty:
+                        r = row.iloc[0]
+                        mean, low, high = (scale * r[f"{law}_{k}"] for k in ("mean", "ci_low", "ci_high"))
+                        err = [[mean - low], [high - mean]] if math.isfinite(low) else None
+                        ax.errorbar([x + 0.08], [mean], yerr=err, fmt="_", color=colours[j], capsize=3, ms=10)
+            ax.set_xticks(range(len(densities)), densities)
+            ax.set_xlim(-0.6, len(densities) - 0.4)
+            ax.set_title(label, fontsize=9)
+            ax.set_ylabel(unit if unit != "–" else "")
+            if metric == "delta_q_p_wet_dry":
+                ax.axhline(0.5, color="0.6", lw=0.8, ls=":")  # the paper's +0.5 at 20 kPa
+        axes.flat[1].legend(fontsize=7)
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path)
+        fig.savefig(Path(path).with_suffix(".pdf"))
+        plt.close(fig)
+
+
+def build_comparison(data: ReportData, outputs: Mapping[str, Any], config: Mapping[str, Any]) -> pd.DataFrame:
+    """Write ``outputs``: ``per_seed`` and ``table`` (CSV), ``markdown`` and ``figure`` (PNG, a PDF beside it)."""
+    per_seed = per_seed_table(data)
+    if set(per_seed["bridge_law"]) != set(LAWS):
+        raise ValueError(f"bridge-law comparison: the matrix has wet runs with {sorted(set(per_seed['bridge_law']))} "
+                         f"only (capillary.model must list both {list(LAWS)} and their runs must be analysed)")
+    table = comparison_table(per_seed)
+    for key, frame in (("per_seed", per_seed), ("table", table)):
+        Path(outputs[key]).parent.mkdir(parents=True, exist_ok=True)
+        frame.to_csv(outputs[key], index=False)
+    Path(outputs["markdown"]).write_text(to_markdown(table, per_seed))
+    capillary = config["capillary"]
+    psd = config["psds"][sorted(per_seed["psd"].unique())[0]]
+    suction = float(sorted(per_seed["suction_kpa"].unique())[0])
+    curves = force_curves(pair_classes(psd, config["material"]["mean_diameter_m"]), suction,
+                          capillary["surface_tension_n_per_m"], math.radians(capillary["contact_angle_deg"]))
+    comparison_figure(curves, per_seed, table, outputs["figure"], suction)
+    return table
