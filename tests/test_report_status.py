@@ -40,6 +40,8 @@ def _shear_in_progress(results: Path, step_change: bool) -> None:
         "Loop time of 0.9 on 1 procs for 300 steps with 9431 atoms\n"
         "Loop time of 0 on 1 procs for 0 steps with 9431 atoms\n"
         "Loop time of 0.6 on 2 procs for 400 steps with 9431 atoms\n")
+    # its CPU record: 1.25 CPU seconds per wall second (the two ranks were not always both on a core)
+    (work / "shear_1.log.cpu.json").write_text(json.dumps({"pid": 1, "wall_s": 100.0, "cpu_s": 125.0}))
 
 
 @pytest.mark.parametrize("step_change", [False, True])
@@ -52,8 +54,9 @@ def test_a_shear_in_progress_gets_its_rate_cost_and_projection(tmp_path, step_ch
     assert row["strain"] == pytest.approx(0.02) and row["checkpoint_strain"] == pytest.approx(0.015)
     # 1e5 steps per percent at the old step; half as many at a doubled one
     assert row["steps_per_percent"] == pytest.approx(1e5 / (2 if step_change else 1))
-    # (0.9 + 0.9 + 2 x 0.6) core-seconds over 1000 steps
+    # (0.9 + 0.9 + 0.6) wall seconds over 1000 steps, at 1.25 CPU seconds per wall second
     assert row["ms_per_step"] == pytest.approx(3.0)
+    assert row["cost_source"] == "measured (1000 steps, cpu record)"
     per_percent = row["steps_per_percent"] * 3e-3 / 3600
     assert row["core_h_per_percent"] == pytest.approx(per_percent, rel=1e-2)  # rounded to 3 decimals
     assert row["core_h_to_target"] == pytest.approx(28 * per_percent, rel=1e-2)  # 2 % of 30 % done
@@ -66,6 +69,20 @@ def test_a_shear_in_progress_gets_its_rate_cost_and_projection(tmp_path, step_ch
     expected = (job_resources.expected_seconds("prepare", ftconfig.prepare_parameters(cfg, sample.sample))
                 + job_resources.expected_seconds("compress", ftconfig.compress_parameters(cfg, sample))) / 3600
     assert mine["core_h"] == pytest.approx(expected + row["core_h_to_target"], abs=0.06)
+
+
+def test_a_log_without_cpu_record_is_not_taken_as_the_cost(tmp_path):
+    """Loop times are wall time: without the CPU the session had, a loaded machine would make the step look
+    dearer by the load, so the estimate is used and the wall time only shown."""
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    _shear_in_progress(tmp_path, False)
+    (tmp_path / "runs" / RUN / "shear" / "work" / "shear_1.log.cpu.json").unlink()
+    row = status.shears_in_progress(tmp_path, cfg).iloc[0]
+    params = ftconfig.shear_parameters(cfg, ftconfig.run_table(cfg)[RUN])
+    estimate = job_resources.expected_seconds("shear", params) / job_resources.stage_steps("shear", params)
+    assert row["ms_per_step"] == pytest.approx(1e3 * estimate, abs=0.01)
+    # (0.9 + 0.9 + 2 x 0.6) core-seconds of wall time over 1000 steps
+    assert row["cost_source"] == "estimate (its log: 3.00 ms wall per step, load unknown)"
 
 
 def test_no_log_falls_back_to_the_estimate_and_a_finished_run_is_not_left(tmp_path):

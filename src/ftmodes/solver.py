@@ -9,12 +9,16 @@ rank that ``mpirun`` starts; a time limit kills the launcher's whole process gro
 
 from __future__ import annotations
 
+import json
 import os
+import resource
 import shlex
 import shutil
 import signal
 import subprocess
 import tempfile
+import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -174,18 +178,132 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
     libc.prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
 
 
+# --------------------------------------------------------------------- the CPU time a run really had
+# LIGGGHTS' "Loop time" is wall time: on a shared machine (two studies on two cores, a test suite beside
+# them) it overstates the cost of a step by the load. While a run goes, its CPU seconds (the process tree's
+# utime + stime from /proc) are written next to its log every CPU_SAMPLE_S, so a cost per step can be told
+# from the load it ran under.
+CPU_SAMPLE_S = 30.0
+_CLOCK_TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def cpu_record_path(log_path: Path) -> Path:
+    """``<log>.cpu.json``: wall and CPU seconds of the run writing ``log_path`` (latest sample)."""
+    return Path(f"{log_path}.cpu.json")
+
+
+def _proc_cpu_s(pid: int) -> tuple[float, list[int]]:
+    """utime + stime (s) of ``pid`` and of its reaped children, and the pids of its live children."""
+    stat = Path(f"/proc/{pid}/stat").read_text()
+    fields = stat[stat.rindex(")") + 2:].split()  # after the command name, which may hold spaces
+    utime, stime, cutime, cstime = (int(fields[i]) for i in (11, 12, 13, 14))
+    children: list[int] = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            children += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return (utime + stime + cutime + cstime) / _CLOCK_TICKS, children
+
+
+def process_tree_cpu_s(pid: int) -> float:
+    """CPU seconds used so far by ``pid`` and every process below it (the ranks of a launcher)."""
+    total, todo = 0.0, [pid]
+    while todo:
+        try:
+            cpu, children = _proc_cpu_s(todo.pop())
+        except (OSError, ValueError, IndexError):  # exited between the listing and the read
+            continue
+        total += cpu
+        todo += children
+    return total
+
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _write_cpu_record(path: Path, pid: int, started: float, cpu_s: float | None = None) -> None:
+    """``cpu_s`` None: sample the live process tree of ``pid``."""
+    record = {"pid": pid, "wall_s": round(time.monotonic() - started, 3),
+              "cpu_s": round(process_tree_cpu_s(pid) if cpu_s is None else cpu_s, 3), "sampled_at": time.time()}
+    temporary = path.with_name(f".{path.name}.tmp")
+    try:
+        temporary.write_text(json.dumps(record))
+        temporary.replace(path)
+    except OSError:  # a full disk: the record is information, the run goes on
+        temporary.unlink(missing_ok=True)
+
+
+def read_cpu_fraction(log_path: Path) -> float | None:
+    """CPU seconds per wall second of the run that wrote ``log_path`` (cores it had; < 1 on a loaded
+    machine for a serial run), from its ``.cpu.json``; None without a usable record."""
+    try:
+        record = json.loads(cpu_record_path(log_path).read_text())
+        wall, cpu = float(record["wall_s"]), float(record["cpu_s"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return cpu / wall if wall >= CPU_SAMPLE_S and cpu > 0 else None
+
+
+def live_cpu_fraction(log_path: Path) -> float | None:
+    """CPU seconds per wall second so far of a LIGGGHTS process running now on this machine with
+    ``-log log_path`` (a run started before CPU records existed); None when there is none."""
+    wanted = str(Path(log_path).resolve())
+    try:
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        pids = [int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit()]
+    except OSError:
+        return None
+    for pid in pids:
+        try:
+            args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+            if wanted.encode() not in args or b"-log" not in args:
+                continue
+            stat = Path(f"/proc/{pid}/stat").read_text()
+            started = int(stat[stat.rindex(")") + 2:].split()[19]) / _CLOCK_TICKS
+            wall = uptime - started
+            return process_tree_cpu_s(pid) / wall if wall >= CPU_SAMPLE_S else None
+        except (OSError, ValueError, IndexError):
+            continue
+    return None
+
+
 def run_hard_limited(cmd: list[str], cwd: Path, timeout_s: float,
-                     own_group: bool = False) -> subprocess.CompletedProcess:
+                     own_group: bool = False, cpu_record: Path | None = None) -> subprocess.CompletedProcess:
     """Run ``cmd`` (LIGGGHTS) with a SIGKILL time limit; the child dies with its parent (PR_SET_PDEATHSIG).
 
     This replaces ``timeout -s KILL``, whose child sits in another process group and is orphaned (and keeps
     running) when the driver is killed. ``own_group`` (an MPI launcher): the child leads a process group of
-    its own and the time limit SIGKILLs that whole group, ranks included. Returns the CompletedProcess;
-    returncode -9 after a timeout.
+    its own and the time limit SIGKILLs that whole group, ranks included. ``cpu_record``: a file that holds
+    the child's wall and CPU seconds, rewritten every ``CPU_SAMPLE_S`` and when it ends. Returns the
+    CompletedProcess; returncode -9 after a timeout.
     """
+    started, reaped_before = time.monotonic(), _children_cpu_s()
     proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=_die_with_parent if os.name == "posix" else None,
                             start_new_session=own_group)
+    done = threading.Event()
+    sampler = None
+    if cpu_record is not None and Path("/proc").is_dir():
+        def sample():
+            while not done.wait(CPU_SAMPLE_S):
+                _write_cpu_record(cpu_record, proc.pid, started)
+        sampler = threading.Thread(target=sample, name=f"cpu {cpu_record.name}", daemon=True)
+        sampler.start()
+    try:
+        out, err = _communicate(proc, timeout_s, own_group)
+    finally:
+        done.set()
+        if sampler is not None:
+            sampler.join()
+            # the child is reaped: its whole CPU time is in this process's children's usage now
+            _write_cpu_record(cpu_record, proc.pid, started, _children_cpu_s() - reaped_before)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
+def _communicate(proc: subprocess.Popen, timeout_s: float, own_group: bool) -> tuple[str, str]:
     try:
         out, err = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
@@ -196,7 +314,7 @@ def run_hard_limited(cmd: list[str], cwd: Path, timeout_s: float,
                 pass
         proc.kill()  # SIGKILL: LIGGGHTS ignores SIGTERM
         out, err = proc.communicate()
-    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+    return out, err
 
 
 def run_liggghts(input_path: Path, workdir: Path, log_path: Path, timeout_s: float,
@@ -214,7 +332,8 @@ def run_liggghts(input_path: Path, workdir: Path, log_path: Path, timeout_s: flo
         args += ["-var", str(name), str(value)]
     cmd = launch.command(binary, args)
     workdir.mkdir(parents=True, exist_ok=True)
-    proc = run_hard_limited(cmd, workdir, timeout_s, own_group=launch.ranks > 1)
+    proc = run_hard_limited(cmd, workdir, timeout_s, own_group=launch.ranks > 1,
+                            cpu_record=cpu_record_path(Path(log_path).resolve()))
     if proc.returncode == 137 or proc.returncode == -9:
         raise SolverError(f"LIGGGHTS killed after {timeout_s:.0f} s (input {input_path}); "
                           f"log {log_path}:\n{log_tail(log_path)}")

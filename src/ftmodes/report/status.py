@@ -10,7 +10,8 @@ stress deviation from σ3 (raw maximum, 95th percentile and after a 20-check mov
 
 For each shear in progress: the strain of its newest row and checkpoint, the recent rate (shear steps per
 percent of axial strain over the last ``RECENT_STRAIN``, at its current step), the cost of a step measured
-in its newest LIGGGHTS log on this machine (or, without one, ``ftmodes.job_resources``' estimate), and from
+in its newest LIGGGHTS log on this machine, as CPU time (or, without one, ``ftmodes.job_resources``'
+estimate), and from
 them core-hours per percent and to the target strain; then the runs of the config not finished yet, each
 with its projected core-hours (measured rates where a shear runs, the scheduler's estimates otherwise), and
 the total: how long the study still needs on one core.
@@ -29,7 +30,7 @@ import pandas as pd
 import re
 
 from ftmodes import config as ftconfig
-from ftmodes import job_resources, layout, paper
+from ftmodes import job_resources, layout, paper, solver
 from ftmodes.config import schema_default
 from ftmodes.io.dumps import DumpFormatError, read_macro
 from ftmodes.protocol.checkpoint import latest_checkpoint
@@ -103,9 +104,11 @@ def shears(results: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def measured_step_cost(log: Path | None, last_runs: int = 400) -> tuple[float, int] | None:
-    """Core-seconds per step of the newest ``last_runs`` runs of a LIGGGHTS log (wall time x ranks over
-    steps), and the steps it rests on; None without a log or a measured run."""
+def measured_step_cost(log: Path | None, last_runs: int = 400) -> tuple[float, int, str] | None:
+    """Core-seconds per step of the newest ``last_runs`` runs of a LIGGGHTS log, the steps it rests on and
+    how the load was told: LIGGGHTS' loop times are wall time, so they are scaled by the CPU seconds per
+    wall second the run had (its ``.cpu.json``, else the live process), and taken as they are (``wall``,
+    an overestimate on a loaded machine) only when neither exists. None without a log or a measured run."""
     if log is None or not log.is_file():
         return None
     runs = [m for m in (LOOP_LINE.match(line) for line in log.read_text(errors="replace").splitlines()) if m]
@@ -113,7 +116,12 @@ def measured_step_cost(log: Path | None, last_runs: int = 400) -> tuple[float, i
     steps = sum(r[2] for r in runs)
     if steps == 0:
         return None
-    return sum(r[0] * r[1] for r in runs) / steps, steps
+    fraction, how = solver.read_cpu_fraction(log), "cpu record"
+    if fraction is None:
+        fraction, how = solver.live_cpu_fraction(log), "live process"
+    if fraction is None:  # wall time x ranks
+        return sum(r[0] * r[1] for r in runs) / steps, steps, "wall"
+    return sum(r[0] for r in runs) * fraction / steps, steps, how
 
 
 def _newest_log(work: Path) -> Path | None:
@@ -149,11 +157,12 @@ def shear_progress(results: Path, run_id: str, params: dict) -> dict | None:
     steps_per_percent = (rescale * float(recent["step"].iloc[-1] - recent["step"].iloc[0]) / (100 * d_strain)
                          if d_strain > 0 else float("nan"))
     measured = measured_step_cost(_newest_log(Path(layout.run_dir(results, run_id)) / "shear" / "work"))
-    if measured is not None:
-        cost, source = measured[0], f"measured ({measured[1]} steps)"
-    else:
+    if measured is not None and measured[2] != "wall":
+        cost, source = measured[0], f"measured ({measured[1]} steps, {measured[2]})"
+    else:  # a wall time of unknown load (a session of before CPU records, not running now) would overstate it
         cost = job_resources.expected_seconds("shear", params) / job_resources.stage_steps("shear", params)
-        source = "estimate"
+        source = "estimate" if measured is None else \
+            f"estimate (its log: {1e3 * measured[0]:.2f} ms wall per step, load unknown)"
     core_h_per_percent = steps_per_percent * cost / 3600.0
     return {"run": run_id, "strain": round(strain, 5), "checkpoint_strain": round(float(
                 macro[macro["step"] <= ck["sstep"] + 0.5]["axial_strain"].iloc[-1]), 5),
