@@ -13,6 +13,7 @@ import pandas as pd
 from .data import load_report_data
 from .figures import make_all_figures
 from .replication import matrix_notes, replication_table, write_replication
+from .style import write_text_atomic
 
 log = logging.getLogger("ftmodes.report")
 
@@ -67,6 +68,8 @@ def build_report(inputs: Mapping[str, Any], outputs: Mapping[str, Any], runs: Se
     data = load_report_data(inputs, runs, config)
     figures_dir = Path(outputs["figures"])
     figures_dir.mkdir(parents=True, exist_ok=True)
+    for stale in figures_dir.glob(".*.tmp.*"):  # left by a report killed while it wrote a figure
+        stale.unlink()
     written, errors = make_all_figures(data, figures_dir)
     table = replication_table(data)
     notes = []
@@ -78,8 +81,7 @@ def build_report(inputs: Mapping[str, Any], outputs: Mapping[str, Any], runs: Se
     write_replication(table, outputs["replication"], outputs["replication_csv"], notes,
                       outputs.get("replication_html"))
     if outputs.get("summary_html"):
-        Path(outputs["summary_html"]).parent.mkdir(parents=True, exist_ok=True)
-        Path(outputs["summary_html"]).write_text(summary_html(data.summary))
+        write_text_atomic(outputs["summary_html"], summary_html(data.summary))
     log.info("report: %d figure files, %d replication rows (%s)", sum(len(v) for v in written.values()),
              len(table), table["result"].str.split(":").str[0].value_counts().to_dict())
     errors += [f"replication {r.claim}: {r.result}" for r in table.itertuples() if r.result.startswith("error")]

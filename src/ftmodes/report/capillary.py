@@ -18,7 +18,7 @@ from matplotlib.lines import Line2D
 
 from ftmodes.config import schema_default
 
-from .style import report_style, save_figure, suction_colours
+from .style import atomic_output, report_style, save_figure, suction_colours
 
 #: suctions (kPa) drawn besides the study's own, to show the trend
 EXTRA_SUCTIONS_KPA = (5.0, 10.0, 50.0, 100.0)
@@ -47,8 +47,8 @@ def capillary_comparison(mean_diameter_m: float, capillary: Mapping[str, Any], s
     table = pd.DataFrame(table)
     table.insert(0, "in_study", np.isin(np.round(table["suction_pa"].to_numpy(float) / 1e3, 9),
                                         np.round(study, 9)))
-    Path(out_table).parent.mkdir(parents=True, exist_ok=True)
-    table.to_csv(out_table, index=False)
+    with atomic_output(out_table) as temporary:
+        table.to_csv(temporary, index=False)
     plot_capillary_comparison(table, out_figure, radius_m, surface_tension, study)
     return table
 

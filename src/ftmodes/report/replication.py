@@ -50,7 +50,7 @@ from ftmodes.config import schema_default
 from . import distributions as dist
 from .data import Condition, ReportData, RunData, summary_value
 from .figures import paper_k_eq18, pick_direction_strains
-from .style import MODEL_NAMES, suction_of
+from .style import MODEL_NAMES, atomic_output, suction_of, write_text_atomic
 
 log = logging.getLogger("ftmodes.report")
 
@@ -1136,7 +1136,8 @@ def write_replication(table: pd.DataFrame, markdown_path: str | Path, csv_path: 
     for path in (markdown_path, csv_path, html_path):
         if path is not None:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(markdown_path).write_text(to_markdown(table, notes=notes))
-    table.to_csv(csv_path, index=False)
+    write_text_atomic(markdown_path, to_markdown(table, notes=notes))
+    with atomic_output(csv_path) as temporary:
+        table.to_csv(temporary, index=False)
     if html_path is not None:
-        Path(html_path).write_text(to_html(table, notes=notes))
+        write_text_atomic(html_path, to_html(table, notes=notes))

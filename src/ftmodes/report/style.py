@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
+import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -113,12 +115,35 @@ def condition_label(desc: Mapping[str, Any], omit: Iterable[str] = ()) -> str:
 SAVE_FORMATS: tuple[str, ...] = ("png", "pdf")
 
 
+@contextlib.contextmanager
+def atomic_output(path: str | Path):
+    """A temporary name beside ``path`` (same suffix) to write to; renamed to ``path`` when the block ends
+    without an error, removed otherwise: a report killed or failing mid-write leaves no partial file under
+    an output's name."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    os.close(handle)
+    try:
+        yield Path(temporary)
+        os.replace(temporary, path)
+    finally:
+        Path(temporary).unlink(missing_ok=True)
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    with atomic_output(path) as temporary:
+        temporary.write_text(text)
+
+
 def save_figure(fig, directory: str | Path, name: str) -> list[Path]:
-    """Write ``name``.png and ``name``.pdf into ``directory``; return the paths and close the figure."""
+    """Write ``name``.png and ``name``.pdf into ``directory`` (each under a temporary name, then renamed);
+    return the paths and close the figure."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     paths = [directory / f"{name}.{ext}" for ext in SAVE_FORMATS]
-    for path in paths:
-        fig.savefig(path)
+    for path, ext in zip(paths, SAVE_FORMATS):
+        with atomic_output(path) as temporary:
+            fig.savefig(temporary, format=ext)
     plt.close(fig)
     return paths
