@@ -6,6 +6,10 @@
   exactly the new one (manifest and every archive it lists, their digests matching, no stray files), a
   restore of it completes, and the save run again ends with the same bytes as an uninterrupted save.
 * A crash right before and right after the commit point (the manifest's rename) is rolled back and forward.
+* `python -m ftmodes.study_state restore` killed with SIGKILL at seeded random instants, and a restore
+  interrupted right after each one of its file renames (every file of every item): no file under a real
+  name is partial, and the restore run again restores everything, each file with the bytes of an
+  uninterrupted restore, and leaves no temporary behind.
 * A save into a state folder whose file system fills up during it (a small tmpfs) stops with an error
   naming the folder and its free space, leaves the old state whole and no pending file; with space freed,
   the same save completes with the bytes of a save that never met a full disk.
@@ -137,3 +141,79 @@ def test_a_save_onto_a_full_disk_names_it_and_keeps_the_old_state(old_and_new, s
     small_filesystem.resize(state_dir.parent, 16 << 20)
     study_state.save(results, state_dir)
     assert _archive_bytes(state_dir) == _archive_bytes(new)
+
+
+def _restore_command(state_dir: Path, results: Path) -> list[str]:
+    return [sys.executable, "-m", "ftmodes.study_state", "restore", "--state-dir", str(state_dir), "--results",
+            str(results)]
+
+
+def _files(results: Path) -> dict[str, bytes]:
+    """Every file of a restored results/ by name (the lock of study_state aside: it has no file)."""
+    return {p.relative_to(results).as_posix(): p.read_bytes() for p in sorted(results.rglob("*")) if p.is_file()}
+
+
+def _no_partial_file(results: Path, plain: dict[str, bytes], when: str) -> None:
+    for name, data in _files(results).items():
+        if Path(name).name.startswith("."):
+            continue  # a temporary of the file being written, the name of the item being restored
+        assert name in plain, f"{when}: {name} is not a restored file"
+        assert data == plain[name], f"{when}: {name} is partial"
+
+
+@pytest.fixture()
+def saved_study(tmp_path):
+    """A state folder (one finished run whose netCDF is 1 MB of random bytes: its extraction takes a
+    while), the results of an uninterrupted restore of it and that restore's time."""
+    results, state_dir = tmp_path / "results", tmp_path / "state"
+    _study(results)
+    _moved_on(results)
+    study_state.save(results, state_dir)
+    plain = tmp_path / "plain"
+    start = time.monotonic()
+    subprocess.run(_restore_command(state_dir, plain), check=True, capture_output=True)
+    return state_dir, _files(plain), time.monotonic() - start
+
+
+@pytest.mark.timeout(300)
+def test_a_restore_killed_at_any_instant_is_completed_by_the_next(saved_study, tmp_path):
+    state_dir, plain, duration = saved_study
+    archives = _archive_bytes(state_dir)
+    for k, instant in enumerate(sorted(np.random.default_rng(23).uniform(0.2, 1.0, KILLS) * duration)):
+        results = tmp_path / f"killed{k}"
+        proc = subprocess.Popen(_restore_command(state_dir, results), start_new_session=True,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(instant)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:  # it had finished
+            pass
+        proc.wait(timeout=30)
+        _no_partial_file(results, plain, f"killed at {instant:.2f} s")
+        study_state.restore(state_dir, results)  # the same restore again
+        assert _files(results) == plain, f"killed at {instant:.2f} s"
+    assert _archive_bytes(state_dir) == archives  # a restore never writes into the state
+
+
+def test_a_restore_interrupted_after_any_file_is_completed_by_the_next(saved_study, tmp_path, monkeypatch):
+    """A crash right after the n-th file of the restore was renamed into place, for every n: the next
+    restore restores the rest, also of an item that was half restored (its checkpoint there, but not yet
+    its macro series or key)."""
+    state_dir, plain, _ = saved_study
+    replace = os.replace
+    for n in range(1, len(plain) + 1):
+        results, calls = tmp_path / f"crashed{n}", []
+
+        def crashing_replace(src, dst):
+            replace(src, dst)
+            calls.append(dst)
+            if len(calls) == n:
+                raise OSError("crash")
+
+        monkeypatch.setattr(os, "replace", crashing_replace)
+        with pytest.raises(OSError, match="crash"):
+            study_state.restore(state_dir, results)
+        monkeypatch.setattr(os, "replace", replace)
+        _no_partial_file(results, plain, f"crash after file {n}")
+        study_state.restore(state_dir, results)
+        assert _files(results) == plain, f"crash after file {n} ({calls[-1]})"

@@ -454,9 +454,17 @@ def _drop_superseded_snapshots(state_dir: Path, manifest: dict, item: Item, remo
 
 
 
-def _already_there(results: Path, entry: dict) -> bool:
-    """True if ``results`` holds this item as far as or further than the archive does."""
+def _already_there(results: Path, entry: dict, interrupted: bool = False) -> bool:
+    """True if ``results`` holds this item as far as or further than the archive does. ``interrupted``: a
+    restore of this item was killed, some of its files may be missing: only a shear that has gone further
+    since counts as there."""
     run_dir = results / "runs" / entry["id"].split("/")[0]
+    if interrupted:
+        if entry["kind"] != "run" or entry["status"] == "finished":
+            return False
+        from ftmodes.protocol.stages import latest_checkpoint
+        ck = latest_checkpoint(run_dir / "checkpoints") if (run_dir / "checkpoints").is_dir() else None
+        return ck is not None and int(ck["sstep"]) > int(entry.get("shear_step", 0))
     if entry["kind"] == "snapshot":
         return all((results / f).is_file() for f in entry["files"])
     if entry["kind"] == "run" and all((run_dir / n).is_file() for n in FINISHED_RUN_FILES):
@@ -493,6 +501,10 @@ def _archive_problem(state_dir: Path, name: str, entry: dict) -> str | None:
         return (f"{archive}: digest differs from {state_dir / MANIFEST} (damaged or replaced by hand; re-save "
                 "or check it out again)")
     return None
+
+
+# in results/ while a restore unpacks an item: its name (a restore killed there left that item incomplete)
+RESTORING = ".study-state-restoring"
 
 
 def _extract(archive: Path, entry: dict, results: Path, shift: float) -> None:
@@ -535,15 +547,19 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
         newest = max((entry["newest_mtime"] for entry in manifest["items"].values()), default=0.0)
         shift = max(0.0, time.time() - newest)
         refused = []
+        # the item a killed restore was unpacking: some of its files may be there, others not
+        marker = results / RESTORING
+        interrupted = marker.read_text().strip() if marker.is_file() else None
         for name, entry in manifest["items"].items():
             problem = _archive_problem(state_dir, name, entry)
             if problem is not None:
                 refused.append(problem)
                 lines.append(f"REFUSED   {name} (see below)")
                 continue
-            if _already_there(results, entry):
+            if _already_there(results, entry, interrupted=name == interrupted):
                 lines.append(f"kept      {name} (results already hold it)")
                 continue
+            marker.write_text(name + "\n")
             if entry["kind"] == "run":
                 # a stale partial shear of another checkpoint must not mix with the restored one
                 for stale in (results / "runs" / entry["id"] / "checkpoints").glob("ckpt.*"):
@@ -554,6 +570,7 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
                         stale.unlink()
             _extract(state_dir / name, entry, results, shift)
             lines.append(f"restored  {name} ({entry['status']})")
+        marker.unlink(missing_ok=True)
     if refused:
         raise RestoreRefused(f"{len(refused)} archive(s) refused, the rest restored:\n" + "\n".join(refused), lines)
     return lines
