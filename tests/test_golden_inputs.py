@@ -37,6 +37,7 @@ import numpy as np
 import pytest
 
 from ftmodes import config as ftconfig
+from ftmodes.io import binary_dump, synthetic
 from ftmodes.protocol import checkpoint, geometry, numerics, runner, stability, stages
 
 REPO = Path(__file__).resolve().parents[1]
@@ -211,6 +212,7 @@ class FakeSolver:
                 if self.interrupt and strain > 0.01:
                     break
                 handle.write(f"index={index} step={start + index} axial_strain={strain} {box}\n")
+                self._snapshot(Path(values["snapdir"]), start + index)
         if self.interrupt:
             ck = Path(values["ckdir"])
             self._restart(ck / "ckpt.5000.restart", "checkpoint 5000")
@@ -222,6 +224,15 @@ class FakeSolver:
                 f"pos_zhi={float(values['pos_zhi']) * 0.99:.12e} xlo=-1.01e-4 xhi=1.01e-4 ylo=-1.02e-4 yhi=1.02e-4\n")
             return
         (work / "finished.txt").write_text(f"sstep=10000 step=10100 axial_strain={target} {box}\n")
+
+    @staticmethod
+    def _snapshot(snapdir: Path, step: int) -> None:
+        """The files of one snapshot, one row each (the shear checks that each snapshot is whole)."""
+        snapdir.mkdir(parents=True, exist_ok=True)
+        for kind, columns in (("contacts", stages.CONTACT_COLUMNS), ("walls", stages.WALL_COLUMNS)):
+            binary_dump.write_binary_dump(snapdir / f"{kind}.{step}.bin", step, np.ones((1, len(columns))), columns)
+        synthetic.write_dump(snapdir / f"particles.{step}.dump", step, np.ones((1, len(stages.PARTICLE_COLUMNS))),
+                             stages.PARTICLE_COLUMNS, kind="ATOMS")
 
     def _hold(self, work: Path, values: dict) -> None:
         Path(values["energy_out"]).write_text("# step ke krot ufr\n0 1e-12 1e-13 0.01\n100 5e-13 5e-14 0.008\n")

@@ -31,7 +31,7 @@ import pytest
 from conftest import kill_after_checkpoints
 
 from ftmodes import config as ftconfig
-from ftmodes.io.dumps import read_macro
+from ftmodes.io.dumps import read_dump, read_macro
 from ftmodes.protocol import checkpoint, runner, stages
 from ftmodes.solver import SolverError
 
@@ -80,13 +80,19 @@ stages.shear(params, {"restart": restart}, {"macro": out + "/macro.txt", "snapsh
 
 
 @pytest.fixture(scope="module")
-def uninterrupted(compressed, tmp_path_factory) -> pd.DataFrame:
-    """The macro series of the shear run once, without a kill."""
+def plain_run(compressed, tmp_path_factory) -> Path:
+    """The folder of the shear run once, without a kill."""
     plain = tmp_path_factory.mktemp("plain")
     stages.shear(_shear_params(), {"restart": compressed},
                  {"macro": plain / "macro.txt", "snapshots": plain / "s.json"}, plain / "log",
                  {"checkpoint_dir": plain / "ck"})
-    return _read_macro(plain / "macro.txt")
+    return plain
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(plain_run) -> pd.DataFrame:
+    """The macro series of the shear run once, without a kill."""
+    return _read_macro(plain_run / "macro.txt")
 
 
 def _killed_shear(params: dict, compressed: Path, out: Path, pattern: str = "ckpt.*.state") -> Path:
@@ -179,6 +185,48 @@ def test_a_disk_that_fills_during_a_checkpoint_fails_clearly_and_the_rerun_compl
     meta = stages.shear(params, {"restart": compressed}, outputs, out / "log", {"checkpoint_dir": ck})
     assert meta["sessions"] == 2
     assert f"(shear step {step})" in (out / "log").read_text()
+    resumed = _read_macro(outputs["macro"])
+    assert np.all(np.diff(resumed["step"]) > 0)
+    _within_noise(resumed, uninterrupted)
+
+
+def _page_bytes(path: Path) -> int:
+    return -(-path.stat().st_size // 4096) * 4096
+
+
+@pytest.mark.timeout(900)
+def test_a_disk_that_fills_during_a_snapshot_fails_clearly_and_the_rerun_takes_it_again(compressed, plain_run,
+                                                                                      uninterrupted, tmp_path,
+                                                                                      small_filesystem):
+    params = _shear_params()
+    snaps = [0.0, 0.01, STRAIN]
+    params["shear"] = {**params["shear"], "snapshot_strains": snaps}
+    out, ck = tmp_path / "full", tmp_path / "ck"
+    out.mkdir()
+    # the snapshot folder on a file system with room for the first snapshot and half of the next one
+    first = sum(_page_bytes(p) for p in (plain_run / "snapshots").glob("*.0.*"))
+    snapdir = small_filesystem(int(1.5 * first), "full/snapshots")
+    outputs = {"macro": out / "macro.txt", "snapshots": out / "s.json"}
+    with pytest.raises(checkpoint.CheckpointWriteError) as info:
+        stages.shear(params, {"restart": compressed}, outputs, out / "log", {"checkpoint_dir": ck})
+    message = str(info.value)
+    assert re.search(r"snapshot 1 \(target strain 0.01, shear step \d+\) is not whole: ", message), message
+    assert str(snapdir) in message and "bytes free on the file system of" in message, message
+    assert not outputs["macro"].exists() and not outputs["snapshots"].exists()  # nothing published
+    failed_at = int(re.search(r"snapshot 1 \(target strain 0.01, shear step (\d+)\)", message).group(1))
+    # no checkpoint after the failed snapshot is left to resume from; one before it is
+    assert all(c["sstep"] <= failed_at for c in checkpoint.complete_checkpoints(ck))
+    step = int(re.search(r"resumes from the checkpoint at step (\d+)", message).group(1))
+    assert 0 < step <= failed_at
+    small_filesystem.resize(snapdir, 64 << 20)
+    meta = stages.shear(params, {"restart": compressed}, outputs, out / "log", {"checkpoint_dir": ck})
+    assert meta["sessions"] == 2 and f"(shear step {step})" in (out / "log").read_text()
+    written = json.loads(outputs["snapshots"].read_text())["snapshots"]
+    assert [s["target_strain"] for s in written] == snaps
+    for snap in written:  # every snapshot whole, the one retaken included
+        for kind in ("contacts", "walls", "particles"):
+            frame = read_dump(out / snap[kind])
+            assert frame.n_rows > 0 and frame.timestep >= 0
     resumed = _read_macro(outputs["macro"])
     assert np.all(np.diff(resumed["step"]) > 0)
     _within_noise(resumed, uninterrupted)

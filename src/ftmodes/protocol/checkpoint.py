@@ -157,14 +157,21 @@ def complete_checkpoints(ckdir: Path, last_key: str = "yhi") -> list[dict]:
     return sorted(found, key=lambda ck: ck["sstep"], reverse=True)
 
 
-def latest_checkpoint(ckdir: Path, last_key: str = "yhi", logger: logging.Logger | None = None) -> dict | None:
-    """The newest good checkpoint: complete, its restart whole (``restart_damage``). Each newer bad one is
-    named in ``logger`` (default: this module's, which reaches stderr) as passed over."""
+def latest_checkpoint(ckdir: Path, last_key: str = "yhi", logger: logging.Logger | None = None,
+                      usable=None) -> dict | None:
+    """The newest good checkpoint: complete, its restart whole (``restart_damage``) and, with ``usable``
+    (a function of the checkpoint: None, or why a resume must not start there, e.g. a shear's snapshot
+    before it is not whole), usable. Each newer bad one is named in ``logger`` (default: this module's,
+    which reaches stderr) as passed over."""
     logger = logger or logging.getLogger(__name__)
     for ck in complete_checkpoints(ckdir, last_key):
         damage = restart_damage(ck["restart"])
         if damage is None:
-            return ck
+            reason = usable(ck) if usable is not None else None
+            if reason is None:
+                return ck
+            logger.warning("checkpoint at step %d passed over: %s", ck["sstep"], reason)
+            continue
         logger.warning("checkpoint at step %d passed over, its restart is not usable: %s", ck["sstep"], damage)
     return None
 
@@ -178,23 +185,39 @@ class CheckpointWriteError(RuntimeError):
     """A checkpoint (or the files written beside it) came out incomplete: the run's outputs are not trusted."""
 
 
+def _drop(restart: Path) -> None:
+    for name in (restart, restart.with_suffix(".state"), digest_path(restart)):
+        name.unlink(missing_ok=True)
+
+
 def seal(ckdir: Path, last_key: str, logger: logging.Logger, judged: set, problems: list[str],
-         keep: int = KEEP, final: bool = False) -> None:
+         keep: int = KEEP, final: bool = False, outputs=None) -> None:
     """Write the digest of every new complete checkpoint whose restart is whole, then drop the checkpoints
     older than the ``keep`` newest good ones. A restart that is not whole, a digest that cannot be written
     and (``final``: LIGGGHTS has stopped) a state file left incomplete are named once in ``logger`` and
-    added to ``problems`` (``judged`` holds the restarts already seen)."""
+    added to ``problems`` (``judged`` holds the restarts already seen).
+
+    ``outputs``: what else the stage writes as it runs (a shear's snapshots; ``shear.SnapshotWatch``): its
+    ``report(problems, logger)`` names each output that came out incomplete, and a checkpoint for which its
+    ``unusable(ck)`` gives a reason (it comes after such an output: a resume from it would not write that
+    output again) is dropped, so that the good checkpoints before it are kept."""
 
     def bad(message: str) -> None:
         problems.append(message)
         logger.warning("%s (%s)", message, free_space(ckdir))
 
+    if outputs is not None:
+        outputs.report(problems, logger)
     good = 0
     for ck in complete_checkpoints(ckdir, last_key):
         restart = Path(ck["restart"])
+        reason = outputs.unusable(ck) if outputs is not None else None
+        if reason is not None:
+            logger.warning("checkpoint at step %d dropped: %s", ck["sstep"], reason)
+            _drop(restart)
+            continue
         if good >= keep:
-            for name in (restart, restart.with_suffix(".state"), digest_path(restart)):
-                name.unlink(missing_ok=True)
+            _drop(restart)
             continue
         if digest_path(restart).is_file():
             good += 1
@@ -221,16 +244,17 @@ def seal(ckdir: Path, last_key: str, logger: logging.Logger, judged: set, proble
 
 
 @contextmanager
-def sealing(ckdir: Path, last_key: str, logger: logging.Logger, poll_s: float = 1.0):
+def sealing(ckdir: Path, last_key: str, logger: logging.Logger, poll_s: float = 1.0, outputs=None):
     """Seal the checkpoints LIGGGHTS writes into ``ckdir`` while the block runs (a thread polling every
     ``poll_s``), and once more when it ends, also on an error. A checkpoint that came out incomplete (a full
-    disk: LIGGGHTS does not check its writes, and the rows it prints beside it are lost too) raises
-    :class:`CheckpointWriteError` once the block has ended without an error of its own."""
+    disk: LIGGGHTS does not check its writes, and the rows it prints beside it are lost too), or an output
+    of ``outputs`` (see ``seal``), raises :class:`CheckpointWriteError` once the block has ended without an
+    error of its own."""
     stop, judged, problems = threading.Event(), set(), []
 
     def watch():
         while not stop.wait(poll_s):
-            seal(ckdir, last_key, logger, judged, problems)
+            seal(ckdir, last_key, logger, judged, problems, outputs=outputs)
 
     thread = threading.Thread(target=watch, name=f"seal {ckdir}", daemon=True)
     thread.start()
@@ -239,9 +263,9 @@ def sealing(ckdir: Path, last_key: str, logger: logging.Logger, poll_s: float = 
     finally:
         stop.set()
         thread.join()
-        seal(ckdir, last_key, logger, judged, problems, final=True)
+        seal(ckdir, last_key, logger, judged, problems, final=True, outputs=outputs)
     if problems:
-        good = latest_checkpoint(ckdir, last_key, logger)
+        good = latest_checkpoint(ckdir, last_key, logger, outputs.unusable if outputs is not None else None)
         raise CheckpointWriteError(
             "; ".join(problems) + f". {free_space(ckdir)}. Its outputs are not published: free space and run it "
             f"again, it resumes from " + (f"the checkpoint at step {int(good['sstep'])}" if good else "the start"))
@@ -266,7 +290,8 @@ def key_history(ckdir: Path) -> list[str]:
 
 
 def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...], last_key: str = "yhi",
-          logger: logging.Logger | None = None, legacy_keys: dict[str, str] | None = None) -> dict | None:
+          logger: logging.Logger | None = None, legacy_keys: dict[str, str] | None = None,
+          usable=None) -> dict | None:
     """The newest good checkpoint of ``ckdir`` if it belongs to ``key``; else (another key, or none yet) drop
     the old checkpoints and ``partial_files`` and record ``key``, so that a re-run with other settings (or a
     recompressed sample) starts afresh instead of resuming someone else's shear.
@@ -274,13 +299,14 @@ def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...], last_key: str 
     ``legacy_keys`` ({key: control name}, ``legacy_checkpoint_keys``): the same run under an earlier control
     text; its checkpoints are kept and re-keyed, the old key appended to ``checkpoint_key_history.txt``.
     The checkpoints after the one taken (passed over as bad, or left incomplete by a kill) are dropped: the
-    resumed run writes them again, and none of their old files may stand beside a new restart."""
+    resumed run writes them again, and none of their old files may stand beside a new restart. ``usable``:
+    as for ``latest_checkpoint``."""
     logger = logger or logging.getLogger(__name__)
     key_file = ckdir / "checkpoint_key.txt"
     stored = key_file.read_text().strip() if key_file.is_file() else None
     if stored is not None and stored != key and stored in (legacy_keys or {}):
         history = ckdir / KEY_HISTORY
-        ck = latest_checkpoint(ckdir, last_key, logger)
+        ck = latest_checkpoint(ckdir, last_key, logger, usable)
         line = f"{stored} {legacy_keys[stored]} until shear step {int(ck['sstep']) if ck else 0}\n"
         runner.atomic_write_text(history, (history.read_text() if history.is_file() else "") + line)
         runner.atomic_write_text(key_file, key + "\n")
@@ -291,7 +317,7 @@ def claim(ckdir: Path, key: str, partial_files: tuple[Path, ...], last_key: str 
         for stale in list(ckdir.glob("ckpt.*")) + list(partial_files) + [ckdir / KEY_HISTORY]:
             stale.unlink(missing_ok=True)
         runner.atomic_write_text(key_file, key + "\n")
-    ck = latest_checkpoint(ckdir, last_key, logger)
+    ck = latest_checkpoint(ckdir, last_key, logger, usable)
     after = ck["sstep"] if ck else -1
     dropped = [p for p in ckdir.glob("ckpt.*") if p.name.split(".")[1].isdigit() and int(p.name.split(".")[1]) > after]
     for stale in dropped:

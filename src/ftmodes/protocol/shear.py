@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ftmodes.io import binary_dump
 from ftmodes.io.dumps import DumpFormatError, read_dump, read_macro
 from ftmodes.protocol import capillary_inputs, checkpoint, geometry, numerics, runner, servo
 from ftmodes.protocol.common import (box_dims, common_values, length_limits, servo_walls, stage_friction,
@@ -262,6 +263,86 @@ def _snapshots(snaplog: Path, snapdir: Path, snaps: list[float]) -> list[dict]:
     return snapshots
 
 
+class SnapshotWatch:
+    """The snapshots shear.in writes, checked as they appear (LIGGGHTS does not check its writes: on a full
+    disk a snapshot comes out short and the run goes on). Each snapshot logged in ``snaplog`` is read back
+    once (a binary `dump local` file's header against its size, the particle dump in full): one that is
+    not whole is named with the free space of its folder (``report``), and a checkpoint written after it
+    must not be resumed from, since a resume from there would not take that snapshot again (``unusable``:
+    also a checkpoint whose loop state counts more snapshots taken than the log holds, one whose line was
+    lost). ``checkpoint.seal`` drops such checkpoints as they are written, so that the good ones before
+    the snapshot are kept; the resumed run takes the snapshot again."""
+
+    def __init__(self, snaplog: Path, snapdir: Path, snaps: list[float]):
+        self.snaplog, self.snapdir, self.snaps = Path(snaplog), Path(snapdir), snaps
+        self._judged: dict[tuple, str | None] = {}
+        self._reported: set[int] = set()
+
+    def _logged(self) -> list[dict]:
+        if not self.snaplog.is_file():
+            return []
+        logged = []
+        for line in self.snaplog.read_text().splitlines():
+            try:
+                kv = runner.parse_keyvalues(line)
+                logged.append({"index": int(kv["index"]), "step": int(kv["step"]),
+                               "axial_strain": float(kv["axial_strain"])})
+            except (KeyError, ValueError):  # a line cut by a full disk: that snapshot counts as not logged
+                continue
+        return logged
+
+    def files(self, step: int) -> list[Path]:
+        return [self.snapdir.parent / local_snapshot(self.snapdir, "contacts", step),
+                self.snapdir.parent / local_snapshot(self.snapdir, "walls", step),
+                self.snapdir / f"particles.{step}.dump"]
+
+    def damage(self, step: int) -> str | None:
+        """Why the snapshot of shear step ``step`` is not whole (naming the file), or None."""
+        for path in self.files(step):
+            if not path.is_file():
+                return f"{path}: missing"
+            stat = path.stat()
+            seen = (str(path), stat.st_size, stat.st_mtime_ns)
+            if seen not in self._judged:
+                try:
+                    if binary_dump.is_binary(path):
+                        binary_dump.read_header(path)
+                    else:
+                        read_dump(path)
+                    self._judged[seen] = None
+                except DumpFormatError as err:
+                    self._judged[seen] = str(err)
+            if self._judged[seen] is not None:
+                return self._judged[seen]
+        return None
+
+    def report(self, problems: list[str], logger) -> None:
+        """Name each logged snapshot that is not whole, once (``problems`` and ``logger``)."""
+        for snap in self._logged():
+            if snap["step"] in self._reported:
+                continue
+            problem = self.damage(snap["step"])
+            if problem is not None:
+                self._reported.add(snap["step"])
+                message = (f"snapshot {snap['index']} (target strain {self.snaps[snap['index']]}, shear step "
+                           f"{snap['step']}) is not whole: {problem} ({checkpoint.free_space(self.snapdir)})")
+                problems.append(message)
+                logger.warning("%s", message)
+
+    def unusable(self, ck: dict) -> str | None:
+        """Why a resume must not start from checkpoint ``ck`` (a snapshot taken before it is not whole or
+        not logged), or None. The snapshot of a checkpoint's own step is taken after it."""
+        before = {s["index"]: s for s in self._logged() if s["step"] < ck["sstep"] - 0.5}
+        for index in range(int(round(float(ck["snap_index"])))):
+            if index not in before:
+                return (f"snapshot {index} (target strain {self.snaps[index]}) was taken before it but is not "
+                        f"in {self.snaplog}")
+            problem = self.damage(before[index]["step"])
+            if problem is not None:
+                return f"snapshot {index} (shear step {before[index]['step']}) before it is not whole: {problem}"
+        return None
+
+
 def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     """Triaxial shear at constant σ3 to ``shear.target_axial_strain`` with UFR control and checkpoints.
 
@@ -282,8 +363,10 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     t_start = time.monotonic()
 
     key = checkpoint.checkpoint_key(params, inputs["restart"], wet)
+    watch = SnapshotWatch(folders["snaplog"], folders["snapdir"], snaps)
     ck = checkpoint.claim(ckdir, key, (folders["macro_part"], folders["snaplog"]),
-                          legacy_keys=checkpoint.legacy_checkpoint_keys(params, inputs["restart"], wet), logger=logger)
+                          legacy_keys=checkpoint.legacy_checkpoint_keys(params, inputs["restart"], wet), logger=logger,
+                          usable=watch.unusable)
     loop, box, restart = _start(params, ck, folders, state0, rate_cap0, snaps, inputs["restart"], logger)
     session = len(list(work.glob("shear_*.in")))
     values = common_values(params, stage_friction(params), numerics.size_classes(params),
@@ -302,11 +385,19 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     values.update(read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids,
                   **_loop_values(params, loop, folders, sigma3, box0, snaps, step_rule, dt))
     (work / "finished.txt").unlink(missing_ok=True)
-    with checkpoint.sealing(ckdir, "yhi", logger):
+    with checkpoint.sealing(ckdir, "yhi", logger, outputs=watch):
         wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary,
                                      params["numerics"]["timeout_s"])
     if not (work / "finished.txt").is_file():
         raise runner.BlowUpError(f"shear ended without reaching the target strain (log {work})")
+    target = float(params["shear"]["target_axial_strain"])
+    missing = watch.unusable({"sstep": float("inf"), "snap_index": sum(s <= target + 1e-12 for s in snaps)})
+    if missing is not None:  # every snapshot up to the target strain, each whole (a lost line of the log)
+        good = checkpoint.latest_checkpoint(ckdir, "yhi", logger, watch.unusable)
+        raise checkpoint.CheckpointWriteError(
+            f"the shear ended, but {missing}. {checkpoint.free_space(folders['snapdir'])}. Its outputs are not "
+            "published: free space and run it again, it resumes from "
+            + (f"the checkpoint at step {int(good['sstep'])}" if good else "the start"))
     macro = check_macro(folders["macro_part"], macro_columns(params), float(params["shear"]["target_axial_strain"]))
     snapshots = _snapshots(folders["snaplog"], folders["snapdir"], snaps)
     meta = {"snapshots": snapshots, "contact_columns": CONTACT_COLUMNS, "wall_columns": WALL_COLUMNS,
