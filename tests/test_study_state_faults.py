@@ -54,7 +54,7 @@ def _consistent(state_dir: Path) -> dict:
 
 def _save_command(results: Path, state_dir: Path) -> list[str]:
     return [sys.executable, "-m", "ftmodes.study_state", "save", "--results", str(results), "--state-dir",
-            str(state_dir)]
+            str(state_dir), "--configfile", "none"]  # as the saves in this process (no parameters recorded)
 
 
 @pytest.fixture()
@@ -145,7 +145,7 @@ def test_a_save_onto_a_full_disk_names_it_and_keeps_the_old_state(old_and_new, s
 
 def _restore_command(state_dir: Path, results: Path) -> list[str]:
     return [sys.executable, "-m", "ftmodes.study_state", "restore", "--state-dir", str(state_dir), "--results",
-            str(results)]
+            str(results), "--configfile", "none"]
 
 
 def _files(results: Path) -> dict[str, bytes]:

@@ -56,6 +56,7 @@ MANIFEST = "MANIFEST.json"
 JOURNAL = "SAVE-JOURNAL.json"
 PENDING = ".pending"
 DEFAULT_DIR = "study-state"
+DEFAULT_CONFIG = "config/config.yaml"
 # xz preset: 6 is the default; binary restart files (doubles) compress by ~2x whatever the preset.
 XZ_PRESET = 6
 
@@ -358,18 +359,89 @@ def _commit(state_dir: Path, manifest: dict, moves: list[tuple[str, str]], remov
     recover(state_dir)
 
 
+# what every entry of the manifest holds, and of which type (a hand-edited manifest is refused naming the entry)
+ENTRY_FIELDS = {"kind": str, "id": str, "status": str, "files": list, "archive_bytes": int, "archive_sha256": str,
+                "newest_mtime": (int, float)}
+ENTRY_KINDS = ("sample", "state", "run", "snapshot")
+
+
+def _manifest_problem(manifest) -> str | None:
+    """What in a manifest no save writes (a hand edit), naming the entry and the field, or None."""
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("items"), dict):
+        return "no 'items' object at its top"
+    for name, entry in manifest["items"].items():
+        if not isinstance(entry, dict):
+            return f"entry {name!r} is not an object"
+        for field, kind in ENTRY_FIELDS.items():
+            if field not in entry:
+                return f"entry {name!r} has no field {field!r}"
+            if not isinstance(entry[field], kind) or isinstance(entry[field], bool):
+                return f"entry {name!r}: field {field!r} is {entry[field]!r}, not of the type a save writes"
+        if entry["kind"] not in ENTRY_KINDS:
+            return f"entry {name!r}: field 'kind' is {entry['kind']!r}, not one of {', '.join(ENTRY_KINDS)}"
+        if not all(isinstance(f, str) for f in entry["files"]):
+            return f"entry {name!r}: field 'files' holds a value that is not a path"
+        if entry["kind"] == "snapshot" and entry["id"].count("/") != 1:
+            return f"entry {name!r}: field 'id' is {entry['id']!r}, not '<run_id>/<step>'"
+        expected = Item(entry["kind"], entry["id"], entry["status"], (), {}).archive_name
+        if name != expected:
+            return f"entry {name!r}: its kind and id ({entry['kind']} {entry['id']}) make the archive {expected!r}"
+    return None
+
+
 def read_manifest(state_dir: str | Path) -> dict:
     path = Path(state_dir) / MANIFEST
     if not path.is_file():
         return {"items": {}}
     try:
-        return json.loads(path.read_text())
+        manifest = json.loads(path.read_text())
     except json.JSONDecodeError as err:
         raise StudyStateError(f"{path}: not valid JSON ({err})") from err
+    problem = _manifest_problem(manifest)
+    if problem is not None:
+        raise StudyStateError(f"{path}: {problem} (edited by hand? check it out again from the repository); "
+                              "nothing was done")
+    return manifest
 
 
-def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
+def item_parameters(config: dict | None, kind: str, item_id: str) -> dict | None:
+    """The parameters the workflow gives the stage that makes this item under ``config`` (a validated
+    config; the params of its rule, as JSON reads them back), or None (no config, a snapshot, or an item
+    the config's matrix does not hold)."""
+    from ftmodes import config as ftconfig
+    if config is None:
+        return None
+    params = None
+    if kind == "sample" and item_id in (samples := ftconfig.sample_table(config)):
+        params = ftconfig.prepare_parameters(config, samples[item_id])
+    elif kind == "state" and item_id in (states := ftconfig.state_table(config)):
+        state = states[item_id]
+        params = (ftconfig.compress_parameters if state.suction_kpa is None else ftconfig.wet_parameters)(config, state)
+    elif kind == "run" and item_id in (runs := ftconfig.run_table(config)):
+        params = ftconfig.shear_parameters(config, runs[item_id])
+    return None if params is None else json.loads(json.dumps(params, sort_keys=True, default=str))
+
+
+def _differences(saved, now, prefix: str = "") -> list[str]:
+    """The dotted keys whose values differ, with both values."""
+    if isinstance(saved, dict) and isinstance(now, dict):
+        found = []
+        for key in sorted(set(saved) | set(now)):
+            name = f"{prefix}.{key}" if prefix else str(key)
+            if key not in saved or key not in now:
+                found.append(f"{name} {'absent' if key not in saved else json.dumps(saved[key])} -> "
+                             f"{'absent' if key not in now else json.dumps(now[key])}")
+            else:
+                found += _differences(saved[key], now[key], name)
+        return found
+    return [] if saved == now else [f"{prefix} {json.dumps(saved)} -> {json.dumps(now)}"]
+
+
+def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR, config: dict | None = None) -> list[str]:
     """Pack every item of ``results`` into ``state_dir``; returns one line per item saying what changed.
+
+    ``config`` (validated): each archive written records the parameters its stage had (``item_parameters``),
+    against which ``restore`` checks the config it restores for.
 
     Items no longer in ``results`` keep their archive (a partial results dir must not erase the study);
     an item that moved on (a shear that finished, a new checkpoint) replaces its own archive. Atomic: an
@@ -381,7 +453,7 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
         raise StudyStateError(f"results directory {results} does not exist")
     with _locked(state_dir, "save"):
         try:
-            return _save(results, state_dir)
+            return _save(results, state_dir, config)
         except OSError as err:
             if err.errno != errno.ENOSPC:
                 raise
@@ -391,7 +463,7 @@ def save(results: str | Path, state_dir: str | Path = DEFAULT_DIR) -> list[str]:
                                   "one before; free space and run the save again") from err
 
 
-def _save(results: Path, state_dir: Path) -> list[str]:
+def _save(results: Path, state_dir: Path, config: dict | None = None) -> list[str]:
     lines = recover(state_dir)
     manifest = read_manifest(state_dir)
     _upgrade_content_digests(state_dir, manifest)
@@ -415,6 +487,9 @@ def _save(results: Path, state_dir: Path) -> list[str]:
             "content_digest": digest, "archive_bytes": size, "archive_sha256": _file_sha256(state_dir / pending),
             "content_bytes": sum((results / f).stat().st_size for f in item.files),
             "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
+        params = item_parameters(config, item.kind, item.item_id)
+        if params is not None:
+            manifest["items"][item.archive_name]["params"] = params
         lines.append(f"saved     {item.archive_name} ({item.status}, {size / 1e6:.2f} MB)")
     manifest["items"] = dict(sorted(manifest["items"].items()))
     _commit(state_dir, manifest, moves, removals)
@@ -528,14 +603,33 @@ def _extract(archive: Path, entry: dict, results: Path, shift: float) -> None:
             os.replace(tmp, target)
 
 
-def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results") -> list[str]:
+def _parameter_problem(state_dir: Path, name: str, entry: dict, config: dict | None, config_name: str) -> str | None:
+    """Why the archive ``name``, saved with other parameters than ``config`` gives its stage now (a state
+    from another commit), must not be restored, naming the keys; None if they agree or cannot be compared
+    (an entry saved without them, an item the config does not hold)."""
+    now = item_parameters(config, entry["kind"], entry["id"])
+    if "params" not in entry or now is None or entry["params"] == now:
+        return None
+    differ = _differences(entry["params"], now)
+    what = (f"{state_dir / name}: saved with other parameters than {config_name} gives {entry['id']} now "
+            f"({'; '.join(differ[:6])}{'; ...' if len(differ) > 6 else ''}): a state of another commit or config")
+    if entry["kind"] == "run":
+        return what + "; restored: the shear's checkpoint key decides whether it goes on or starts afresh"
+    return what + ("; not restored, so its stage runs again under today's parameters (or check out the commit "
+                   "the state belongs to)")
+
+
+def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results", config: dict | None = None,
+            config_name: str = "the config") -> list[str]:
     """Unpack every archive whose item ``results`` lacks (or holds less far); returns one line per item.
 
     Nothing in ``results`` is overwritten by an older state: an item already there, or a shear that got
     further than its archive, is left alone. Restored files get their saved mtimes shifted to end at now, so
     restore an item's inputs together with it: an upstream state restored under a downstream output that
     results already hold would make that output look outdated. An archive that is missing or does not match
-    the manifest is refused; the others are restored, then :class:`RestoreRefused` names the refused ones.
+    the manifest is refused, and so is one saved with other parameters than ``config`` (validated; named
+    ``config_name`` in messages) gives its stage; the others are restored, then :class:`RestoreRefused`
+    names the refused ones.
     """
     state_dir, results = Path(state_dir), Path(results)
     with _locked(state_dir, "restore", create=False), _locked(results, "restore"):
@@ -552,6 +646,12 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
         interrupted = marker.read_text().strip() if marker.is_file() else None
         for name, entry in manifest["items"].items():
             problem = _archive_problem(state_dir, name, entry)
+            other = _parameter_problem(state_dir, name, entry, config, config_name) if problem is None else None
+            if other is not None and entry["kind"] == "run":
+                # a shear keeps its checkpoints across changes that do not change its key (its step size)
+                lines.append(f"WARNING   {other}")
+            elif other is not None:
+                problem = other
             if problem is not None:
                 refused.append(problem)
                 lines.append(f"REFUSED   {name} (see below)")
@@ -603,12 +703,24 @@ def main(argv: list[str] | None = None) -> int:
         cmd = sub.add_parser(name, help=text)
         cmd.add_argument("--results", default="results", help="results directory (default: results)")
         cmd.add_argument("--state-dir", default=DEFAULT_DIR, help=f"state directory (default: {DEFAULT_DIR})")
+        if name != "show":
+            cmd.add_argument("--configfile", default=DEFAULT_CONFIG,
+                             help=f"the study's config: save records each item's parameters under it, restore "
+                                  f"refuses an item saved under others (default: {DEFAULT_CONFIG}; 'none': "
+                                  "no parameters)")
     args = parser.parse_args(argv)
     try:
+        config = None
+        if args.command != "show" and args.configfile != "none":
+            from ftmodes import config as ftconfig
+            try:
+                config = ftconfig.load_config(args.configfile)
+            except (OSError, ftconfig.ConfigError) as err:
+                raise StudyStateError(f"{args.configfile}: {err}") from err
         if args.command == "save":
-            lines = save(args.results, args.state_dir)
+            lines = save(args.results, args.state_dir, config)
         elif args.command == "restore":
-            lines = restore(args.state_dir, args.results)
+            lines = restore(args.state_dir, args.results, config, args.configfile)
         else:
             lines = describe(args.state_dir)
     except StudyStateError as err:
