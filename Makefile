@@ -27,7 +27,9 @@ STATE  := study-state
 
 # One `make reproduce` or `make restore-state` at a time on results/: a second one stops before it touches
 # anything. flock(1) holds the lock for the whole recipe and the kernel drops it when its holder dies, so a
-# killed run leaves no stale lock. (A `snakemake` started by hand meets Snakemake's own lock, .snakemake/locks.)
+# killed run leaves no stale lock. (A `snakemake` started by hand meets Snakemake's own lock, .snakemake/locks;
+# a Snakemake killed with SIGKILL leaves that lock behind: reproduce removes it first when no live Snakemake
+# runs here, ftmodes.snakemake_lock.)
 LOCK_FILE ?= results/.reproduce.lock
 LOCKED     = flock --nonblock --conflict-exit-code 75 $(LOCK_FILE)
 IN_USE     = { rc=$$?; [ $$rc != 75 ] || echo "make: results/ is in use by another make reproduce or restore-state \
@@ -62,6 +64,7 @@ reproduce: env
 	@$(LOCKED) $(MAKE) --no-print-directory reproduce-locked || $(IN_USE)
 
 reproduce-locked: env $(SOLVERS)
+	$(BIN)/python -m ftmodes.snakemake_lock
 	$(RESTORE)
 	$(SNAKEMAKE_RUN) results/solver/liggghts.path
 	$(SNAKEMAKE_RUN)

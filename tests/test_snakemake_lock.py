@@ -36,24 +36,36 @@ def _snakemake(workdir: Path, *targets: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
-def test_a_second_snakemake_on_overlapping_outputs_is_refused_and_touches_nothing(tmp_path):
+def _copy(tmp_path: Path) -> Path:
     work = tmp_path / "study"
     work.mkdir()
     shutil.copy(REPO / "Snakefile", work)
     for folder in ("workflow", "config", "envs", "scripts"):
         shutil.copytree(REPO / folder, work / folder)
     (work / "scripts" / "capillary_comparison.py").write_text("import time\ntime.sleep(60)\n")
+    return work
+
+
+def _start_first(work: Path) -> subprocess.Popen:
+    """The first Snakemake, once it holds its lock and its job runs."""
     first = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", TARGET], cwd=work,
                              start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    locks = work / ".snakemake" / "locks"
+    deadline = time.monotonic() + 60
+    while not (list(locks.glob("*.output.lock")) and list((work / ".snakemake" / "log").glob("*.log"))
+               and (work / "results").is_dir()):
+        assert first.poll() is None, first.stderr.read()
+        assert time.monotonic() < deadline, "the first snakemake did not take its lock"
+        time.sleep(0.1)
+    time.sleep(1.0)  # its job under way
+    return first
+
+
+def test_a_second_snakemake_on_overlapping_outputs_is_refused_and_touches_nothing(tmp_path):
+    work = _copy(tmp_path)
+    first = _start_first(work)
     try:
         locks = work / ".snakemake" / "locks"
-        deadline = time.monotonic() + 60
-        while not (list(locks.glob("*.output.lock")) and list((work / ".snakemake" / "log").glob("*.log"))
-                   and (work / "results").is_dir()):
-            assert first.poll() is None, first.stderr.read()
-            assert time.monotonic() < deadline, "the first snakemake did not take its lock"
-            time.sleep(0.1)
-        time.sleep(1.0)  # its job under way
         results_before, locks_before = _tree(work / "results"), _tree(locks)
         second = _snakemake(work)  # the whole study, as one types it by hand (its report needs that output)
         assert second.returncode != 0, second.stdout + second.stderr
@@ -66,3 +78,28 @@ def test_a_second_snakemake_on_overlapping_outputs_is_refused_and_touches_nothin
         if first.poll() is None:
             os.killpg(first.pid, signal.SIGKILL)
         first.wait(timeout=30)
+
+
+def test_the_lock_of_a_killed_snakemake_is_removed_and_a_live_ones_is_kept(tmp_path):
+    from ftmodes.snakemake_lock import clear_stale_lock
+    work = _copy(tmp_path)
+    locks = work / ".snakemake" / "locks"
+    first = _start_first(work)
+    try:
+        assert "held by a running Snakemake" in clear_stale_lock(work) and list(locks.glob("*.lock"))
+    finally:
+        os.killpg(first.pid, signal.SIGKILL)
+        first.wait(timeout=30)
+    assert list(locks.glob("*.lock"))  # what a killed Snakemake leaves
+    refused = _snakemake(work, TARGET)  # the same command again
+    assert refused.returncode != 0 and "LockException" in refused.stderr, refused.stderr
+    done = subprocess.run([sys.executable, "-m", "ftmodes.snakemake_lock"], cwd=work, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0 and "removed a stale Snakemake lock" in done.stderr, done.stderr
+    assert not list(locks.glob("*.lock"))
+    # the same command now runs (its job, in the copy, only writes its outputs)
+    (work / "scripts" / "capillary_comparison.py").write_text(
+        "from pathlib import Path\nfor name in snakemake.output:\n    Path(name).write_text('done')\n")
+    again = _snakemake(work, TARGET)
+    assert again.returncode == 0, again.stderr
+    assert (work / TARGET).read_text() == "done" and not list(locks.glob("*.lock"))
