@@ -33,7 +33,7 @@ from ftmodes.analysis.aggregate import t_interval
 
 from . import distributions as dist
 from .data import Condition, ReportData, RunData, condition_key
-from .style import bridge_law_of, report_style, suction_of
+from .style import atomic_output, bridge_law_of, report_style, suction_of, write_text_atomic
 
 LAWS = (layout.DEFAULT_BRIDGE_LAW, "exact")
 #: metric -> (label, unit, scale for the Markdown table, digits)
@@ -245,9 +245,9 @@ def comparison_figure(curves: pd.DataFrame, per_seed: pd.DataFrame, table: pd.Da
             if metric == "delta_q_p_wet_dry":
                 ax.axhline(0.5, color="0.6", lw=0.8, ls=":")  # the paper's +0.5 at 20 kPa
         axes.flat[1].legend(fontsize=7)
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path)
-        fig.savefig(Path(path).with_suffix(".pdf"))
+        for target in (Path(path), Path(path).with_suffix(".pdf")):
+            with atomic_output(target) as temporary:
+                fig.savefig(temporary, format=target.suffix[1:])
         plt.close(fig)
 
 
@@ -259,9 +259,9 @@ def build_comparison(data: ReportData, outputs: Mapping[str, Any], config: Mappi
                          f"only (capillary.model must list both {list(LAWS)} and their runs must be analysed)")
     table = comparison_table(per_seed)
     for key, frame in (("per_seed", per_seed), ("table", table)):
-        Path(outputs[key]).parent.mkdir(parents=True, exist_ok=True)
-        frame.to_csv(outputs[key], index=False)
-    Path(outputs["markdown"]).write_text(to_markdown(table, per_seed))
+        with atomic_output(outputs[key]) as temporary:
+            frame.to_csv(temporary, index=False)
+    write_text_atomic(outputs["markdown"], to_markdown(table, per_seed))
     capillary = config["capillary"]
     psd = config["psds"][sorted(per_seed["psd"].unique())[0]]
     suction = float(sorted(per_seed["suction_kpa"].unique())[0])
