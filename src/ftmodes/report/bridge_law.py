@@ -238,6 +238,11 @@ def comparison_figure(curves: pd.DataFrame, per_seed: pd.DataFrame, table: pd.Da
                         mean, low, high = (scale * r[f"{law}_{k}"] for k in ("mean", "ci_low", "ci_high"))
                         err = [[mean - low], [high - mean]] if math.isfinite(low) else None
                         ax.errorbar([x + 0.08], [mean], yerr=err, fmt="_", color=colours[j], capsize=3, ms=10)
+                row = table[(table["density"] == density) & (table["metric"] == metric)
+                            & (table["suction_kpa"] == suction_kpa)]
+                if not row.empty:  # the paired difference is what resolves a law's effect
+                    ax.annotate(f"exact − tor.\n{cell(row.iloc[0], 'difference')}", (i, 0.02),
+                                xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=6.5)
             ax.set_xticks(range(len(densities)), densities)
             ax.set_xlim(-0.6, len(densities) - 0.4)
             ax.set_title(label, fontsize=9)
