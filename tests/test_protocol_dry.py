@@ -105,6 +105,10 @@ def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
         contacts, walls = read_dump(out / s["contacts"]), read_dump(out / s["walls"])
         assert contacts.timestep >= s["step"] and contacts.n_rows > 0 and len(contacts.columns) == 22  # absolute step
         assert walls.n_rows > 0 and len(walls.columns) == 18
+    # every LIGGGHTS session leaves the CPU seconds it had beside its log (the cost of a step on a loaded
+    # machine); a session's LIGGGHTS costs more than nothing and no more than one core for its wall time
+    records = [json.loads(p.read_text()) for p in sorted((out / "work").glob("shear_*.log.cpu.json"))]
+    assert records and all(0 < r["cpu_s"] <= 1.05 * r["wall_s"] + 0.05 for r in records)
     # the binary snapshots convert (as rule convert_run does), every row accounted for
     nc = [tmp_path / "run" / f"{k}.nc" for k in ("macro", "contacts", "particles")]
     convert_run(out / "macro.txt", out / "snapshots.json", run.describe(), *nc)

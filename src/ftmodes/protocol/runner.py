@@ -95,7 +95,8 @@ def _run(input_path: Path, workdir: Path, log_path: Path, screen_path: Path, tim
     run = binary if isinstance(binary, Solver) else Solver(Path(binary))
     cmd = run.launch.command(run.binary, ["-in", str(input_path.resolve()), "-log", str(log_path.resolve()),
                                           "-echo", "none", "-screen", str(screen_path.resolve())])
-    proc = solver.run_hard_limited(cmd, workdir, timeout_s, own_group=run.launch.ranks > 1)
+    proc = solver.run_hard_limited(cmd, workdir, timeout_s, own_group=run.launch.ranks > 1,
+                                   cpu_record=solver.cpu_record_path(log_path.resolve()))
     if proc.returncode in (137, -9):
         raise solver.SolverError(f"LIGGGHTS killed after {timeout_s:.0f} s (input {input_path}); "
                                  f"log {log_path}:\n{solver.log_tail(log_path)}")
