@@ -103,3 +103,35 @@ def test_the_lock_of_a_killed_snakemake_is_removed_and_a_live_ones_is_kept(tmp_p
     again = _snakemake(work, TARGET)
     assert again.returncode == 0, again.stderr
     assert (work / TARGET).read_text() == "done" and not list(locks.glob("*.lock"))
+
+
+def test_a_job_killed_after_writing_its_output_is_run_again_by_the_same_command(tmp_path):
+    """A Snakemake killed while a job runs leaves that job's outputs marked incomplete; where the job had
+    already written one, the same command would stop with IncompleteFilesException until someone adds
+    --rerun-incomplete. The default profile sets it: the output is removed and the job runs again. (The
+    study's long jobs lose nothing by it: their checkpoints are no outputs.)"""
+    work = _copy(tmp_path)
+    shutil.copytree(REPO / "profiles", work / "profiles")
+    (work / "scripts" / "capillary_comparison.py").write_text(
+        "import time\nfrom pathlib import Path\nfor name in snakemake.output:\n"
+        "    Path(name).parent.mkdir(parents=True, exist_ok=True)\n    Path(name).write_text('partial')\n"
+        "time.sleep(60)\n")
+    first = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", TARGET], cwd=work,
+                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 90
+    while not (work / TARGET).is_file():
+        assert first.poll() is None, first.stderr.read()
+        assert time.monotonic() < deadline, "the job never wrote its output"
+        time.sleep(0.1)
+    os.killpg(first.pid, signal.SIGKILL)
+    first.wait(timeout=30)
+    assert subprocess.run([sys.executable, "-m", "ftmodes.snakemake_lock"], cwd=work, capture_output=True,
+                          timeout=60).returncode == 0
+    (work / "scripts" / "capillary_comparison.py").write_text(
+        "from pathlib import Path\nfor name in snakemake.output:\n    Path(name).write_text('done')\n")
+    without = subprocess.run([sys.executable, "-m", "snakemake", "--cores", "1", "--workflow-profile", "none",
+                              TARGET], cwd=work, capture_output=True, text=True, timeout=120)
+    assert without.returncode != 0 and "IncompleteFilesException" in without.stderr, without.stderr
+    again = _snakemake(work, TARGET)  # the default profile applies
+    assert again.returncode == 0, again.stderr
+    assert (work / TARGET).read_text() == "done"

@@ -4,3 +4,7 @@
 # that must not re-run days of DEM (a finished sample, state or shear is only ever redone on purpose,
 # with --forcerun).
 rerun-triggers: [mtime, params, input]
+# A job killed with its Snakemake (SIGKILL, a lost machine) leaves its outputs marked incomplete; the same
+# command then removes them and runs the job again instead of stopping. The study's long jobs keep their
+# checkpoints outside their outputs, so a re-run resumes where they were.
+rerun-incomplete: true
