@@ -3,6 +3,8 @@
 * A shear killed with SIGKILL (LIGGGHTS and its Python driver, the whole process group) and run again
   resumes from its last checkpoint and ends like an uninterrupted shear of the same sample, within the
   noise of the method (the resumed session rebuilds the servo state and the wall meshes).
+* Killed at a seeded random step (not at a checkpoint count; it may land inside a checkpoint write), it
+  resumes the same way and keeps two good checkpoints.
 * Killed there, with its newest checkpoint's restart then cut to half (a full disk leaves that: the state
   file whole, the restart short), it names that checkpoint in its log and resumes from the one before:
   exactly the run resumed from that one with the newest removed by hand, and within the method's noise of
@@ -21,8 +23,10 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -135,6 +139,42 @@ def test_killed_shear_resumes_from_checkpoint_and_matches(compressed, uninterrup
     # the snapshot at the final strain exists once
     snaps = json.loads((out / "s.json").read_text())["snapshots"]
     assert [s["target_strain"] for s in snaps] == [0.0, STRAIN]
+
+
+def _last_step(macro_partial: Path) -> int:
+    try:
+        lines = macro_partial.read_text().splitlines()
+    except OSError:
+        return -1
+    rows = [line.split() for line in lines if line and not line.startswith("#")]
+    return int(float(rows[-2][0])) if len(rows) > 1 else -1  # the last row may be half written
+
+
+@pytest.mark.timeout(900)
+@pytest.mark.parametrize("seed", [11, 12])
+def test_a_shear_killed_at_a_random_point_resumes_and_matches(compressed, uninterrupted, tmp_path, seed):
+    """A kill at a seeded random step between the first checkpoint and the end, not aligned with any
+    checkpoint write (it may land inside one): the rerun resumes, keeps two good checkpoints, and ends
+    within the method's noise of the uninterrupted shear."""
+    params = _shear_params()
+    every = params["numerics"]["shear"]["checkpoint_every"]
+    kill_at = int(np.random.default_rng(seed).uniform(1.2 * every, 0.9 * uninterrupted["step"].iloc[-1]))
+    out, ck = tmp_path / "killed", tmp_path / "killed" / "ck"
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(compressed), str(out), str(ck)],
+                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    while _last_step(ck / "macro.partial") < kill_at:
+        assert proc.poll() is None, "the shear finished before it could be killed"
+        assert time.monotonic() < deadline, "the shear did not reach its kill step"
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert not (out / "macro.txt").exists()
+    meta, resumed = _resume(params, compressed, out)
+    _within_noise(resumed, uninterrupted)
+    good = checkpoint.complete_checkpoints(ck)
+    assert len(good) == checkpoint.KEEP and all(checkpoint.restart_damage(c["restart"]) is None for c in good)
 
 
 @pytest.mark.timeout(900)
