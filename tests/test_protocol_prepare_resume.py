@@ -3,6 +3,7 @@
 * A preparation killed with SIGKILL (LIGGGHTS and its Python driver, the whole process group) in the middle
   of a radius-expansion pass and run again resumes from the pass's last checkpoint: the same particles, a
   growth log without repeated steps, and the jammed packing of an uninterrupted preparation, step for step.
+* Killed at a seeded random step of the pass instead (not at a checkpoint count), the same.
 * A preparation killed there whose newest checkpoint restart is then cut to half its size (what a full disk
   leaves: LIGGGHTS does not check its writes, the small state file is whole) names that checkpoint in its
   log and resumes from the one before, step for step the uninterrupted preparation: with the checkpoint's
@@ -16,10 +17,13 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import kill_after_checkpoints
 
@@ -96,6 +100,43 @@ def test_a_killed_preparation_resumes_from_its_checkpoint(reference, tmp_path, m
         assert resumed["phi_jam"] == pytest.approx(uninterrupted["phi_jam"], rel=1e-12)
     assert summary["void_ratio"] == pytest.approx(ref["void_ratio"], rel=1e-12)
     assert not list(checkpoints.glob("ckpt.*"))  # a finished pass keeps its packing, not its checkpoints
+
+
+def _steps_reached(pass_dir: Path) -> int:
+    try:
+        return max(_progress_steps(pass_dir) or [-1])
+    except (OSError, ValueError, IndexError):  # not there yet, or its last line half written
+        return -1
+
+
+@pytest.mark.parametrize("seed", [21])
+def test_a_preparation_killed_at_a_random_step_resumes_step_for_step(reference, tmp_path, monkeypatch,
+                                                                   liggghts_path, seed):
+    """A kill at a seeded random step of pass 1 (not at a checkpoint count; it may land inside a
+    checkpoint write): the rerun gives the uninterrupted preparation, step for step."""
+    ref_dir, ref = reference
+    kill_at = int(np.random.default_rng(seed).uniform(1.2 * EVERY, 0.9 * ref["passes"][0]["steps"]))
+    monkeypatch.setenv("FTMODES_LIGGGHTS", str(liggghts_path))
+    monkeypatch.setattr(prepare, "CHECKPOINT_EVERY_STEPS", EVERY)
+    params, out = _params(), tmp_path / "killed"
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(out), str(EVERY)],
+                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "FTMODES_LIGGGHTS": str(liggghts_path)})
+    pass_dir = out / "prepare_work" / "pass1"
+    deadline = time.monotonic() + 300
+    while _steps_reached(pass_dir) < kill_at:
+        assert proc.poll() is None, "the preparation finished its pass before it could be killed"
+        assert time.monotonic() < deadline, "the preparation did not reach its kill step"
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert not (out / "prepared.restart").exists()
+    summary = _prepare(params, out)
+    for resumed, uninterrupted in zip(summary["passes"], ref["passes"]):
+        assert resumed["steps"] == uninterrupted["steps"]
+        assert resumed["phi_jam"] == pytest.approx(uninterrupted["phi_jam"], rel=1e-12)
+    assert summary["void_ratio"] == pytest.approx(ref["void_ratio"], rel=1e-12)
 
 
 def _killed(params: dict, out: Path, liggghts_path, count: int, pattern: str) -> Path:
