@@ -53,8 +53,8 @@ def test_quality_of_a_known_series(tmp_path):
     assert q["paused_step_fraction"] == pytest.approx(12_000 / 101_000)
     assert q["shear_steps"] == 102_000 and q["shear_sessions"] == 2
     assert q["core_hours"] == pytest.approx((3600 + 1800 + 2 * 900) / 3600)
-    # a session that had 0.5 CPU seconds per wall second (a loaded machine) counts half its loop time
-    (tmp_path / "work" / "shear_0.log.cpu.json").write_text(json.dumps({"wall_s": 600.0, "cpu_s": 300.0}))
+    # a session with a CPU record counts its CPU seconds, not its loop times (wall time on a loaded machine)
+    (tmp_path / "work" / "shear_0.log.cpu.json").write_text(json.dumps({"wall_s": 5600.0, "cpu_s": 2700.0}))
     assert shear_quality(macro, index, tmp_path)["core_hours"] == pytest.approx((2700 + 2 * 900) / 3600)
 
 

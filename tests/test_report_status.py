@@ -40,8 +40,8 @@ def _shear_in_progress(results: Path, step_change: bool) -> None:
         "Loop time of 0.9 on 1 procs for 300 steps with 9431 atoms\n"
         "Loop time of 0 on 1 procs for 0 steps with 9431 atoms\n"
         "Loop time of 0.6 on 2 procs for 400 steps with 9431 atoms\n")
-    # its CPU record: 1.25 CPU seconds per wall second (the two ranks were not always both on a core)
-    (work / "shear_1.log.cpu.json").write_text(json.dumps({"pid": 1, "wall_s": 100.0, "cpu_s": 125.0}))
+    # its CPU record: 3 CPU seconds for the session (the two ranks were not always both on a core)
+    (work / "shear_1.log.cpu.json").write_text(json.dumps({"pid": 1, "wall_s": 2.6, "cpu_s": 3.0}))
 
 
 @pytest.mark.parametrize("step_change", [False, True])
@@ -54,7 +54,7 @@ def test_a_shear_in_progress_gets_its_rate_cost_and_projection(tmp_path, step_ch
     assert row["strain"] == pytest.approx(0.02) and row["checkpoint_strain"] == pytest.approx(0.015)
     # 1e5 steps per percent at the old step; half as many at a doubled one
     assert row["steps_per_percent"] == pytest.approx(1e5 / (2 if step_change else 1))
-    # (0.9 + 0.9 + 0.6) wall seconds over 1000 steps, at 1.25 CPU seconds per wall second
+    # the session's 3 CPU seconds over its 1000 steps
     assert row["ms_per_step"] == pytest.approx(3.0)
     assert row["cost_source"] == "measured (1000 steps, cpu record)"
     per_percent = row["steps_per_percent"] * 3e-3 / 3600

@@ -55,24 +55,24 @@ def test_a_live_sample_counts_the_running_children(tmp_path):
         proc.wait()
 
 
-def test_the_fraction_needs_a_whole_sample_and_a_live_run_is_found_by_its_log(tmp_path, monkeypatch):
+def test_the_cpu_seconds_are_read_from_the_record_or_a_live_run_found_by_its_log(tmp_path):
     log = tmp_path / "shear_0.log"
-    assert solver.read_cpu_fraction(log) is None  # no record
-    solver.cpu_record_path(log).write_text(json.dumps({"wall_s": 1.0, "cpu_s": 1.0}))
-    assert solver.read_cpu_fraction(log) is None  # shorter than one sampling interval: not a measure
+    assert solver.read_cpu_seconds(log) is None  # no record
     solver.cpu_record_path(log).write_text(json.dumps({"wall_s": 120.0, "cpu_s": 30.0}))
-    assert solver.read_cpu_fraction(log) == pytest.approx(0.25)
+    assert solver.read_cpu_seconds(log) == pytest.approx(30.0)
+    solver.cpu_record_path(log).write_text(json.dumps({"wall_s": 1.0, "cpu_s": 0.0}))
+    assert solver.read_cpu_seconds(log) is None  # nothing measured yet
     solver.cpu_record_path(log).write_text("{cut")
-    assert solver.read_cpu_fraction(log) is None
+    assert solver.read_cpu_seconds(log) is None
 
-    monkeypatch.setattr(solver, "CPU_SAMPLE_S", 0.5)
-    assert solver.live_cpu_fraction(log) is None  # nothing runs with this log
+    assert solver.live_cpu_seconds(log) is None  # nothing runs with this log
     proc = subprocess.Popen([*_burner(30.0), "-log", str(log)])
     try:
+        started = time.monotonic()
         time.sleep(1.5)
-        fraction = solver.live_cpu_fraction(log)
-        # one burner: at most one core; under load less, but it ran
-        assert fraction is not None and 0.05 < fraction <= 1.05
+        cpu = solver.live_cpu_seconds(log)
+        # one burner: at most one core for the time it has run; under load less, but it ran
+        assert cpu is not None and 0.01 < cpu <= 1.05 * (time.monotonic() - started) + 0.3
     finally:
         proc.kill()
         proc.wait()

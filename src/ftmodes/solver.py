@@ -236,37 +236,32 @@ def _write_cpu_record(path: Path, pid: int, started: float, cpu_s: float | None 
         temporary.unlink(missing_ok=True)
 
 
-def read_cpu_fraction(log_path: Path) -> float | None:
-    """CPU seconds per wall second of the run that wrote ``log_path`` (cores it had; < 1 on a loaded
-    machine for a serial run), from its ``.cpu.json``; None without a usable record."""
+def read_cpu_seconds(log_path: Path) -> float | None:
+    """CPU seconds the run that wrote ``log_path`` has had (its ``.cpu.json``: the whole run once it ended,
+    else up to its latest sample); None without a usable record."""
     try:
-        record = json.loads(cpu_record_path(log_path).read_text())
-        wall, cpu = float(record["wall_s"]), float(record["cpu_s"])
+        cpu = float(json.loads(cpu_record_path(log_path).read_text())["cpu_s"])
     except (OSError, ValueError, KeyError, TypeError):
         return None
-    return cpu / wall if wall >= CPU_SAMPLE_S and cpu > 0 else None
+    return cpu if cpu > 0 else None
 
 
-def live_cpu_fraction(log_path: Path) -> float | None:
-    """CPU seconds per wall second so far of a LIGGGHTS process running now on this machine with
-    ``-log log_path`` (a run started before CPU records existed); None when there is none."""
-    wanted = str(Path(log_path).resolve())
+def live_cpu_seconds(log_path: Path) -> float | None:
+    """CPU seconds so far of a LIGGGHTS process running now on this machine with ``-log log_path`` (a run
+    started before CPU records existed); None when there is none."""
+    wanted = str(Path(log_path).resolve()).encode()
     try:
-        uptime = float(Path("/proc/uptime").read_text().split()[0])
         pids = [int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit()]
     except OSError:
         return None
     for pid in pids:
         try:
             args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-            if wanted.encode() not in args or b"-log" not in args:
-                continue
-            stat = Path(f"/proc/{pid}/stat").read_text()
-            started = int(stat[stat.rindex(")") + 2:].split()[19]) / _CLOCK_TICKS
-            wall = uptime - started
-            return process_tree_cpu_s(pid) / wall if wall >= CPU_SAMPLE_S else None
-        except (OSError, ValueError, IndexError):
+        except OSError:
             continue
+        if wanted in args and b"-log" in args:
+            cpu = process_tree_cpu_s(pid)
+            return cpu if cpu > 0 else None
     return None
 
 

@@ -9,10 +9,10 @@ is the state during the interval that ends at it, shear.in prints before it deci
   what the rate rule judges); the largest and the 99th percentile over every check of the shear;
 - ``ufr_above_limit_fraction``: share of the checks whose UFR exceeds the bound;
 - ``paused_step_fraction``: share of the shear's steps spent in intervals with the axial loading paused;
-- ``core_hours``: the sum over every session's log of LIGGGHTS' "Loop time of T on P procs", so killed and
-  resumed sessions count: T × the CPU seconds per wall second the session had where its ``.cpu.json``
-  (``ftmodes.solver``) says (the loop times are wall time, too long on a loaded machine), else T × P;
-  without logs, the last session's wall time if it was the only one.
+- ``core_hours``: summed over every session's log (so killed and resumed sessions count), the CPU seconds
+  the session had (its ``.cpu.json``, ``ftmodes.solver``), else its LIGGGHTS "Loop time of T on P procs"
+  lines' T × P (wall time: too long on a loaded machine); without logs, the last session's wall time if it
+  was the only one.
 """
 
 from __future__ import annotations
@@ -51,17 +51,19 @@ def lateral_deviation(macro, target_pa: float, suffix: str = "") -> np.ndarray:
 
 
 def session_core_hours(shear_dir: str | Path) -> float:
-    """Σ T × (CPU per wall second, else P) / 3600 over the "Loop time of T on P procs" lines of every
-    work/shear_*.log (NaN: no log)."""
-    from ftmodes.solver import read_cpu_fraction
+    """Σ over every work/shear_*.log of the CPU seconds of that session (its ``.cpu.json``), else of its
+    "Loop time of T on P procs" lines' T × P, / 3600 (NaN: no log)."""
+    from ftmodes.solver import read_cpu_seconds
 
     logs = sorted(Path(shear_dir).glob("work/shear_*.log"))
     seconds, found = 0.0, False
     for log in logs:
-        fraction = read_cpu_fraction(log)
-        for time_s, procs in LOOP_TIME.findall(log.read_text(errors="replace")):
-            seconds += float(time_s) * (int(procs) if fraction is None else fraction)
-            found = True
+        cpu = read_cpu_seconds(log)
+        loops = LOOP_TIME.findall(log.read_text(errors="replace"))
+        if cpu is not None:
+            seconds, found = seconds + cpu, True
+        elif loops:
+            seconds, found = seconds + sum(float(t) * int(p) for t, p in loops), True
     return seconds / 3600.0 if found else math.nan
 
 

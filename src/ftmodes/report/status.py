@@ -105,23 +105,25 @@ def shears(results: Path) -> pd.DataFrame:
 
 
 def measured_step_cost(log: Path | None, last_runs: int = 400) -> tuple[float, int, str] | None:
-    """Core-seconds per step of the newest ``last_runs`` runs of a LIGGGHTS log, the steps it rests on and
-    how the load was told: LIGGGHTS' loop times are wall time, so they are scaled by the CPU seconds per
-    wall second the run had (its ``.cpu.json``, else the live process), and taken as they are (``wall``,
-    an overestimate on a loaded machine) only when neither exists. None without a log or a measured run."""
+    """Core-seconds per step of a LIGGGHTS session, the steps it rests on and how it was measured: the CPU
+    seconds the session had (its ``.cpu.json``, else the live process) over every step its log reports
+    (the same stretch of time); without either, LIGGGHTS' loop times of the newest ``last_runs`` runs x
+    ranks (``wall``: wall time, an overestimate on a loaded machine). None without a log or a run."""
     if log is None or not log.is_file():
         return None
     runs = [m for m in (LOOP_LINE.match(line) for line in log.read_text(errors="replace").splitlines()) if m]
-    runs = [(float(m[1]), int(m[2]), int(m[3])) for m in runs if int(m[3]) > 0][-last_runs:]
+    runs = [(float(m[1]), int(m[2]), int(m[3])) for m in runs if int(m[3]) > 0]
     steps = sum(r[2] for r in runs)
     if steps == 0:
         return None
-    fraction, how = solver.read_cpu_fraction(log), "cpu record"
-    if fraction is None:
-        fraction, how = solver.live_cpu_fraction(log), "live process"
-    if fraction is None:  # wall time x ranks
-        return sum(r[0] * r[1] for r in runs) / steps, steps, "wall"
-    return sum(r[0] for r in runs) * fraction / steps, steps, how
+    cpu, how = solver.read_cpu_seconds(log), "cpu record"
+    if cpu is None:
+        cpu, how = solver.live_cpu_seconds(log), "live process"
+    if cpu is not None:
+        return cpu / steps, steps, how
+    recent = runs[-last_runs:]
+    recent_steps = sum(r[2] for r in recent)
+    return sum(r[0] * r[1] for r in recent) / recent_steps, recent_steps, "wall"
 
 
 def _newest_log(work: Path) -> Path | None:
