@@ -219,7 +219,8 @@ class FakeSolver:
             (ck / "ckpt.5000.state").write_text(
                 f"sstep=5000 step=5100 step_start=100 rate={float(values['rate']) * 0.9:.9e} loading=1 npaused=0 "
                 f"snap_index=1 next_snap=0.02 pos_zlo={float(values['pos_zlo']) * 0.99:.12e} "
-                f"pos_zhi={float(values['pos_zhi']) * 0.99:.12e} xlo=-1.01e-4 xhi=1.01e-4 ylo=-1.02e-4 yhi=1.02e-4\n")
+                f"pos_zhi={float(values['pos_zhi']) * 0.99:.12e} vel_xlo=-2.5e-06 vel_xhi=2.4e-06 vel_ylo=-2.6e-06 "
+                f"vel_yhi=2.7e-06 xlo=-1.01e-4 xhi=1.01e-4 ylo=-1.02e-4 yhi=1.02e-4\n")
             return
         (work / "finished.txt").write_text(f"sstep=10000 step=10100 axial_strain={target} {box}\n")
 

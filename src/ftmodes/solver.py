@@ -91,6 +91,22 @@ def binary_flavour(binary: Path) -> str:
         return "mpi" if b"libmpi.so" in handle.read() else "serial"
 
 
+# what LIGGGHTS patch 0007 adds to the stress servo (fix_modify ID servo/integral_from_velocity vx vy vz)
+SERVO_RESUME_KEYWORD = b"integral_from_velocity"
+
+
+def supports_servo_resume(binary: Path) -> bool:
+    """Whether ``binary`` has patch 0007 (the stress servo's wall velocity and ``fix_modify ...
+    servo/integral_from_velocity``): its keyword is in the executable. A build from before the patch (a
+    study's solver path written before it, or $FTMODES_LIGGGHTS pointing at one) gets the shear input without
+    them. True for a path that is not a file (nothing will run it)."""
+    binary = Path(binary)
+    if not binary.is_file():
+        return True
+    with open(binary, "rb") as handle:
+        return SERVO_RESUME_KEYWORD in handle.read()
+
+
 @dataclass(frozen=True)
 class Launch:
     """How many MPI ranks a LIGGGHTS run gets and what starts them.

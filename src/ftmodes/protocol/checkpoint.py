@@ -62,7 +62,8 @@ def keyed_params(params: dict) -> dict:
 # under today's: a change of the template that keeps what a checkpoint means (its loop state, its
 # measurements) freezes the text it replaces here, and the runs keyed by it resume and say so
 # (``claim``, ``checkpoint_key_history.txt``). Newest first.
-LEGACY_CONTROLS = ("shear.2026-12-17.control.in",)  # before snapshots stopped shortening a run
+LEGACY_CONTROLS = ("shear.2026-12-18.control.in",  # before a resume continued the lateral servos (patch 0007)
+                   "shear.2026-12-17.control.in")  # before snapshots stopped shortening a run
 
 
 def legacy_control(name: str) -> str:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ftmodes import solver
 from ftmodes.io.dumps import DumpFormatError, read_dump, read_macro
 from ftmodes.protocol import capillary_inputs, checkpoint, geometry, numerics, runner, servo
 from ftmodes.protocol.common import (box_dims, common_values, length_limits, servo_walls, stage_friction,
@@ -202,6 +203,52 @@ def _start(params: dict, ck: dict | None, folders: dict, state0: dict, rate_cap0
     return loop, box, ck["restart"]
 
 
+def servo_velocity_expressions(ids: dict) -> dict:
+    """The lateral walls' velocities along their axes as shear.in reads them: the stress servo's vector holds
+    the stress module's force, torque and reference point (1-9; the wall position in _measure.in), the servo's
+    xcm (10-12) and, LIGGGHTS patch 0007, its velocity vcm (13-15)."""
+    return {w: f"f_{ids[w]}[{13 + geometry.AXIS_OF[w[0]]}]" for w in geometry.WALLS if w[0] in "xy"}
+
+
+def servo_resume(ck: dict | None, ckdir: Path, history: list[dict], ids: dict, logger) -> list[dict]:
+    """The lateral servos' velocities a resumed session starts from (``fix_modify ...
+    servo/integral_from_velocity``, LIGGGHTS patch 0007): the PI integral is in no restart file, and from
+    zero the lateral stress swung 13-18 % off target after every resume while it rebuilt the wall speed the
+    dilating sample needs.
+
+    A checkpoint written since 2026-12-18 records each wall's velocity (``vel_<wall>``). One written before
+    does not: the walls' mean velocity since the checkpoint before it (the two newest are kept) stands in,
+    at the step that interval ran at (``history``). Without either, the servos start from rest, as before."""
+    if ck is None:
+        return []
+    lateral = [w for w in geometry.WALLS if w[0] in "xy"]
+    velocity, source = {}, None
+    if all(f"vel_{w}" in ck for w in lateral):
+        velocity = {w: float(ck[f"vel_{w}"]) for w in lateral}
+        source = f"the wall velocities recorded at shear step {int(ck['sstep'])}"
+    else:
+        earlier = [c for c in checkpoint.complete_checkpoints(ckdir) if c["sstep"] < ck["sstep"]]
+        if earlier:
+            prev = earlier[0]
+            dt = float([h for h in history if h["from_shear_step"] <= prev["sstep"]][-1]["dt"])
+            span = (ck["sstep"] - prev["sstep"]) * float(f"{dt:.9e}")
+            velocity = {w: (float(ck[w]) - float(prev[w])) / span for w in lateral}
+            source = (f"the walls' mean velocities between the checkpoints of shear steps {int(prev['sstep'])} and "
+                      f"{int(ck['sstep'])} (a checkpoint from before the servo state was recorded)")
+    if not velocity:
+        logger.warning("shear: no wall velocities at the checkpoint of shear step %d and no earlier checkpoint: the "
+                       "lateral servos start from rest", int(ck["sstep"]))
+        return []
+    logger.info("lateral servo: resumed from %s: %s m/s", source,
+                " ".join(f"{w} {v:.4e}" for w, v in velocity.items()))
+    resume = []
+    for w in lateral:
+        vector = ["0", "0", "0"]
+        vector[geometry.AXIS_OF[w[0]]] = f"{velocity[w]:.15g}"
+        resume.append({"id": ids[w], "velocity": vector})
+    return resume
+
+
 def _servo_speed_limit(params: dict, rate_cap0: float, lz0: float, values: dict, dt: float) -> float:
     """The lateral walls' speed limit, checked against what LIGGGHTS' servo accepts (skin / 2 dt)."""
     sh = params["numerics"]["shear"]
@@ -299,7 +346,14 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
     kinds = {w: ("moving" if w.startswith("z") else "servo") for w in geometry.WALLS}
     walls, pos, ids = servo_walls(box, work, f"{session}", params, vel_max, servo_kp, {"x": "tx", "y": "ty"},
                                   kinds=kinds, velocity={"zlo": "vzlo", "zhi": "vzhi"}, ki=servo_ki)
+    servo_state = solver.supports_servo_resume(binary.binary)
+    if not servo_state:
+        logger.warning("shear: %s has no LIGGGHTS patch 0007 (envs/liggghts/README.md): the lateral servos' "
+                       "velocities are not recorded and a resumed session starts them from rest; `make liggghts` "
+                       "builds the current recipe", binary.binary)
     values.update(read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids,
+                  servo_velocity=servo_velocity_expressions(ids) if servo_state else {},
+                  servo_resume=servo_resume(ck, ckdir, step_rule["history"], ids, logger) if servo_state else [],
                   **_loop_values(params, loop, folders, sigma3, box0, snaps, step_rule, dt))
     (work / "finished.txt").unlink(missing_ok=True)
     with checkpoint.sealing(ckdir, "yhi", logger):
