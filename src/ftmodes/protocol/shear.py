@@ -249,6 +249,14 @@ def servo_resume(ck: dict | None, ckdir: Path, history: list[dict], ids: dict, l
     return resume
 
 
+def resumed_cohesion(cohesion: str) -> str:
+    """The cohesion model of a resumed wet session: its bridges are in the checkpoint's contact history, so
+    none may form at the re-issued pair style (``form_initial_bridges`` is on by default, for wetting). Before
+    2026-12-18 a resume re-wetted every pair within its rupture distance (the loose wet 10 kPa shear: +424
+    bridges, +1.4 %, at 5.59 %), the UFR rose above its bound and loading paused for seven checks."""
+    return f"{cohesion} form_initial_bridges off"
+
+
 def _servo_speed_limit(params: dict, rate_cap0: float, lz0: float, values: dict, dt: float) -> float:
     """The lateral walls' speed limit, checked against what LIGGGHTS' servo accepts (skin / 2 dt)."""
     sh = params["numerics"]["shear"]
@@ -339,6 +347,8 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
                                 resumed=ck is not None, logger=logger,
                                 resume_step=int(ck["sstep"]) if ck is not None else None)
     values["dt"] = f"{step_rule['dt']:.9e}"
+    if wet and ck is not None:  # (after the step rule's look at the starting state)
+        values["cohesion"] = resumed_cohesion(values["cohesion"])
     dt = float(values["dt"])
     vel_max = _servo_speed_limit(params, rate_cap0, float(dims0[2]), values, dt)
     design, servo_kp, servo_ki = servo.lateral_servo(params, state0, sigma3, float(dims0[0]), dt, vel_max)
