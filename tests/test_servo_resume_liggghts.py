@@ -1,6 +1,6 @@
 """A resumed shear continues its lateral servos (LIGGGHTS patch 0007, ``shear.servo_resume``) on a small RVE
 (edge 5 d̄, Hertz narrow dense, σ* = 0.001, σ3 = 2.3 MPa): the shear run once to 2 % with every checkpoint
-kept, then resumed from two of its checkpoints (0.97 % and 1.27 % strain, past the start of dilation) as a
+kept, then resumed from two of its checkpoints (0.54 % and 1.02 % strain, the sample dilating) as a
 killed run resumes, continued and from rest (the resume before 2026-12-18: no fix_modify).
 
 Over the first 1000 steps (five checks) after the resume, the interval mean of σ2 and σ3: continued, it
