@@ -11,6 +11,10 @@ rebuilds its wall meshes from 15-digit positions, so it is not the same doubles)
 A run that is not resumed is the same as before bit for bit: the shear with the build without 0007 (which
 gets the input without the velocity lines, ``solver.supports_servo_resume``) writes the same macro series
 and the same checkpoint restarts, byte for byte but for the compile time in the restart's version line.
+
+A resumed wet shear (edge 5 d̄, 10 kPa, s = 20 kPa) keeps the bridges of its checkpoint and the
+uninterrupted run's UFR (``shear.resumed_cohesion``: ``form_initial_bridges off``); re-issued as before it
+gains bridges at the resume.
 """
 
 from __future__ import annotations
@@ -152,3 +156,67 @@ def test_a_run_that_is_not_resumed_is_the_same_as_with_the_build_without_the_pat
         assert _restart_bytes(restart) == _restart_bytes(reference / "ref" / "ck" / restart.name), restart.name
     for snapshot in (tmp_path / "snapshots").glob("*.bin"):
         assert snapshot.read_bytes() == (reference / "ref" / "snapshots" / snapshot.name).read_bytes()
+
+
+@pytest.fixture(scope="module")
+def wet_reference(tmp_path_factory, liggghts_path):
+    """A small wet shear (edge 5 d̄, Hertz narrow dense, 10 kPa, s = 20 kPa) to 0.4 %, every checkpoint kept."""
+    os.environ["FTMODES_LIGGGHTS"] = str(liggghts_path)
+    work = tmp_path_factory.mktemp("wet_resume")
+    cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5},
+                                    "shear": {"target_axial_strain": 0.004, "snapshot_strains": [0.0]},
+                                    "numerics": {"shear": {"checkpoint_every": 1500}}})
+    run = ftconfig.run_table(cfg)["hertz-narrow-dense-wet-s20kPa-p10kPa-seed1"]
+    dry = next(s for s in ftconfig.compressed_table(cfg).values()
+               if s.sample == run.state.sample and s.stress_tag == run.state.stress_tag)
+    stages.prepare_sample(ftconfig.sample_parameters(cfg, run.state.sample), {},
+                          {"restart": work / "p.restart", "summary": work / "p.json"}, work / "log", {})
+    stages.compress_sample(ftconfig.compress_parameters(cfg, dry), {"restart": work / "p.restart", "summary": work / "p.json"},
+                           {"restart": work / "c.restart", "summary": work / "c.json"}, work / "log", {})
+    stages.wet_sample(ftconfig.wet_parameters(cfg, run.state), {"restart": work / "c.restart", "summary": work / "c.json"},
+                      {"restart": work / "w.restart", "summary": work / "w.json"}, work / "log", {})
+    params = ftconfig.shear_parameters(cfg, run)
+    seal = checkpoint.seal
+    checkpoint.seal = functools.partial(seal, keep=1000)
+    try:
+        stages.shear(params, {"restart": work / "w.restart"},
+                     {"macro": work / "ref" / "macro.txt", "snapshots": work / "ref" / "s.json"}, work / "log",
+                     {"checkpoint_dir": work / "ref" / "ck"})
+    finally:
+        checkpoint.seal = seal
+    return work, params
+
+
+def test_a_resumed_wet_shear_keeps_its_bridges(wet_reference, tmp_path):
+    """Resumed near its end (some bridges have broken by then), the wet shear goes on with the bridges of its
+    checkpoint and the uninterrupted run's UFR; with the pair style re-issued as before
+    (``form_initial_bridges`` on) it gains bridges at the resume (measured: 362 -> 365)."""
+    work, params = wet_reference
+    at = sorted(int(c["sstep"]) for c in checkpoint.complete_checkpoints(work / "ref" / "ck"))[-2]
+    ref = read_macro(work / "ref" / "macro.txt")
+    assert ref["n_bridges"].iloc[-1] < ref["n_bridges"].iloc[0]  # bridges broke: a re-wetting would show
+    after = {}
+    for keep in (True, False):
+        out = tmp_path / f"keep{keep}"
+        shutil.copytree(work / "ref" / "ck", out / "ck")
+        for path in (out / "ck").glob("ckpt.*"):
+            if int(path.name.split(".")[1]) > at:
+                path.unlink()
+        original = shear_stage.resumed_cohesion
+        if not keep:
+            shear_stage.resumed_cohesion = lambda cohesion: cohesion
+        try:
+            stages.shear(params, {"restart": work / "w.restart"},
+                         {"macro": out / "macro.txt", "snapshots": out / "s.json"}, out / "log",
+                         {"checkpoint_dir": out / "ck"})
+        finally:
+            shear_stage.resumed_cohesion = original
+        text = next((out / "work").glob("shear_*.in")).read_text()
+        assert ("form_initial_bridges off" in text) == keep
+        macro = read_macro(out / "macro.txt")
+        after[keep] = macro[(macro["step"] > at) & (macro["step"] <= at + 400)]
+    expected = ref[(ref["step"] > at) & (ref["step"] <= at + 400)]
+    assert len(expected) == 2
+    assert list(after[True]["n_bridges"]) == list(expected["n_bridges"])
+    assert np.allclose(after[True]["ufr"], expected["ufr"], rtol=0.05)
+    assert after[False]["n_bridges"].iloc[0] > expected["n_bridges"].iloc[0]
