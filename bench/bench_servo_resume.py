@@ -7,13 +7,14 @@ same strain increment from the same checkpoint of a full-size run, both ways.
 Each variant shears a copy of the run's checkpoint folder (its two newest checkpoints, partial series, step
 record; the source is only read) by ``--increment`` of axial strain (the copy's checkpoint key re-made for the
 shortened target strain, as bench/bench_step_change.py does). "rest" starts the four lateral servos from
-rest, as every resume did before 2026-12-18 (``shear.servo_resume`` returns nothing: no fix_modify); 
+rest, as every resume did before 2026-12-18 (``shear.servo_resume`` returns nothing: no fix_modify);
 "continued" is today's resume (``shear.servo_resume``: the wall velocities the checkpoint records, or for a
 checkpoint written before they were recorded, the walls' mean velocities between its two newest
-checkpoints). The variants run one after the other (one core). Prints, per variant, the lateral deviation
+checkpoints). Both keep a wet shear's bridges (``shear.resumed_cohesion``; the docs' rows with the bridges
+re-formed were measured before that). The variants run one after the other (one core). Prints, per variant, the lateral deviation
 |σ2,3/σ3 − 1| of the interval mean and of single steps (max and p99) within the first ``--window`` of strain
 after the resume and after it, and the largest deviation's strain. docs/protocol.md, "A resumed shear
-continues its lateral servo", lists the results.
+continues its lateral servos", lists the results (and the second resume transient of the wet shears).
 """
 
 from __future__ import annotations
