@@ -61,6 +61,11 @@ def resume_variant(results: Path, run_id: str, increment: float, window: float, 
     restart0 = ftconfig.shear_start_restart(results, run)
     ckdir = out / "ck"
     ckdir.mkdir(parents=True)
+    # the snapshots the run took before its checkpoint: a resume needs them whole (copied: the variant may
+    # take later ones, and the run's own folder is only read)
+    snapshots = results / "runs" / run_id / "shear" / "snapshots"
+    if snapshots.is_dir():
+        shutil.copytree(snapshots, out / "snapshots")
     for name in ("macro.partial", "snapshots.log", "time_step.json"):
         if (source / name).is_file():
             shutil.copy2(source / name, ckdir / name)

@@ -60,6 +60,11 @@ def step_variant(results: Path, run_id: str, increment: float, overrides: dict, 
     restart0 = ftconfig.shear_start_restart(results, run)
     ckdir = out / "ck"
     ckdir.mkdir(parents=True)
+    # the snapshots the run took before its checkpoint: a resume needs them whole (copied: the variant may
+    # take later ones, and the run's own folder is only read)
+    snapshots = results / "runs" / run_id / "shear" / "snapshots"
+    if snapshots.is_dir():
+        shutil.copytree(snapshots, out / "snapshots")
     for name in ("macro.partial", "snapshots.log", "time_step.json"):
         if (source / name).is_file():
             shutil.copy2(source / name, ckdir / name)

@@ -82,6 +82,8 @@ def _resumed(reference: Path, at: int, continued: bool, out: Path):
     """The shear resumed from its checkpoint at shear step ``at`` (the newer ones removed, as a kill right
     after it leaves the folder), 0.4 % of strain on (the copy's key re-made for that target strain)."""
     shutil.copytree(reference / "ref" / "ck", out / "ck")
+    # the snapshots taken before the checkpoint: a resume needs them whole (a run folder holds them)
+    shutil.copytree(reference / "ref" / "snapshots", out / "snapshots")
     for path in (out / "ck").glob("ckpt.*"):
         if int(path.name.split(".")[1]) > at:
             path.unlink()
@@ -199,6 +201,7 @@ def test_a_resumed_wet_shear_keeps_its_bridges(wet_reference, tmp_path):
     for keep in (True, False):
         out = tmp_path / f"keep{keep}"
         shutil.copytree(work / "ref" / "ck", out / "ck")
+        shutil.copytree(work / "ref" / "snapshots", out / "snapshots")  # a resume needs them whole
         for path in (out / "ck").glob("ckpt.*"):
             if int(path.name.split(".")[1]) > at:
                 path.unlink()
