@@ -55,6 +55,13 @@ def _prepare(params: dict, out: Path) -> dict:
                                   out / "log", {})
 
 
+def _start_driver(params: dict, out: Path, liggghts_path) -> subprocess.Popen:
+    """The preparation in a process group of its own (so that a kill takes LIGGGHTS with it)."""
+    return subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(out), str(EVERY)],
+                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "FTMODES_LIGGGHTS": str(liggghts_path)})
+
+
 def _progress_steps(pass_dir: Path) -> list[int]:
     return [int(line.split()[0].split("=")[1]) for line in (pass_dir / "progress.txt").read_text().splitlines()
             if line.startswith("step=")]
@@ -78,9 +85,7 @@ def test_a_killed_preparation_resumes_from_its_checkpoint(reference, tmp_path, m
     monkeypatch.setattr(prepare, "CHECKPOINT_EVERY_STEPS", EVERY)
     params, out = _params(), tmp_path / "killed"
     out.mkdir()
-    proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(out), str(EVERY)],
-                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, "FTMODES_LIGGGHTS": str(liggghts_path)})
+    proc = _start_driver(params, out, liggghts_path)
     checkpoints = out / "prepare_work" / "pass1" / "checkpoints"
     kill_after_checkpoints(proc, checkpoints, 2, "preparation", timeout_s=300, poll_s=0.02)  # inside pass 1
     assert not (out / "prepared.restart").exists()  # a killed preparation publishes nothing
@@ -120,9 +125,7 @@ def test_a_preparation_killed_at_a_random_step_resumes_step_for_step(reference, 
     monkeypatch.setattr(prepare, "CHECKPOINT_EVERY_STEPS", EVERY)
     params, out = _params(), tmp_path / "killed"
     out.mkdir()
-    proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(out), str(EVERY)],
-                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, "FTMODES_LIGGGHTS": str(liggghts_path)})
+    proc = _start_driver(params, out, liggghts_path)
     pass_dir = out / "prepare_work" / "pass1"
     deadline = time.monotonic() + 300
     while _steps_reached(pass_dir) < kill_at:
@@ -143,9 +146,7 @@ def _killed(params: dict, out: Path, liggghts_path, count: int, pattern: str) ->
     """``out`` with a preparation killed inside pass 1 once its checkpoints hold ``count`` files matching
     ``pattern``; returns the pass's checkpoint folder."""
     out.mkdir()
-    proc = subprocess.Popen([sys.executable, "-c", DRIVER, json.dumps(params), str(out), str(EVERY)],
-                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, "FTMODES_LIGGGHTS": str(liggghts_path)})
+    proc = _start_driver(params, out, liggghts_path)
     checkpoints = out / "prepare_work" / "pass1" / "checkpoints"
     kill_after_checkpoints(proc, checkpoints, count, "preparation", timeout_s=300, poll_s=0.02, pattern=pattern)
     assert not (out / "prepared.restart").exists()  # a killed preparation publishes nothing
