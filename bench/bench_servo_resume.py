@@ -20,7 +20,6 @@ continues its lateral servos", lists the results (and the second resume transien
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -31,7 +30,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 sys.path.insert(0, str(REPO / "bench"))
 
-from bench_step_change import _params  # noqa: E402
+from bench_step_change import _params, copy_run_folder  # noqa: E402
 
 from ftmodes import config as ftconfig  # noqa: E402
 from ftmodes.io.dumps import read_macro  # noqa: E402
@@ -59,21 +58,8 @@ def resume_variant(results: Path, run_id: str, increment: float, window: float, 
     start_strain = float(start[start["step"] <= ck["sstep"] + 0.5]["axial_strain"].iloc[-1])
     params, run = _params(run_id, {}, target=start_strain + increment)
     restart0 = ftconfig.shear_start_restart(results, run)
-    ckdir = out / "ck"
-    ckdir.mkdir(parents=True)
-    # the snapshots the run took before its checkpoint: a resume needs them whole (copied: the variant may
-    # take later ones, and the run's own folder is only read)
-    snapshots = results / "runs" / run_id / "shear" / "snapshots"
-    if snapshots.is_dir():
-        shutil.copytree(snapshots, out / "snapshots")
-    for name in ("macro.partial", "snapshots.log", "time_step.json"):
-        if (source / name).is_file():
-            shutil.copy2(source / name, ckdir / name)
-    for good in checkpoint.complete_checkpoints(source)[:2]:
-        for suffix in (".restart", ".state", checkpoint.DIGEST_SUFFIX):
-            path = Path(good["restart"]).with_suffix(suffix)
-            if path.is_file():
-                shutil.copy2(path, ckdir / path.name)
+    ckdir = copy_run_folder(results, run_id, out, checkpoint.complete_checkpoints(source)[:2],
+                            (".restart", ".state", checkpoint.DIGEST_SUFFIX))
     wet = params.get("suction_kpa") is not None
     (ckdir / "checkpoint_key.txt").write_text(checkpoint.checkpoint_key(params, restart0, wet) + "\n")
     original = shear_stage.servo_resume

@@ -51,6 +51,27 @@ def _params(run_id: str, overrides: dict, target: float | None = None) -> tuple[
     return ftconfig.shear_parameters(cfg, run), run
 
 
+def copy_run_folder(results: Path, run_id: str, out: Path, checkpoints: list[dict], suffixes) -> Path:
+    """A copy of a run's resume state in ``out`` (``out/ck``: the given checkpoints' files with ``suffixes``,
+    the partial series, snapshot log and step record; ``out/snapshots``: the snapshots it took, which a
+    resume needs whole). Copied: a variant may take later snapshots, and the run's own folder is only read."""
+    source = results / "runs" / run_id / "checkpoints"
+    ckdir = out / "ck"
+    ckdir.mkdir(parents=True)
+    snapshots = results / "runs" / run_id / "shear" / "snapshots"
+    if snapshots.is_dir():
+        shutil.copytree(snapshots, out / "snapshots")
+    for name in ("macro.partial", "snapshots.log", "time_step.json"):
+        if (source / name).is_file():
+            shutil.copy2(source / name, ckdir / name)
+    for ck in checkpoints:
+        for suffix in suffixes:
+            path = Path(ck["restart"]).with_suffix(suffix)
+            if path.is_file():
+                shutil.copy2(path, ckdir / path.name)
+    return ckdir
+
+
 def step_variant(results: Path, run_id: str, increment: float, overrides: dict, out: Path) -> dict:
     source = results / "runs" / run_id / "checkpoints"
     ck = stages.latest_checkpoint(source)
@@ -58,18 +79,7 @@ def step_variant(results: Path, run_id: str, increment: float, overrides: dict, 
     start_strain = float(start[start["step"] <= ck["sstep"] + 0.5]["axial_strain"].iloc[-1])
     params, run = _params(run_id, overrides, target=start_strain + increment)
     restart0 = ftconfig.shear_start_restart(results, run)
-    ckdir = out / "ck"
-    ckdir.mkdir(parents=True)
-    # the snapshots the run took before its checkpoint: a resume needs them whole (copied: the variant may
-    # take later ones, and the run's own folder is only read)
-    snapshots = results / "runs" / run_id / "shear" / "snapshots"
-    if snapshots.is_dir():
-        shutil.copytree(snapshots, out / "snapshots")
-    for name in ("macro.partial", "snapshots.log", "time_step.json"):
-        if (source / name).is_file():
-            shutil.copy2(source / name, ckdir / name)
-    for suffix in (".restart", ".state"):
-        shutil.copy2(Path(ck["restart"]).with_suffix(suffix), ckdir / Path(ck["restart"]).with_suffix(suffix).name)
+    ckdir = copy_run_folder(results, run_id, out, [ck], (".restart", ".state"))
     wet = params.get("suction_kpa") is not None
     (ckdir / "checkpoint_key.txt").write_text(checkpoint.checkpoint_key(params, restart0, wet) + "\n")
     meta = stages.shear(params, {"restart": restart0}, {"macro": out / "macro.txt", "snapshots": out / "s.json"},
