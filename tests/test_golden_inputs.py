@@ -38,7 +38,7 @@ import pytest
 
 from ftmodes import config as ftconfig
 from ftmodes.io import binary_dump, synthetic
-from ftmodes.protocol import checkpoint, geometry, numerics, runner, stability, stages
+from ftmodes.protocol import checkpoint, geometry, numerics, prepare, runner, stability, stages
 
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "golden_inputs"
@@ -268,6 +268,10 @@ def render_study(name: str, root: Path, monkeypatch) -> FakeSolver:
         out = results / "samples" / sid
         fake.summary(f"prepare/{sid}", stages.prepare_sample(
             sp, dict(solver), {"restart": out / "prepared.restart", "summary": out / "prepared.json"}))
+        # each radius-expansion pass's checkpoint key: a pass in progress resumes only under the same key
+        fake.manifest.setdefault("pass_keys", {})[sid] = {
+            folder.name: (folder / "checkpoints" / "checkpoint_key.txt").read_text().strip()
+            for folder in prepare.pass_dirs(out / "prepare_work")}
     states = ftconfig.compressed_table(config)
     for cid, cp in params["compress"].items():
         fake.params = cp
