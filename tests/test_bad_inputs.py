@@ -92,6 +92,31 @@ def test_a_state_saved_under_other_parameters_is_refused_naming_the_keys(saved, 
     assert all(line.startswith("restored") for line in study_state.restore(state_dir, tmp_path / "same", config))
 
 
+def test_a_state_saved_under_another_step_cap_is_restored(saved, tmp_path):
+    """A step cap (config.STAGE_CAPS) changes nothing a saved stage computed: a sample saved under the
+    2 000 000-step preparation cap of the config before 2026-12-18 restores under today's; a key that does
+    change what a pass computes is still refused."""
+    _, state_dir, config = saved
+    path = state_dir / study_state.MANIFEST
+    manifest = json.loads(path.read_text())
+    samples = [n for n, e in manifest["items"].items() if e["kind"] == "sample"]
+    assert samples and config["numerics"]["prep"]["max_steps"] != 2_000_000
+    for name in samples:
+        manifest["items"][name]["params"]["numerics"]["prep"]["max_steps"] = 2_000_000
+    path.write_text(json.dumps(manifest, indent=1, sort_keys=True))
+    lines = study_state.restore(state_dir, tmp_path / "fresh", config, "config/config.yaml")
+    assert all(line.startswith("restored") for line in lines), lines
+    assert all((tmp_path / "fresh" / f).is_file() for name in samples for f in manifest["items"][name]["files"])
+    for name in samples:
+        manifest["items"][name]["params"]["numerics"]["prep"]["jam_checks"] += 1
+    path.write_text(json.dumps(manifest, indent=1, sort_keys=True))
+    with pytest.raises(study_state.RestoreRefused) as info:
+        study_state.restore(state_dir, tmp_path / "other", config, "config/config.yaml")
+    assert f"{len(samples)} archive(s) refused" in str(info.value)
+    assert "numerics.prep.jam_checks 2 -> 3" not in str(info.value)  # saved 3, now 2
+    assert "numerics.prep.jam_checks 3 -> 2" in str(info.value) and "max_steps" not in str(info.value)
+
+
 def _edit_field(manifest: dict, name: str) -> None:
     del manifest["items"][name]["archive_sha256"]
 

@@ -107,6 +107,31 @@ def test_a_killed_preparation_resumes_from_its_checkpoint(reference, tmp_path, m
     assert not list(checkpoints.glob("ckpt.*"))  # a finished pass keeps its packing, not its checkpoints
 
 
+def test_a_pass_stopped_by_its_step_cap_resumes_once_the_cap_is_raised(reference, tmp_path, monkeypatch,
+                                                                        liggghts_path):
+    """The step cap only stops a pass that has not jammed (config.STAGE_CAPS): a pass stopped by a cap
+    inside it keeps its checkpoints and, run again under a higher cap, resumes from the last one (the same
+    checkpoint key) and jams where the uninterrupted pass did, step for step."""
+    ref_dir, ref = reference
+    monkeypatch.setenv("FTMODES_LIGGGHTS", str(liggghts_path))
+    monkeypatch.setattr(prepare, "CHECKPOINT_EVERY_STEPS", EVERY)
+    cap = 2 * EVERY + EVERY // 2
+    assert ref["passes"][0]["steps"] > cap
+    capped = _params({"numerics": {"prep": {"max_steps": cap}}})
+    assert capped != _params() and prepare.pass_key(capped, 0.6) == prepare.pass_key(_params(), 0.6)
+    out = tmp_path / "capped"
+    with pytest.raises(Exception, match=f"no jamming within {cap} steps"):
+        _prepare(capped, out)
+    checkpoints = out / "prepare_work" / "pass1" / "checkpoints"
+    assert sorted(int(p.name.split(".")[1]) for p in checkpoints.glob("ckpt.*.state")) == [EVERY, 2 * EVERY]
+
+    summary = _prepare(_params(), out)
+    assert f"resumed from its checkpoint at step {2 * EVERY}" in (out / "log").read_text()
+    assert [p["steps"] for p in summary["passes"]] == [p["steps"] for p in ref["passes"]]
+    assert summary["passes"][0]["phi_jam"] == pytest.approx(ref["passes"][0]["phi_jam"], rel=1e-12)
+    assert summary["void_ratio"] == pytest.approx(ref["void_ratio"], rel=1e-12)
+
+
 def _steps_reached(pass_dir: Path) -> int:
     try:
         return max(_progress_steps(pass_dir) or [-1])

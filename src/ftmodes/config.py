@@ -301,6 +301,27 @@ def sample_table(config: dict[str, Any]) -> dict[str, Sample]:
     return {run.state.sample.sample_id: run.state.sample for run in expand_runs(config)}
 
 
+# Keys that only stop a stage gone wrong (a step cap), each with the value every checkpoint key and every
+# saved state's parameters were made under until the key stopped depending on it (2026-12-18). A stage that
+# ends within a cap computes the same under any value, so a pass's checkpoint key and restore's check of a
+# saved state hold the cap at this value: raising it re-keys nothing, and a pass stopped by it resumes from
+# its checkpoint.
+STAGE_CAPS = {("numerics", "prep", "max_steps"): 2_000_000}
+
+
+def with_caps_held(params: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``params`` with each ``STAGE_CAPS`` key it holds set to its held value (what checkpoint keys
+    and saved-state checks compare)."""
+    held = copy.deepcopy(params)
+    for path, value in STAGE_CAPS.items():
+        node = held
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and path[-1] in node:
+            node[path[-1]] = value
+    return held
+
+
 # The numerics sub-sections each stage reads. Workflow params carry only these, so that tuning, e.g., the
 # shear servo does not make Snakemake re-run (and first delete) finished preparations and compressions.
 STAGE_NUMERICS = {"prepare": ("prep",), "compress": ("compress",), "wet": ("compress", "wet"),

@@ -230,7 +230,7 @@ properties:
           jam_relax_steps: {type: integer, minimum: 1, default: 2000, description: "relaxation without growth that confirms a candidate jam"}
           edge_tolerance: {type: number, exclusiveMinimum: 0, default: 0.04, description: "accepted |edge/target - 1| after rescaling; else a second pass with the measured fraction"}
           max_passes: {type: integer, minimum: 1, default: 2}
-          max_steps: {type: integer, minimum: 1000, default: 2000000}
+          max_steps: {type: integer, minimum: 1000, default: 5000000, description: "a pass that has not jammed within this many steps stops with an error; a cap only (config.STAGE_CAPS): raising it re-keys nothing, and a pass it stopped resumes from its checkpoint. Full-size Hooke wide passes (16 356 spheres at 9.0e-11 s) need more than 2 000 000, the default until 2026-12-18: the slow growth starts at coordination 1 (solid fraction 0.30) and grows 0.019 in ln(solid fraction) per 100 000 steps with its jam checks"}
       compress:
         type: object
         additionalProperties: false

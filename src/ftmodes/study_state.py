@@ -607,10 +607,11 @@ def _parameter_problem(state_dir: Path, name: str, entry: dict, config: dict | N
     """Why the archive ``name``, saved with other parameters than ``config`` gives its stage now (a state
     from another commit), must not be restored, naming the keys; None if they agree or cannot be compared
     (an entry saved without them, an item the config does not hold)."""
+    from ftmodes.config import with_caps_held
     now = item_parameters(config, entry["kind"], entry["id"])
-    if "params" not in entry or now is None or entry["params"] == now:
-        return None
-    differ = _differences(entry["params"], now)
+    if "params" not in entry or now is None or with_caps_held(entry["params"]) == with_caps_held(now):
+        return None  # a step cap (config.STAGE_CAPS) changes nothing a saved stage computed
+    differ = _differences(with_caps_held(entry["params"]), with_caps_held(now))
     what = (f"{state_dir / name}: saved with other parameters than {config_name} gives {entry['id']} now "
             f"({'; '.join(differ[:6])}{'; ...' if len(differ) > 6 else ''}): a state of another commit or config")
     if entry["kind"] == "run":

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ftmodes import config as ftconfig
 from ftmodes import layout
 from ftmodes.analysis import packing
 from ftmodes.io.dumps import read_dump
@@ -54,8 +55,9 @@ def latest_pass_checkpoint(pass_folder: Path, logger=None) -> dict | None:
 
 
 def pass_key(params: dict, phi_guess: float) -> str:
-    """sha256 of what one expansion pass computes from: its params, its solid-fraction guess, its templates."""
-    digest = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode())
+    """sha256 of what one expansion pass computes from: its params (its step cap held, config.STAGE_CAPS), its
+    solid-fraction guess, its templates."""
+    digest = hashlib.sha256(json.dumps(ftconfig.with_caps_held(params), sort_keys=True, default=str).encode())
     digest.update(repr(float(phi_guess)).encode())
     for name in PASS_TEMPLATES:
         digest.update((runner.TEMPLATE_DIR / name).read_bytes())
