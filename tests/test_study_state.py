@@ -5,6 +5,7 @@ deterministic and checked."""
 from __future__ import annotations
 
 import os
+import shutil
 import tarfile
 import time
 from pathlib import Path
@@ -362,3 +363,81 @@ def test_a_preparation_in_progress_travels_and_never_goes_backwards(tmp_path):
     _write(results / "samples" / sample_id / "prepared.json", "{}", 3000.0)
     study_state.save(results, state)
     assert study_state.read_manifest(state)["items"][f"samples/{sample_id}.tar.xz"]["status"] == "prepared"
+
+
+def _members(archive: Path) -> set[str]:
+    with tarfile.open(archive, mode="r:xz") as tar:
+        return {m.name for m in tar.getmembers()}
+
+
+def test_appended_logs_travel_as_plain_files_beside_their_archive(tmp_path):
+    """A running shear's macro.partial and a preparation pass's progress.txt are kept beside their item's
+    archive as plain files (git deltas an appended file, never a new xz archive): a later save replaces the
+    copy with one that starts with the old copy's bytes; a restore puts them back byte for byte, with their
+    mtimes shifted as the archived files' are; a finished run drops its copy; a damaged copy is refused
+    naming it."""
+    results, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
+    _study(results)
+    sample_id = "hooke-wide-dense-seed1"
+    for name in ("prepared.restart", "prepared.json"):
+        (results / "samples" / sample_id / name).unlink()
+    _preparation_in_progress(results, sample_id, 300, 1.7e9 + 30)
+    study_state.save(results, state_dir)
+    manifest = study_state.read_manifest(state_dir)
+    run_name, sample_name = f"runs/{PARTIAL}.tar.xz", f"samples/{sample_id}.tar.xz"
+    macro = f"runs/{PARTIAL}/checkpoints/macro.partial"
+    progress = {f for f in manifest["items"][sample_name]["files"] if f.endswith("progress.txt")}
+    assert set(manifest["items"][run_name]["logs"]) == {macro} and progress
+    assert set(manifest["items"][sample_name]["logs"]) == progress
+    for name, entry in ((run_name, manifest["items"][run_name]), (sample_name, manifest["items"][sample_name])):
+        assert not _members(state_dir / name) & set(entry["logs"])  # not inside the archive
+        assert _members(state_dir / name) | set(entry["logs"]) == set(entry["files"])
+        for log in entry["logs"]:
+            assert (state_dir / study_state.log_copy(name, log)).read_bytes() == (results / log).read_bytes()
+    old_copy = (state_dir / study_state.log_copy(run_name, macro)).read_bytes()
+
+    study_state.restore(state_dir, fresh)
+    restored = {f: (fresh / f).stat().st_mtime for f in manifest["items"][run_name]["files"]}
+    for log in (macro, *progress):
+        assert (fresh / log).read_bytes() == (results / log).read_bytes()
+    original = {f: (results / f).stat().st_mtime for f in restored}
+    shift = {round(restored[f] - original[f], 3) for f in restored}
+    assert len(shift) == 1 and shift.pop() > 0  # every file moved by the same shift: their order holds
+    copy = tmp_path / "copy"
+    shutil.copytree(state_dir, copy)
+    assert all(line.startswith("unchanged") for line in study_state.save(fresh, copy))  # restore -> save: nothing
+
+    rows = (results / macro).read_text()
+    _checkpoint(results, PARTIAL, 40000, 1.7e9 + 60)  # the shear goes on: a new checkpoint, rows appended
+    _write(results / macro, rows + "40000 0.2 0.0250\n", 1.7e9 + 60)
+    study_state.save(results, state_dir)
+    new_copy = (state_dir / study_state.log_copy(run_name, macro)).read_bytes()
+    assert new_copy.startswith(old_copy) and len(new_copy) > len(old_copy)
+
+    (state_dir / study_state.log_copy(sample_name, sorted(progress)[0])).write_text("edited\n")
+    with pytest.raises(study_state.RestoreRefused, match=r"progress\.txt: digest differs"):
+        study_state.restore(state_dir, tmp_path / "other")
+
+    for i, name in enumerate(study_state.FINISHED_RUN_FILES):  # the shear finishes
+        _write(results / "runs" / PARTIAL / name, name, 1.7e9 + 200 + i)
+    study_state.save(results, state_dir)
+    assert "logs" not in study_state.read_manifest(state_dir)["items"][run_name]
+    assert not (state_dir / study_state.log_copy(run_name, macro)).exists()
+
+
+def test_an_archive_holding_its_logs_inside_restores_and_is_kept(tmp_path, monkeypatch):
+    """An archive saved before the logs moved beside it (its macro.partial inside) restores as before, and
+    the save after that restore rewrites nothing."""
+    results, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
+    _study(results)
+    with monkeypatch.context() as patch:
+        patch.setattr(study_state, "APPENDED_LOGS", ())
+        study_state.save(results, state_dir)
+    run_name, macro = f"runs/{PARTIAL}.tar.xz", f"runs/{PARTIAL}/checkpoints/macro.partial"
+    assert macro in _members(state_dir / run_name)
+    assert "logs" not in study_state.read_manifest(state_dir)["items"][run_name]
+    before = _archive_bytes(state_dir)
+    study_state.restore(state_dir, fresh)
+    assert (fresh / macro).read_bytes() == (results / macro).read_bytes()
+    assert all(line.startswith("unchanged") for line in study_state.save(fresh, state_dir))
+    assert _archive_bytes(state_dir) == before

@@ -48,7 +48,8 @@ def _consistent(state_dir: Path) -> dict:
     for name, entry in manifest["items"].items():
         assert study_state._archive_problem(state_dir, name, entry) is None
     files = {p.relative_to(state_dir).as_posix() for p in state_dir.rglob("*") if p.is_file()}
-    assert files == set(manifest["items"]) | {study_state.MANIFEST}, files ^ (set(manifest["items"]) | {"MANIFEST.json"})
+    listed = study_state.listed_files(manifest) | {study_state.MANIFEST}
+    assert files == listed, files ^ listed
     return manifest
 
 

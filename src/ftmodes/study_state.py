@@ -24,6 +24,13 @@ One archive per item (``samples/<sample_id>``, ``states/<state_id>``, ``runs/<ru
 An archive is rewritten only when its content (names and bytes) changed, and its bytes depend only on what
 it holds (sorted members, fixed owner, the files' mtimes when it was written), so an unchanged item adds
 nothing to the repository, also after a restore on a new machine (which shifts the files' mtimes).
+
+The logs a run appends to while it goes on (``APPENDED_LOGS``: a shear's partial macro series, a radius-
+expansion pass's growth log) are kept beside their item's archive as plain files
+(``<archive without .tar.xz>.logs/<path in results>``, their digest and mtime in the manifest), not inside
+it: each save of a running shear then adds only its new rows to the repository's history (git stores the
+new version as a delta of the old), where a new xz archive holds the whole series again (≈ 2 MB of a
+shear's archive at 30 % strain). Archives saved before hold their logs inside, and restore as before.
 """
 
 from __future__ import annotations
@@ -57,6 +64,9 @@ JOURNAL = "SAVE-JOURNAL.json"
 PENDING = ".pending"
 DEFAULT_DIR = "study-state"
 DEFAULT_CONFIG = "config/config.yaml"
+# file names of the logs a stage appends to while it runs: kept as plain files beside the archive
+APPENDED_LOGS = ("macro.partial", "progress.txt")
+LOGS_SUFFIX = ".logs"
 # xz preset: 6 is the default; binary restart files (doubles) compress by ~2x whatever the preset.
 XZ_PRESET = 6
 
@@ -81,6 +91,27 @@ class Item:
             run_id, step = self.item_id.split("/")
             return f"runs/{run_id}.snapshots/{step}{ARCHIVE_SUFFIX}"
         return f"{self.kind}s/{self.item_id}{ARCHIVE_SUFFIX}"
+
+    @property
+    def archived_files(self) -> tuple[str, ...]:
+        """The files inside the archive: all but the appended logs."""
+        return tuple(f for f in self.files if Path(f).name not in APPENDED_LOGS)
+
+    @property
+    def logs(self) -> tuple[str, ...]:
+        """The appended logs, kept beside the archive (``log_copy``)."""
+        return tuple(f for f in self.files if Path(f).name in APPENDED_LOGS)
+
+
+def log_copy(archive_name: str, log: str) -> str:
+    """Where in the state directory the plain copy of ``log`` (a path in results) of an archive lives."""
+    return f"{archive_name[:-len(ARCHIVE_SUFFIX)]}{LOGS_SUFFIX}/{log}"
+
+
+def listed_files(manifest: dict) -> set[str]:
+    """Every file of a state directory that ``manifest`` names: the archives and their logs' copies."""
+    return {name for name in manifest["items"]} | {
+        log_copy(name, log) for name, entry in manifest["items"].items() for log in entry.get("logs", {})}
 
 
 def _rel(results: Path, path: Path) -> str:
@@ -239,13 +270,16 @@ def _name_and_bytes_into(digest, name: str, handle) -> None:
     digest.update(b"\0")
 
 
-def _archive_content_digest(archive: Path) -> str:
-    """``_content_digest`` of what an archive holds, read from the archive itself."""
+def _archive_content_digest(state_dir: Path, name: str, entry: dict) -> str:
+    """``_content_digest`` of what the archive ``name`` and its logs hold, read from themselves."""
     digest = hashlib.sha256()
-    with tarfile.open(archive, mode="r:xz") as tar:
-        members = sorted((m for m in tar.getmembers() if m.isfile()), key=lambda m: m.name)
-        for member in members:
-            _name_and_bytes_into(digest, member.name, tar.extractfile(member))
+    with tarfile.open(state_dir / name, mode="r:xz") as tar:
+        sources = {m.name: m for m in tar.getmembers() if m.isfile()}
+        sources.update({log: state_dir / log_copy(name, log) for log in entry.get("logs", {})})
+        for member in sorted(sources):
+            source = sources[member]
+            with (open(source, "rb") if isinstance(source, Path) else tar.extractfile(source)) as handle:
+                _name_and_bytes_into(digest, member, handle)
     return digest.hexdigest()
 
 
@@ -258,7 +292,7 @@ def _upgrade_content_digests(state_dir: Path, manifest: dict) -> None:
             continue
         archive = state_dir / name
         if archive.is_file() and _file_sha256(archive) == entry.get("archive_sha256"):
-            entry["content_digest"] = _archive_content_digest(archive)
+            entry["content_digest"] = _archive_content_digest(state_dir, name, entry)
         entry.pop("content_sha256", None)
 
 
@@ -381,6 +415,11 @@ def _manifest_problem(manifest) -> str | None:
             return f"entry {name!r}: field 'kind' is {entry['kind']!r}, not one of {', '.join(ENTRY_KINDS)}"
         if not all(isinstance(f, str) for f in entry["files"]):
             return f"entry {name!r}: field 'files' holds a value that is not a path"
+        logs = entry.get("logs", {})
+        if not isinstance(logs, dict) or not all(
+                log in entry["files"] and isinstance(v, dict) and isinstance(v.get("sha256"), str)
+                and isinstance(v.get("mtime"), (int, float)) for log, v in logs.items()):
+            return f"entry {name!r}: field 'logs' is not what a save writes (a file of the entry: sha256, mtime)"
         if entry["kind"] == "snapshot" and entry["id"].count("/") != 1:
             return f"entry {name!r}: field 'id' is {entry['id']!r}, not '<run_id>/<step>'"
         expected = Item(entry["kind"], entry["id"], entry["status"], (), {}).archive_name
@@ -475,18 +514,28 @@ def _save(results: Path, state_dir: Path, config: dict | None = None) -> list[st
     for item in items:
         digest = _content_digest(results, item.files)
         entry = manifest["items"].get(item.archive_name, {})
-        if entry.get("content_digest") == digest and (state_dir / item.archive_name).is_file():
+        if (entry.get("content_digest") == digest and (state_dir / item.archive_name).is_file()
+                and all((state_dir / log_copy(item.archive_name, log)).is_file() for log in entry.get("logs", {}))):
             lines.append(f"unchanged {item.archive_name} ({item.status})")
             continue
         pending = item.archive_name + PENDING
-        _write_archive(results, item.files, state_dir / pending)
+        _write_archive(results, item.archived_files, state_dir / pending)
         moves.append((pending, item.archive_name))
         size = (state_dir / pending).stat().st_size
+        logs = {}
+        for log in item.logs:
+            copy = log_copy(item.archive_name, log)
+            _write_synced(state_dir / (copy + PENDING), (results / log).read_bytes())
+            moves.append((copy + PENDING, copy))
+            logs[log] = {"sha256": _file_sha256(state_dir / (copy + PENDING)), "mtime": (results / log).stat().st_mtime}
+        removals += [log_copy(item.archive_name, log) for log in entry.get("logs", {}) if log not in logs]
         manifest["items"][item.archive_name] = {
             "kind": item.kind, "id": item.item_id, "status": item.status, "files": list(item.files),
             "content_digest": digest, "archive_bytes": size, "archive_sha256": _file_sha256(state_dir / pending),
             "content_bytes": sum((results / f).stat().st_size for f in item.files),
             "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
+        if logs:
+            manifest["items"][item.archive_name]["logs"] = logs
         params = item_parameters(config, item.kind, item.item_id)
         if params is not None:
             manifest["items"][item.archive_name]["params"] = params
@@ -575,6 +624,13 @@ def _archive_problem(state_dir: Path, name: str, entry: dict) -> str | None:
     if _file_sha256(archive) != entry["archive_sha256"]:
         return (f"{archive}: digest differs from {state_dir / MANIFEST} (damaged or replaced by hand; re-save "
                 "or check it out again)")
+    for log, saved in entry.get("logs", {}).items():
+        copy = state_dir / log_copy(name, log)
+        if not copy.is_file():
+            return f"{state_dir / MANIFEST} lists {copy.relative_to(state_dir)} for {name}, but {copy} is missing"
+        if _file_sha256(copy) != saved["sha256"]:
+            return (f"{copy}: digest differs from {state_dir / MANIFEST} (damaged or replaced by hand; re-save "
+                    "or check it out again)")
     return None
 
 
@@ -582,25 +638,35 @@ def _archive_problem(state_dir: Path, name: str, entry: dict) -> str | None:
 RESTORING = ".study-state-restoring"
 
 
-def _extract(archive: Path, entry: dict, results: Path, shift: float) -> None:
-    """Unpack ``archive`` into ``results`` file by file, each under a temporary name renamed into place
-    (a killed restore leaves no partial file under a real name), with its saved mtime moved by ``shift``."""
+def _extract(state_dir: Path, name: str, entry: dict, results: Path, shift: float) -> None:
+    """Unpack the archive ``name`` of ``state_dir`` (and its logs beside it) into ``results`` file by file, each under a temporary
+    name renamed into place (a killed restore leaves no partial file under a real name), with its saved
+    mtime moved by ``shift``."""
+    archive, root = state_dir / name, results.resolve()
+
+    def place(member: str, source, mtime: float) -> None:
+        target = results / member
+        if not target.resolve().is_relative_to(root):
+            raise StudyStateError(f"{archive}: member {member} points outside {results}")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(f".{target.name}.restoring")
+        with open(tmp, "wb") as handle:
+            shutil.copyfileobj(source, handle)
+        os.utime(tmp, (mtime + shift, mtime + shift))
+        os.replace(tmp, target)
+
+    logs = entry.get("logs", {})
     with tarfile.open(archive, mode="r:xz") as tar:
         members = tar.getmembers()
-        bad = [m.name for m in members if m.name not in entry["files"] or not m.isfile()]
+        bad = [m.name for m in members if m.name not in entry["files"] or m.name in logs or not m.isfile()]
         if bad:
             raise StudyStateError(f"{archive}: member {bad[0]} is not a file of its entry in {MANIFEST}")
-        root = results.resolve()
         for member in members:
-            target = results / member.name
-            if not target.resolve().is_relative_to(root):
-                raise StudyStateError(f"{archive}: member {member.name} points outside {results}")
-            target.parent.mkdir(parents=True, exist_ok=True)
-            tmp = target.with_name(f".{target.name}.restoring")
-            with tar.extractfile(member) as source, open(tmp, "wb") as handle:
-                shutil.copyfileobj(source, handle)
-            os.utime(tmp, (member.mtime + shift, member.mtime + shift))
-            os.replace(tmp, target)
+            with tar.extractfile(member) as source:
+                place(member.name, source, member.mtime)
+    for log, saved in logs.items():
+        with open(state_dir / log_copy(name, log), "rb") as source:
+            place(log, source, saved["mtime"])
 
 
 def _parameter_problem(state_dir: Path, name: str, entry: dict, config: dict | None, config_name: str) -> str | None:
@@ -669,7 +735,7 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
                 for pass_folder in _pass_dirs(results / "samples" / entry["id"]):
                     for stale in (pass_folder / "checkpoints").glob("ckpt.*"):
                         stale.unlink()
-            _extract(state_dir / name, entry, results, shift)
+            _extract(state_dir, name, entry, results, shift)
             lines.append(f"restored  {name} ({entry['status']})")
         marker.unlink(missing_ok=True)
     if refused:
