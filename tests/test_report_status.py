@@ -5,6 +5,7 @@ against numbers worked out by hand from what the files hold."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -99,3 +100,67 @@ def test_no_log_falls_back_to_the_estimate_and_a_finished_run_is_not_left(tmp_pa
     (tmp_path / "runs" / RUN / "shear" / "snapshots.json").write_text("{}")  # finished
     assert status.shears_in_progress(tmp_path, cfg).empty
     assert RUN not in set(status.work_left(tmp_path, cfg, status.shears_in_progress(tmp_path, cfg))["run"])
+
+
+WIDE = "hooke-wide-dense-seed1"
+
+
+def _preparation_in_progress(results: Path, rate_per_step: float, phi_at_checkpoint: float) -> float:
+    """A radius-expansion pass at its checkpoint of step 300 000 whose solid fraction grows as
+    exp(rate_per_step x step), with jam-check rows (their relaxations) in its log and rows past the
+    checkpoint (dropped on resume); its session's CPU record: 1500 s for 300 000 steps. Returns the edge."""
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    edge = cfg["rve"]["edge_diameters"] * cfg["material"]["mean_diameter_m"]
+    folder = results / "samples" / WIDE / "prepare_work" / "pass1"
+    (folder / "checkpoints").mkdir(parents=True)
+    v_ck = phi_at_checkpoint * edge ** 3
+    rows = []
+    for step in range(100, 400_001, 100):
+        rows.append(f"step={step} phase=1 pwall=1.0 vsolid={v_ck * math.exp(rate_per_step * (step - 300_000))!r} "
+                    "coord=2.0 ufr=0.5")
+        if step % 50_000 == 0:  # a candidate jam relaxed: the same volume, reported again
+            rows.append(rows[-1] + " candidate=1")
+    (folder / "progress.txt").write_text("\n".join(rows) + "\n")
+    (folder / "checkpoints" / "ckpt.300000.restart").write_text("restart")
+    checkpoint.write_digest(folder / "checkpoints" / "ckpt.300000.restart")
+    (folder / "checkpoints" / "ckpt.300000.state").write_text("sstep=300000 phase=1 njam=0\n")
+    (folder / "prepare.log").write_text("Loop time of 1000 on 1 procs for 300000 steps with 16356 atoms\n")
+    (folder / "prepare.log.cpu.json").write_text(json.dumps({"pid": 1, "wall_s": 1600, "cpu_s": 1500.0}))
+    return edge
+
+
+def test_a_preparation_in_progress_gets_its_growth_cost_and_projection(tmp_path):
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    rate, phi = 1.9e-7, 0.57  # 0.019 in ln(phi) per 100 000 steps, as the full-size Hooke wide passes
+    _preparation_in_progress(tmp_path, rate, phi)
+    table = status.preparations_in_progress(tmp_path, cfg)
+    assert list(table["sample"]) == [WIDE]
+    row = table.iloc[0]
+    assert (row["pass"], row["step"]) == (1, 300_000)
+    assert row["solid_fraction"] == pytest.approx(phi, abs=1e-4)
+    assert row["dlnphi_per_100k_steps"] == pytest.approx(0.019, abs=1e-4)
+    guess = 0.60 + 0.03 * (1.5 - 0.5)  # dense's guess plus the wide PSD's bonus (config defaults)
+    assert row["solid_fraction_guess"] == pytest.approx(guess)
+    steps_left = math.log(guess / phi) / rate  # 526 700 steps
+    assert row["steps_left"] == pytest.approx(steps_left, rel=1e-3) and row["steps_left_basis"] == "to the guess at its rate"
+    assert row["ms_per_step"] == pytest.approx(5.0) and row["cost_source"] == "measured (300000 steps, cpu record)"
+    assert row["core_h_left"] == pytest.approx(steps_left * 5e-3 / 3600, abs=0.006)
+
+    left = status.work_left(tmp_path, cfg, status.shears_in_progress(tmp_path, cfg), table)
+    mine = left[left["run"].str.startswith("hooke-wide-dense")]
+    assert len(mine) == 1 and mine.iloc[0]["left"] == "prepare from pass 1 step 300000, compress, shear"
+    run = ftconfig.run_table(cfg)[mine.iloc[0]["run"]]
+    rest = (job_resources.expected_seconds("compress", ftconfig.compress_parameters(cfg, run.state))
+            + job_resources.expected_seconds("shear", ftconfig.shear_parameters(cfg, run))) / 3600
+    assert mine.iloc[0]["core_h"] == pytest.approx(row["core_h_left"] + rest, abs=0.06)
+
+
+def test_a_preparation_past_its_guess_falls_back_to_the_scheduler(tmp_path):
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    _preparation_in_progress(tmp_path, 1.9e-7, 0.64)  # past the guess 0.63 and not jammed yet
+    row = status.preparations_in_progress(tmp_path, cfg).iloc[0]
+    params = ftconfig.prepare_parameters(cfg, ftconfig.sample_table(cfg)[WIDE])
+    assert row["steps_left_basis"] == "scheduler"
+    assert row["steps_left"] == pytest.approx(max(0.0, job_resources.stage_steps("prepare", params) - 300_000), abs=1)
+    (tmp_path / "samples" / WIDE / "prepared.json").write_text("{}")  # prepared: nothing in progress
+    assert status.preparations_in_progress(tmp_path, cfg).empty

@@ -39,6 +39,28 @@ PASS_TEMPLATES = ("prepare.in", "_setup.in", "_walls.in", "_measure.in", "_conta
 CHECKPOINT_LAST_KEY = "njam"
 
 
+def first_solid_fraction_guess(params: dict) -> float:
+    """The jamming solid fraction the first pass chooses N from: the density's guess, plus the wider PSD's
+    bonus."""
+    prep = params["numerics"]["prep"]
+    width = params["psd_max_ratio"] - params["psd_min_ratio"]
+    return prep["solid_fraction_guess"][params["density"]] + prep["psd_solid_fraction_bonus"] * width
+
+
+def growth_log(pass_folder: Path) -> list[dict]:
+    """The rows of a pass's growth log (progress.txt: step, phase, pwall, vsolid, coord, ufr, candidate),
+    complete ones only."""
+    path = Path(pass_folder) / "progress.txt"
+    rows = []
+    for line in (path.read_text().splitlines() if path.is_file() else []):
+        fields = dict(part.split("=", 1) for part in line.split() if "=" in part)
+        try:
+            rows.append({k: float(v) for k, v in fields.items()})
+        except ValueError:  # a row cut by a kill
+            continue
+    return [r for r in rows if "step" in r and "vsolid" in r]
+
+
 def pass_dir(work: Path, index: int) -> Path:
     """The folder of radius-expansion pass ``index`` (1, 2, ...) in the preparation's work folder."""
     return Path(work) / f"pass{index}"
@@ -208,8 +230,7 @@ def prepare_sample(params, inputs, outputs, log=None, extra=None, launch=None):
     prep = params["numerics"]["prep"]
     binary = runner.solver_from_inputs(inputs, launch)
     work = work_folder(outputs["restart"], "prepare")
-    width = params["psd_max_ratio"] - params["psd_min_ratio"]
-    phi_guess = prep["solid_fraction_guess"][params["density"]] + prep["psd_solid_fraction_bonus"] * width
+    phi_guess = first_solid_fraction_guess(params)
     t0 = time.monotonic()
     passes, total_steps = [], 0
     for index in range(1, prep["max_passes"] + 1):

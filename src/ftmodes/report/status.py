@@ -12,7 +12,9 @@ For each shear in progress: the strain of its newest row and checkpoint, the rec
 percent of axial strain over the last ``RECENT_STRAIN``, at its current step), the cost of a step measured
 in its newest LIGGGHTS log on this machine, as CPU time (or, without one, ``ftmodes.job_resources``'
 estimate), and from
-them core-hours per percent and to the target strain; then the runs of the config not finished yet, each
+them core-hours per percent and to the target strain. For each radius-expansion preparation in progress:
+its pass and checkpoint step, the solid fraction there, its recent growth and the steps (and core-hours)
+to the solid-fraction guess at that growth. Then the runs of the config not finished yet, each
 with its projected core-hours (measured rates where a shear runs, the scheduler's estimates otherwise), and
 the total: how long the study still needs on one core.
 """
@@ -174,6 +176,60 @@ def shear_progress(results: Path, run_id: str, params: dict) -> dict | None:
             "core_h_to_target": round(max(0.0, target - strain) * 100 * core_h_per_percent, 2)}
 
 
+# the stretch of a radius-expansion pass's growth log over which its recent growth rate is measured
+RECENT_PREPARE_STEPS = 200_000
+
+
+def preparation_progress(results: Path, sample_id: str, params: dict) -> dict | None:
+    """Where a radius-expansion preparation in progress stands and what it still costs: its running pass's
+    newest checkpoint, the solid fraction there and its growth (d ln(phi) per 100 000 steps, jam checks and
+    their relaxations included) over the last ``RECENT_PREPARE_STEPS``, and the steps to the solid-fraction
+    guess N was chosen from (the protocol's expected jamming fraction) at that rate. None if no pass has a
+    checkpoint (or every pass finished: the settle is all that is left)."""
+    from ftmodes.protocol import prepare
+
+    passes = prepare.pass_dirs(Path(layout.sample_dir(results, sample_id)) / "prepare_work")
+    running = next(((i, p) for i, p in enumerate(passes, 1) if not (p / "pass.json").is_file()), None)
+    ck = prepare.latest_pass_checkpoint(running[1]) if running else None
+    if ck is None:
+        return None
+    index, folder = running
+    step = int(ck["sstep"])
+    rows = [r for r in prepare.growth_log(folder) if r["step"] <= step and "candidate" not in r]
+    edge = float(params["rve_edge_diameters"]) * float(params["material"]["mean_diameter_m"])
+    phi = rows[-1]["vsolid"] / edge ** 3 if rows else float("nan")
+    recent = [r for r in rows if r["step"] >= step - RECENT_PREPARE_STEPS]
+    rate = (1e5 * np.log(recent[-1]["vsolid"] / recent[0]["vsolid"]) / (recent[-1]["step"] - recent[0]["step"])
+            if len(recent) > 1 and recent[-1]["step"] > recent[0]["step"] else float("nan"))
+    guess = prepare.first_solid_fraction_guess(params)
+    measured = measured_step_cost(folder / "prepare.log")
+    if measured is not None and measured[2] != "wall":
+        cost, source = measured[0], f"measured ({measured[1]} steps, {measured[2]})"
+    else:
+        cost = job_resources.expected_seconds("prepare", params) / job_resources.stage_steps("prepare", params)
+        source = "estimate" if measured is None else \
+            f"estimate (its log: {1e3 * measured[0]:.2f} ms wall per step, load unknown)"
+    if rate > 0 and phi < guess:
+        steps_left, basis = 1e5 * np.log(guess / phi) / rate, "to the guess at its rate"
+    else:  # not growing (or past the guess): the scheduler's steps of a pass, less those done
+        steps_left, basis = max(0.0, job_resources.stage_steps("prepare", params) - step), "scheduler"
+    return {"sample": sample_id, "pass": index, "step": step, "solid_fraction": round(phi, 4),
+            "solid_fraction_guess": round(guess, 4), "dlnphi_per_100k_steps": round(rate, 4),
+            "steps_left": int(round(steps_left)), "steps_left_basis": basis, "ms_per_step": round(1e3 * cost, 2),
+            "cost_source": source, "core_h_left": round(steps_left * cost / 3600.0, 2)}
+
+
+def preparations_in_progress(results: Path, config: dict) -> pd.DataFrame:
+    rows = []
+    for sample_id, sample in ftconfig.sample_table(config).items():
+        if Path(layout.prepared_summary(results, sample_id)).is_file():
+            continue
+        row = preparation_progress(results, sample_id, ftconfig.prepare_parameters(config, sample))
+        if row is not None:
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def shears_in_progress(results: Path, config: dict) -> pd.DataFrame:
     rows = []
     for run_id, run in ftconfig.run_table(config).items():
@@ -185,9 +241,14 @@ def shears_in_progress(results: Path, config: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def work_left(results: Path, config: dict, progress: pd.DataFrame) -> pd.DataFrame:
-    """Per unfinished run of ``config``: the stages still to do and their projected core-hours."""
+def work_left(results: Path, config: dict, progress: pd.DataFrame,
+              preparing: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Per unfinished run of ``config``: the stages still to do and their projected core-hours (a
+    preparation in progress, ``preparing``, counted once, in the first run of its sample)."""
     measured = {row["run"]: row for row in progress.to_dict("records")} if not progress.empty else {}
+    partial = {row["sample"]: row for row in preparing.to_dict("records")} if preparing is not None and \
+        not preparing.empty else {}
+    counted: set[str] = set()
     rows = []
     for run_id, run in ftconfig.run_table(config).items():
         if Path(layout.shear_snapshots(results, run_id)).is_file():
@@ -202,6 +263,13 @@ def work_left(results: Path, config: dict, progress: pd.DataFrame) -> pd.DataFra
             todo.append(("wet", layout.wetted_summary(results, state.state_id), ftconfig.wet_parameters(config, state)))
         for stage, summary, params in todo:
             if not Path(summary).is_file():
+                sample_id = state.sample.sample_id
+                if stage == "prepare" and sample_id in partial:
+                    row = partial[sample_id]
+                    stages.append(f"prepare from pass {row['pass']} step {row['step']}")
+                    hours += 0.0 if sample_id in counted else row["core_h_left"]
+                    counted.add(sample_id)
+                    continue
                 stages.append(stage)
                 hours += job_resources.expected_seconds(stage, params) / 3600.0
         if run_id in measured:
@@ -222,8 +290,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     config = ftconfig.validate_config(ftconfig.load_config(args.config))
     progress = shears_in_progress(args.results, config)
-    left = work_left(args.results, config, progress)
-    for title, table in (("Prepared samples", samples(args.results)), ("Compressed and wetted states", states(args.results)),
+    preparing = preparations_in_progress(args.results, config)
+    left = work_left(args.results, config, progress, preparing)
+    for title, table in (("Prepared samples", samples(args.results)), ("Preparations in progress", preparing),
+                         ("Compressed and wetted states", states(args.results)),
                          ("Shears in progress", progress), ("Finished shears", shears(args.results)),
                          ("Work left (core-hours on one core)", left)):
         print(f"\n### {title}\n" if args.markdown else f"== {title}")
