@@ -128,6 +128,24 @@ def measured_step_cost(log: Path | None, last_runs: int = 400) -> tuple[float, i
     return sum(r[0] * r[1] for r in recent) / recent_steps, recent_steps, "wall"
 
 
+def _step_cost(log: Path | None, stage: str, params: dict) -> tuple[float, str]:
+    """Core-seconds per step of ``stage`` and where the number comes from: measured as CPU time in ``log``,
+    else the scheduler's estimate (a wall time of unknown load, a session of before CPU records not running
+    now, would overstate it: only shown)."""
+    measured = measured_step_cost(log)
+    if measured is not None and measured[2] != "wall":
+        return measured[0], f"measured ({measured[1]} steps, {measured[2]})"
+    estimate = job_resources.expected_seconds(stage, params) / job_resources.stage_steps(stage, params)
+    return estimate, "estimate" if measured is None else \
+        f"estimate (its log: {1e3 * measured[0]:.2f} ms wall per step, load unknown)"
+
+
+def _in_progress(items: dict, finished, progress) -> pd.DataFrame:
+    """The rows ``progress(id, item)`` gives for the items of ``items`` whose ``finished(id)`` file is absent."""
+    rows = (progress(key, item) for key, item in items.items() if not Path(finished(key)).is_file())
+    return pd.DataFrame([row for row in rows if row is not None])
+
+
 def _newest_log(work: Path) -> Path | None:
     logs = sorted(work.glob("shear_*.log"), key=lambda p: int(p.stem.split("_")[1]))
     return logs[-1] if logs else None
@@ -160,13 +178,7 @@ def shear_progress(results: Path, run_id: str, params: dict) -> dict | None:
     d_strain = float(recent["axial_strain"].iloc[-1] - recent["axial_strain"].iloc[0])
     steps_per_percent = (rescale * float(recent["step"].iloc[-1] - recent["step"].iloc[0]) / (100 * d_strain)
                          if d_strain > 0 else float("nan"))
-    measured = measured_step_cost(_newest_log(Path(layout.run_dir(results, run_id)) / "shear" / "work"))
-    if measured is not None and measured[2] != "wall":
-        cost, source = measured[0], f"measured ({measured[1]} steps, {measured[2]})"
-    else:  # a wall time of unknown load (a session of before CPU records, not running now) would overstate it
-        cost = job_resources.expected_seconds("shear", params) / job_resources.stage_steps("shear", params)
-        source = "estimate" if measured is None else \
-            f"estimate (its log: {1e3 * measured[0]:.2f} ms wall per step, load unknown)"
+    cost, source = _step_cost(_newest_log(Path(layout.run_dir(results, run_id)) / "shear" / "work"), "shear", params)
     core_h_per_percent = steps_per_percent * cost / 3600.0
     return {"run": run_id, "strain": round(strain, 5), "checkpoint_strain": round(float(
                 macro[macro["step"] <= ck["sstep"] + 0.5]["axial_strain"].iloc[-1]), 5),
@@ -202,13 +214,7 @@ def preparation_progress(results: Path, sample_id: str, params: dict) -> dict | 
     rate = (1e5 * np.log(recent[-1]["vsolid"] / recent[0]["vsolid"]) / (recent[-1]["step"] - recent[0]["step"])
             if len(recent) > 1 and recent[-1]["step"] > recent[0]["step"] else float("nan"))
     guess = prepare.first_solid_fraction_guess(params)
-    measured = measured_step_cost(folder / "prepare.log")
-    if measured is not None and measured[2] != "wall":
-        cost, source = measured[0], f"measured ({measured[1]} steps, {measured[2]})"
-    else:
-        cost = job_resources.expected_seconds("prepare", params) / job_resources.stage_steps("prepare", params)
-        source = "estimate" if measured is None else \
-            f"estimate (its log: {1e3 * measured[0]:.2f} ms wall per step, load unknown)"
+    cost, source = _step_cost(folder / "prepare.log", "prepare", params)
     if rate > 0 and phi < guess:
         steps_left, basis = 1e5 * np.log(guess / phi) / rate, "to the guess at its rate"
     else:  # not growing (or past the guess): the scheduler's steps of a pass, less those done
@@ -220,25 +226,13 @@ def preparation_progress(results: Path, sample_id: str, params: dict) -> dict | 
 
 
 def preparations_in_progress(results: Path, config: dict) -> pd.DataFrame:
-    rows = []
-    for sample_id, sample in ftconfig.sample_table(config).items():
-        if Path(layout.prepared_summary(results, sample_id)).is_file():
-            continue
-        row = preparation_progress(results, sample_id, ftconfig.prepare_parameters(config, sample))
-        if row is not None:
-            rows.append(row)
-    return pd.DataFrame(rows)
+    return _in_progress(ftconfig.sample_table(config), lambda sid: layout.prepared_summary(results, sid),
+                        lambda sid, sample: preparation_progress(results, sid, ftconfig.prepare_parameters(config, sample)))
 
 
 def shears_in_progress(results: Path, config: dict) -> pd.DataFrame:
-    rows = []
-    for run_id, run in ftconfig.run_table(config).items():
-        if Path(layout.shear_snapshots(results, run_id)).is_file():
-            continue
-        row = shear_progress(results, run_id, ftconfig.shear_parameters(config, run))
-        if row is not None:
-            rows.append(row)
-    return pd.DataFrame(rows)
+    return _in_progress(ftconfig.run_table(config), lambda rid: layout.shear_snapshots(results, rid),
+                        lambda rid, run: shear_progress(results, rid, ftconfig.shear_parameters(config, run)))
 
 
 def work_left(results: Path, config: dict, progress: pd.DataFrame,
