@@ -109,3 +109,20 @@ def small_filesystem(tmp_path):
     yield mount
     for folder in mounted:
         subprocess.run(["umount", "-l", str(folder)], check=False)
+
+
+def run_walls_input(binary: Path, workdir: Path, input_path: Path, half: float, extra: str = "") -> Path:
+    """Run a LIGGGHTS input of tests/liggghts_inputs that shears a small granular gas between six STL wall
+    planes at +-``half`` (``${walls}``, ``${seed}``, ``${nsteps}`` filled in, ``extra`` appended) in
+    ``workdir``; returns it."""
+    from ftmodes.protocol import geometry, runner
+
+    workdir.mkdir(parents=True)
+    box = {f"{a}{s}": sign * half for a in "xyz" for s, sign in (("lo", -1.0), ("hi", 1.0))}
+    geometry.write_walls(workdir / "walls", box, 2.4 * half)
+    text = input_path.read_text().replace("${walls}", str(workdir / "walls")).replace("${seed}", "12347")
+    (workdir / "in.walls").write_text(text.replace("${nsteps}", "3000") + extra)
+    # the screen goes to a file: 3.8.0 segfaults on STL walls with -screen none (ftmodes.protocol.runner)
+    runner._run(workdir / "in.walls", workdir, workdir / "log.liggghts", workdir / "screen.txt", 240, binary)
+    return workdir
+

@@ -14,9 +14,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from conftest import run_walls_input
 
 from ftmodes import solver
-from ftmodes.protocol import geometry, runner
+from ftmodes.protocol import runner
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.timeout(300)]
 
@@ -40,14 +41,7 @@ print           "later vxlo=${vxlo} vyhi=${vyhi}" append velocities.txt screen n
 
 
 def _run(binary: Path, workdir: Path, extra: str = "") -> Path:
-    workdir.mkdir(parents=True)
-    box = {f"{a}{s}": sign * HALF for a in "xyz" for s, sign in (("lo", -1.0), ("hi", 1.0))}
-    geometry.write_walls(workdir / "walls", box, 2.4 * HALF)
-    text = INPUT.read_text().replace("${walls}", str(workdir / "walls")).replace("${seed}", "12347")
-    (workdir / "in.walls").write_text(text.replace("${nsteps}", "3000") + extra)
-    # the screen goes to a file: 3.8.0 segfaults on STL walls with -screen none (ftmodes.protocol.runner)
-    runner._run(workdir / "in.walls", workdir, workdir / "log.liggghts", workdir / "screen.txt", 240, binary)
-    return workdir
+    return run_walls_input(binary, workdir, INPUT, HALF, extra)
 
 
 @pytest.fixture(scope="module")

@@ -15,11 +15,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from conftest import run_walls_input
 
 from ftmodes import solver
 from ftmodes.io import binary_dump
 from ftmodes.io.dumps import read_dump
-from ftmodes.protocol import geometry, runner, shear
+from ftmodes.protocol import shear
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.timeout(300)]
 
@@ -29,14 +30,7 @@ HALF = 1e-4  # wall planes at +-HALF
 
 
 def _run(binary: Path, workdir: Path) -> Path:
-    workdir.mkdir(parents=True)
-    box = {f"{a}{s}": sign * HALF for a in "xyz" for s, sign in (("lo", -1.0), ("hi", 1.0))}
-    geometry.write_walls(workdir / "walls", box, 2.4 * HALF)
-    text = INPUT.read_text().replace("${walls}", str(workdir / "walls")).replace("${seed}", "12347")
-    (workdir / "in.walls").write_text(text.replace("${nsteps}", "3000"))
-    # the screen goes to a file: 3.8.0 segfaults on STL walls with -screen none (ftmodes.protocol.runner)
-    runner._run(workdir / "in.walls", workdir, workdir / "log.liggghts", workdir / "screen.txt", 240, binary)
-    return workdir
+    return run_walls_input(binary, workdir, INPUT, HALF)
 
 
 @pytest.fixture(scope="module")
