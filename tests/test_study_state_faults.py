@@ -53,6 +53,18 @@ def _consistent(state_dir: Path) -> dict:
     return manifest
 
 
+def _killed_after(command: list[str], instant: float) -> None:
+    """Run ``command`` in a process group of its own and kill the group with SIGKILL ``instant`` seconds
+    after its start (nothing to kill if it had finished)."""
+    proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(instant)
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:  # it had finished
+        pass
+    proc.wait(timeout=30)
+
+
 def _save_command(results: Path, state_dir: Path) -> list[str]:
     return [sys.executable, "-m", "ftmodes.study_state", "save", "--results", str(results), "--state-dir",
             str(state_dir), "--configfile", "none"]  # as the saves in this process (no parameters recorded)
@@ -82,14 +94,7 @@ def test_a_save_killed_at_any_instant_leaves_the_old_or_the_new_state(old_and_ne
     for k, instant in enumerate(sorted(np.random.default_rng(22).uniform(0.2, 1.1, KILLS) * duration)):
         state_dir = tmp_path / f"killed{k}"
         shutil.copytree(old, state_dir)
-        proc = subprocess.Popen(_save_command(results, state_dir), start_new_session=True,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(instant)
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:  # it had finished
-            pass
-        proc.wait(timeout=30)
+        _killed_after(_save_command(results, state_dir), instant)
         study_state.describe(state_dir)  # any command first finishes or undoes the interrupted save
         manifest = _consistent(state_dir)
         assert manifest in (old_manifest, new_manifest), f"killed at {instant:.2f} s: a mixed state"
@@ -182,14 +187,7 @@ def test_a_restore_killed_at_any_instant_is_completed_by_the_next(saved_study, t
     archives = _archive_bytes(state_dir)
     for k, instant in enumerate(sorted(np.random.default_rng(23).uniform(0.2, 1.0, KILLS) * duration)):
         results = tmp_path / f"killed{k}"
-        proc = subprocess.Popen(_restore_command(state_dir, results), start_new_session=True,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(instant)
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:  # it had finished
-            pass
-        proc.wait(timeout=30)
+        _killed_after(_restore_command(state_dir, results), instant)
         _no_partial_file(results, plain, f"killed at {instant:.2f} s")
         study_state.restore(state_dir, results)  # the same restore again
         assert _files(results) == plain, f"killed at {instant:.2f} s"
