@@ -10,7 +10,8 @@ checkpoint (results/runs/<run>/checkpoints, copied, never written) with the stud
 check_every steps), stopped after a fixed number of steps, no snapshots and no checkpoints.
 "A" is the build without --patch (ftmodes.solver.patch_set_binary), "B" the project's build
 (envs/liggghts/build.sh, all patches; `make liggghts`). A is the build of the recipe before the patch,
-found in the cache; --build-baseline builds it if missing (else the bench says so and skips).
+found in the cache; --build-baseline builds it if missing (else the bench says so and skips). Or any two
+builds: --binary-a PATH and --binary-b PATH (e.g. a build with other compiler flags against the project's).
 
 1. Timing: --rounds rounds of A then B (order alternating per round: ABBA...), --steps steps each: per
    run LIGGGHTS' loop time per step (wall clock) and the process's CPU time per step (the run's CPU
@@ -50,42 +51,24 @@ from ftmodes import config as ftconfig  # noqa: E402
 from ftmodes import solver  # noqa: E402
 from ftmodes.io import binary_dump  # noqa: E402
 from ftmodes.io.dumps import read_dump, read_macro  # noqa: E402
-from ftmodes.protocol import checkpoint, geometry, numerics, runner, servo, shear  # noqa: E402
-from ftmodes.protocol.common import box_dims, common_values, servo_walls, stage_friction, state_summary  # noqa: E402
+from ftmodes.protocol import checkpoint, runner, shear  # noqa: E402
 
 PATCH = "0006-mesh-contact-history-skip-atoms-without-mesh-neighbors.patch"
 PARTICLE_FIELDS = ["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz", "omegax", "omegay", "omegaz"]
 
 
 def segment_input(params: dict, start_restart: Path, ckdir: Path, steps: int, work: Path, binary: Path) -> Path:
-    """shear.in as the shear stage renders it when resuming from ckdir's newest checkpoint, ending after
-    ``steps`` shear steps (rounded up to check_every) with full-precision dumps of the final state."""
-    sh = params["numerics"]["shear"]
+    """shear.in as the shear stage renders it when resuming from ckdir's newest checkpoint (shear.session_values),
+    ending after ``steps`` shear steps (rounded up to check_every) with full-precision dumps of the final state."""
     logger = shear.stage_logger(None)
     folders = shear._folders({"macro": work / "shear" / "macro.txt"}, {"checkpoint_dir": ckdir})
-    state0 = state_summary(start_restart)
-    sigma3 = float(state0.get("target_stress_pa", state0.get("stress_reached_pa")))
-    box0 = state0["box"]
-    dims0 = box_dims(box0)
-    rate_cap0 = numerics.inertial_rate(sh["inertial_number_max"], sigma3, params)
     ck = checkpoint.latest_checkpoint(ckdir)
     if ck is None:
         raise SystemExit(f"{ckdir} holds no complete checkpoint")
-    loop, box, restart = shear._start(params, ck, folders, state0, rate_cap0, [], start_restart, logger)
-    loop.update(next_snap=1e9, next_ckpt=10 ** 12)  # no snapshot, no checkpoint in the segment
-    values = common_values(params, stage_friction(params), numerics.size_classes(params),
-                           wall_damping_scale=float(sh["wall_damping_scale"]))
-    step_rule = shear.shear_time_step(params, start_restart, box0, values, work, ckdir, binary, resumed=True,
-                                      logger=logger)
-    values["dt"] = f"{step_rule['dt']:.9e}"
-    dt = float(values["dt"])
-    vel_max = shear._servo_speed_limit(params, rate_cap0, float(dims0[2]), values, dt)
-    _, kp, ki = servo.lateral_servo(params, state0, sigma3, float(dims0[0]), dt, vel_max)
-    kinds = {w: ("moving" if w.startswith("z") else "servo") for w in geometry.WALLS}
-    walls, pos, ids = servo_walls(box, work, "0", params, vel_max, kp, {"x": "tx", "y": "ty"}, kinds=kinds,
-                                  velocity={"zlo": "vzlo", "zhi": "vzhi"}, ki=ki)
-    values.update(read_restart=str(Path(restart).resolve()), walls=walls, pos=pos, ids=ids,
-                  **shear._loop_values(params, loop, folders, sigma3, box0, [], step_rule, dt))
+    snaps = sorted(float(s) for s in params["shear"]["snapshot_strains"])
+    values, _, _ = shear.session_values(params, ck, folders, start_restart, runner.Solver(Path(binary)), 0, snaps,
+                                        logger)
+    values.update(next_snap="1e9", next_ckpt=10 ** 12)  # no snapshot, no checkpoint in the segment
     text = runner.render("shear.in", {**values, "workdir": str(work.resolve())})
     end = int(ck["sstep"]) + steps
     stop = f'if "${{sstep}} >= {end}" then "jump SELF finished"\n'
@@ -234,6 +217,8 @@ def main() -> int:
                         help="count instructions per step under callgrind over STEPS steps (0: no)")
     parser.add_argument("--patch", default=PATCH, help="the patch that A leaves out")
     parser.add_argument("--build-baseline", action="store_true", help="build A if it is not cached")
+    parser.add_argument("--binary-a", type=Path, default=None, help="A: this LIGGGHTS binary instead")
+    parser.add_argument("--binary-b", type=Path, default=None, help="B: this LIGGGHTS binary instead")
     parser.add_argument("--workdir", type=Path, default=None)
     args = parser.parse_args()
     cfg = ftconfig.validate_config(ftconfig.load_config(REPO / "config" / "config.yaml"))
@@ -248,18 +233,20 @@ def main() -> int:
         print(f"skipped: needs {start_restart} and a checkpoint in {source_ck}")
         return 0
     try:
-        baseline = solver.patch_set_binary([args.patch], build=args.build_baseline)
+        baseline = args.binary_a or solver.patch_set_binary([args.patch], build=args.build_baseline)
     except solver.SolverError as err:
         print(f"skipped: {err}\n(build it with --build-baseline: one LIGGGHTS build, 3-15 min)")
         return 0
-    binaries = {"A": baseline, "B": solver.liggghts_binary()}
+    binaries = {"A": baseline, "B": args.binary_b or solver.liggghts_binary()}
     work = args.workdir or Path(tempfile.mkdtemp(prefix="ftmodes-bench-wallpatch-"))
     timeout = float(params["numerics"]["timeout_s"])
     ck = checkpoint.latest_checkpoint(source_ck)
     print(f"{args.run_id} from checkpoint {ck['restart'].name} (shear step {int(ck['sstep'])}); "
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; work dir {work}")
+    named = {"A": args.binary_a is not None, "B": args.binary_b is not None}
     for tag, binary in binaries.items():
-        print(f"  {tag}: {binary}{' (without ' + args.patch + ')' if tag == 'A' else ' (all patches)'}")
+        what = "" if named[tag] else f" (without {args.patch})" if tag == "A" else " (all patches)"
+        print(f"  {tag}: {binary}{what}")
 
     worst = None
     if args.check_steps > 0:

@@ -398,35 +398,24 @@ class SnapshotWatch:
         return None
 
 
-def shear(params, inputs, outputs, log=None, extra=None, launch=None):
-    """Triaxial shear at constant σ3 to ``shear.target_axial_strain`` with UFR control and checkpoints.
-
-    Resumes from the newest checkpoint in ``extra['checkpoint_dir']`` when one exists.
-    """
-    logger = stage_logger(log)
+def session_values(params: dict, ck: dict | None, folders: dict, start_restart, binary, session: int,
+                   snaps: list[float], logger) -> tuple[dict, dict, dict]:
+    """What shear.in is rendered with for session ``session`` of a shear (fresh, or resumed from checkpoint
+    ``ck`` of ``folders['ckdir']``; its walls are written into ``folders['work']``): the template values,
+    the time-step rule and the lateral servo's design. The shear stage and the benchmarks that continue a
+    run's checkpoint (bench/bench_wall_patch.py) render the same input from it."""
     sh = params["numerics"]["shear"]
-    binary = runner.solver_from_inputs(inputs, launch)
-    folders = _folders(outputs, extra or {})
     work, ckdir = folders["work"], folders["ckdir"]
-    state0 = state_summary(inputs["restart"])
+    state0 = state_summary(start_restart)
     wet = params.get("suction_kpa") is not None
     sigma3 = float(state0.get("target_stress_pa", state0.get("stress_reached_pa")))
     box0 = state0["box"]
     dims0 = box_dims(box0)
     rate_cap0 = numerics.inertial_rate(sh["inertial_number_max"], sigma3, params)
-    snaps = sorted(float(s) for s in params["shear"]["snapshot_strains"])
-    t_start = time.monotonic()
-
-    key = checkpoint.checkpoint_key(params, inputs["restart"], wet)
-    watch = SnapshotWatch(folders["snaplog"], folders["snapdir"], snaps)
-    ck = checkpoint.claim(ckdir, key, (folders["macro_part"], folders["snaplog"]),
-                          legacy_keys=checkpoint.legacy_checkpoint_keys(params, inputs["restart"], wet), logger=logger,
-                          usable=watch.unusable)
-    loop, box, restart = _start(params, ck, folders, state0, rate_cap0, snaps, inputs["restart"], logger)
-    session = len(list(work.glob("shear_*.in")))
+    loop, box, restart = _start(params, ck, folders, state0, rate_cap0, snaps, start_restart, logger)
     values = common_values(params, stage_friction(params), numerics.size_classes(params),
                            wall_damping_scale=float(sh["wall_damping_scale"]))
-    step_rule = shear_time_step(params, inputs["restart"], box0, values, work, ckdir, binary,
+    step_rule = shear_time_step(params, start_restart, box0, values, work, ckdir, binary,
                                 resumed=ck is not None, logger=logger,
                                 resume_step=int(ck["sstep"]) if ck is not None else None)
     values["dt"] = f"{step_rule['dt']:.9e}"
@@ -448,6 +437,33 @@ def shear(params, inputs, outputs, log=None, extra=None, launch=None):
                   servo_velocity=servo_velocity_expressions(ids) if servo_state else {},
                   servo_resume=servo_resume(ck, ckdir, step_rule["history"], ids, logger) if servo_state else [],
                   **_loop_values(params, loop, folders, sigma3, box0, snaps, step_rule, dt))
+    return values, step_rule, design
+
+
+def shear(params, inputs, outputs, log=None, extra=None, launch=None):
+    """Triaxial shear at constant σ3 to ``shear.target_axial_strain`` with UFR control and checkpoints.
+
+    Resumes from the newest checkpoint in ``extra['checkpoint_dir']`` when one exists.
+    """
+    logger = stage_logger(log)
+    sh = params["numerics"]["shear"]
+    binary = runner.solver_from_inputs(inputs, launch)
+    folders = _folders(outputs, extra or {})
+    work, ckdir = folders["work"], folders["ckdir"]
+    state0 = state_summary(inputs["restart"])
+    wet = params.get("suction_kpa") is not None
+    sigma3 = float(state0.get("target_stress_pa", state0.get("stress_reached_pa")))
+    snaps = sorted(float(s) for s in params["shear"]["snapshot_strains"])
+    t_start = time.monotonic()
+
+    key = checkpoint.checkpoint_key(params, inputs["restart"], wet)
+    watch = SnapshotWatch(folders["snaplog"], folders["snapdir"], snaps)
+    ck = checkpoint.claim(ckdir, key, (folders["macro_part"], folders["snaplog"]),
+                          legacy_keys=checkpoint.legacy_checkpoint_keys(params, inputs["restart"], wet), logger=logger,
+                          usable=watch.unusable)
+    session = len(list(work.glob("shear_*.in")))
+    values, step_rule, design = session_values(params, ck, folders, inputs["restart"], binary, session, snaps, logger)
+    dt = float(values["dt"])
     (work / "finished.txt").unlink(missing_ok=True)
     with checkpoint.sealing(ckdir, "yhi", logger, outputs=watch):
         wall_time = runner.run_input("shear.in", values, work, f"shear_{session}", binary,
