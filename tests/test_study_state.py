@@ -441,3 +441,26 @@ def test_an_archive_holding_its_logs_inside_restores_and_is_kept(tmp_path, monke
     assert (fresh / macro).read_bytes() == (results / macro).read_bytes()
     assert all(line.startswith("unchanged") for line in study_state.save(fresh, state_dir))
     assert _archive_bytes(state_dir) == before
+
+
+def test_a_log_appended_to_during_a_save_is_saved_as_read(tmp_path, monkeypatch):
+    """A running shear appends to its macro.partial while a save reads it: the digest, the archive and the
+    log's copy are made from one read, so a restore of that save and a save right after it rewrite nothing
+    (made from two reads, the copy held the new rows and the digest did not: every later save rewrote it)."""
+    results, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
+    _study(results)
+    macro = results / "runs" / PARTIAL / "checkpoints" / "macro.partial"
+    read_item = study_state._read_item
+
+    def read_then_append(root, files):
+        contents = read_item(root, files)
+        if any(f.endswith("macro.partial") for f in files):
+            with open(macro, "a") as handle:  # the shear's next row lands right after the read
+                handle.write("20100 0.2 0.0124\n")
+        return contents
+
+    monkeypatch.setattr(study_state, "_read_item", read_then_append)
+    study_state.save(results, state_dir)
+    monkeypatch.undo()
+    study_state.restore(state_dir, fresh)
+    assert all(line.startswith("unchanged") for line in study_state.save(fresh, state_dir))

@@ -250,16 +250,25 @@ def collect(results: str | Path) -> list[Item]:
     return items
 
 
-def _content_digest(results: Path, files: tuple[str, ...]) -> str:
+def _read_item(results: Path, files: tuple[str, ...]) -> dict[str, tuple[bytes, os.stat_result]]:
+    """Each file's bytes and stat, read once: the digest, the archive and the log copies of a save are all
+    made from these bytes, so a log a running shear appends to between them cannot make them disagree."""
+    contents = {}
+    for name in files:
+        with open(results / name, "rb") as handle:
+            contents[name] = (handle.read(), os.fstat(handle.fileno()))
+    return contents
+
+
+def _content_digest(contents: dict[str, tuple[bytes, os.stat_result]]) -> str:
     """Hash of the files' names and bytes: what decides whether an archive must be rewritten.
 
     Not their mtimes: restore shifts those, and a restore followed by a save must rewrite nothing. An
     unchanged item keeps its archive and so its saved mtimes, which stay older than anything made from it
     after the restore (Snakemake's order holds)."""
     digest = hashlib.sha256()
-    for name in sorted(files):
-        with open(results / name, "rb") as handle:
-            _name_and_bytes_into(digest, name, handle)
+    for name in sorted(contents):
+        _name_and_bytes_into(digest, name, io.BytesIO(contents[name][0]))
     return digest.hexdigest()
 
 
@@ -296,16 +305,14 @@ def _upgrade_content_digests(state_dir: Path, manifest: dict) -> None:
         entry.pop("content_sha256", None)
 
 
-def _write_archive(results: Path, files: tuple[str, ...], target: Path) -> None:
+def _write_archive(contents: dict[str, tuple[bytes, os.stat_result]], files: tuple[str, ...], target: Path) -> None:
     buffer = io.BytesIO()
     with tarfile.open(fileobj=buffer, mode="w", format=tarfile.PAX_FORMAT) as tar:
         for name in sorted(files):
-            info = tar.gettarinfo(str(results / name), arcname=name)
-            info.uid = info.gid = 0
-            info.uname = info.gname = ""
-            info.mode = 0o644
-            with open(results / name, "rb") as handle:
-                tar.addfile(info, handle)
+            data, stat = contents[name]
+            info = tarfile.TarInfo(name)
+            info.size, info.mtime, info.mode = len(data), stat.st_mtime, 0o644
+            tar.addfile(info, io.BytesIO(data))
     _write_synced(target, lzma.compress(buffer.getvalue(), preset=XZ_PRESET))
 
 
@@ -512,28 +519,29 @@ def _save(results: Path, state_dir: Path, config: dict | None = None) -> list[st
         if item.kind == "run" and item.status == "shear-partial":
             lines += _drop_superseded_snapshots(state_dir, manifest, item, removals)
     for item in items:
-        digest = _content_digest(results, item.files)
+        contents = _read_item(results, item.files)
+        digest = _content_digest(contents)
         entry = manifest["items"].get(item.archive_name, {})
         if (entry.get("content_digest") == digest and (state_dir / item.archive_name).is_file()
                 and all((state_dir / log_copy(item.archive_name, log)).is_file() for log in entry.get("logs", {}))):
             lines.append(f"unchanged {item.archive_name} ({item.status})")
             continue
         pending = item.archive_name + PENDING
-        _write_archive(results, item.archived_files, state_dir / pending)
+        _write_archive(contents, item.archived_files, state_dir / pending)
         moves.append((pending, item.archive_name))
         size = (state_dir / pending).stat().st_size
         logs = {}
         for log in item.logs:
             copy = log_copy(item.archive_name, log)
-            _write_synced(state_dir / (copy + PENDING), (results / log).read_bytes())
+            _write_synced(state_dir / (copy + PENDING), contents[log][0])
             moves.append((copy + PENDING, copy))
-            logs[log] = {"sha256": _file_sha256(state_dir / (copy + PENDING)), "mtime": (results / log).stat().st_mtime}
+            logs[log] = {"sha256": hashlib.sha256(contents[log][0]).hexdigest(), "mtime": contents[log][1].st_mtime}
         removals += [log_copy(item.archive_name, log) for log in entry.get("logs", {}) if log not in logs]
         manifest["items"][item.archive_name] = {
             "kind": item.kind, "id": item.item_id, "status": item.status, "files": list(item.files),
             "content_digest": digest, "archive_bytes": size, "archive_sha256": _file_sha256(state_dir / pending),
-            "content_bytes": sum((results / f).stat().st_size for f in item.files),
-            "newest_mtime": max((results / f).stat().st_mtime for f in item.files), **item.detail}
+            "content_bytes": sum(len(data) for data, _ in contents.values()),
+            "newest_mtime": max(stat.st_mtime for _, stat in contents.values()), **item.detail}
         if logs:
             manifest["items"][item.archive_name]["logs"] = logs
         params = item_parameters(config, item.kind, item.item_id)
