@@ -28,7 +28,7 @@ import pytest
 from conftest import kill_after_checkpoints
 
 from ftmodes import config as ftconfig
-from ftmodes.protocol import checkpoint, prepare
+from ftmodes.protocol import checkpoint, prepare, runner
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.timeout(600)]
 
@@ -120,7 +120,7 @@ def test_a_pass_stopped_by_its_step_cap_resumes_once_the_cap_is_raised(reference
     capped = _params({"numerics": {"prep": {"max_steps": cap}}})
     assert capped != _params() and prepare.pass_key(capped, 0.6) == prepare.pass_key(_params(), 0.6)
     out = tmp_path / "capped"
-    with pytest.raises(Exception, match=f"no jamming within {cap} steps"):
+    with pytest.raises(runner.BlowUpError, match=f"no jamming within {cap} steps"):
         _prepare(capped, out)
     checkpoints = out / "prepare_work" / "pass1" / "checkpoints"
     assert sorted(int(p.name.split(".")[1]) for p in checkpoints.glob("ckpt.*.state")) == [EVERY, 2 * EVERY]

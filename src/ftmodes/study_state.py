@@ -629,15 +629,12 @@ def _archive_problem(state_dir: Path, name: str, entry: dict) -> str | None:
     archive = state_dir / name
     if not archive.is_file():
         return f"{state_dir / MANIFEST} lists {name}, but {archive} is missing"
-    if _file_sha256(archive) != entry["archive_sha256"]:
-        return (f"{archive}: digest differs from {state_dir / MANIFEST} (damaged or replaced by hand; re-save "
-                "or check it out again)")
-    for log, saved in entry.get("logs", {}).items():
-        copy = state_dir / log_copy(name, log)
-        if not copy.is_file():
-            return f"{state_dir / MANIFEST} lists {copy.relative_to(state_dir)} for {name}, but {copy} is missing"
-        if _file_sha256(copy) != saved["sha256"]:
-            return (f"{copy}: digest differs from {state_dir / MANIFEST} (damaged or replaced by hand; re-save "
+    copies = [(state_dir / log_copy(name, log), saved["sha256"]) for log, saved in entry.get("logs", {}).items()]
+    for path, sha256 in [(archive, entry["archive_sha256"]), *copies]:
+        if not path.is_file():
+            return f"{state_dir / MANIFEST} lists {path.relative_to(state_dir)} for {name}, but {path} is missing"
+        if _file_sha256(path) != sha256:
+            return (f"{path}: digest differs from {state_dir / MANIFEST} (damaged or replaced by hand; re-save "
                     "or check it out again)")
     return None
 
@@ -683,9 +680,12 @@ def _parameter_problem(state_dir: Path, name: str, entry: dict, config: dict | N
     (an entry saved without them, an item the config does not hold)."""
     from ftmodes.config import with_caps_held
     now = item_parameters(config, entry["kind"], entry["id"])
-    if "params" not in entry or now is None or with_caps_held(entry["params"]) == with_caps_held(now):
-        return None  # a step cap (config.STAGE_CAPS) changes nothing a saved stage computed
-    differ = _differences(with_caps_held(entry["params"]), with_caps_held(now))
+    if "params" not in entry or now is None:
+        return None
+    saved, now = with_caps_held(entry["params"]), with_caps_held(now)  # a step cap changes nothing computed
+    if saved == now:
+        return None
+    differ = _differences(saved, now)
     what = (f"{state_dir / name}: saved with other parameters than {config_name} gives {entry['id']} now "
             f"({'; '.join(differ[:6])}{'; ...' if len(differ) > 6 else ''}): a state of another commit or config")
     if entry["kind"] == "run":
