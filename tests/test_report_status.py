@@ -65,11 +65,33 @@ def test_a_shear_in_progress_gets_its_rate_cost_and_projection(tmp_path, step_ch
     left = status.work_left(tmp_path, cfg, table)
     assert len(left) == len(ftconfig.run_table(cfg))  # nothing finished, every run is left
     mine = left[left["run"] == RUN].iloc[0]
-    assert mine["left"] == "prepare, compress, shear from 2.00 %"
-    sample = ftconfig.run_table(cfg)[RUN].state
-    expected = (job_resources.expected_seconds("prepare", ftconfig.prepare_parameters(cfg, sample.sample))
-                + job_resources.expected_seconds("compress", ftconfig.compress_parameters(cfg, sample))) / 3600
-    assert mine["core_h"] == pytest.approx(expected + row["core_h_to_target"], abs=0.06)
+    # its sample is the σ* run's, listed first: the preparation is counted there; its 10 kPa state is
+    # counted here, and again in none of the wet run made from it
+    assert mine["left"] == "prepare (shared), compress, shear from 2.00 %"
+    state = ftconfig.run_table(cfg)[RUN].state
+    compress = job_resources.expected_seconds("compress", ftconfig.compress_parameters(cfg, state)) / 3600
+    assert mine["core_h"] == pytest.approx(compress + row["core_h_to_target"], abs=0.06)
+    wet = left[left["run"] == "hertz-narrow-dense-wet-s20kPa-p10kPa-seed1"].iloc[0]
+    assert wet["left"] == "prepare (shared), compress (shared), wet, shear"
+
+
+def test_work_left_counts_each_shared_stage_once(tmp_path):
+    """Nothing done: the total is every distinct stage once (eight samples, twelve states, two wettings) plus
+    the twelve shears, a sum worked out from the stage tables, not from the runs."""
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    left = status.work_left(tmp_path, cfg, status.shears_in_progress(tmp_path, cfg))
+    runs = ftconfig.run_table(cfg)
+    samples = {run.state.sample.sample_id: run.state.sample for run in runs.values()}
+    compressed = {run.state.compressed_id: run.state for run in runs.values()}
+    wetted = {run.state.state_id: run.state for run in runs.values() if run.state.suction_kpa is not None}
+    assert (len(samples), len(compressed), len(wetted)) == (8, 10, 2)
+    seconds = (sum(job_resources.expected_seconds("prepare", ftconfig.prepare_parameters(cfg, s)) for s in samples.values())
+               + sum(job_resources.expected_seconds("compress", ftconfig.compress_parameters(cfg, s)) for s in compressed.values())
+               + sum(job_resources.expected_seconds("wet", ftconfig.wet_parameters(cfg, s)) for s in wetted.values())
+               + sum(job_resources.expected_seconds("shear", ftconfig.shear_parameters(cfg, r)) for r in runs.values()))
+    assert left["core_h"].sum() == pytest.approx(seconds / 3600, abs=0.05 * len(runs))  # each row rounded to 0.1
+    assert sum(row.count("(shared)") for row in left["left"]) == 2 * len(runs) + len(wetted) \
+        - len(samples) - len(compressed) - len(wetted)
 
 
 def test_a_log_without_cpu_record_is_not_taken_as_the_cost(tmp_path):

@@ -237,12 +237,14 @@ def shears_in_progress(results: Path, config: dict) -> pd.DataFrame:
 
 def work_left(results: Path, config: dict, progress: pd.DataFrame,
               preparing: pd.DataFrame | None = None) -> pd.DataFrame:
-    """Per unfinished run of ``config``: the stages still to do and their projected core-hours (a
-    preparation in progress, ``preparing``, counted once, in the first run of its sample)."""
+    """Per unfinished run of ``config``: the stages still to do and their projected core-hours. A stage that
+    several runs share (a sample's preparation, a compressed state) is counted once, in the first run that
+    needs it, and named in the others as ``(shared)``; a preparation in progress (``preparing``) is counted
+    from where it stands."""
     measured = {row["run"]: row for row in progress.to_dict("records")} if not progress.empty else {}
     partial = {row["sample"]: row for row in preparing.to_dict("records")} if preparing is not None and \
         not preparing.empty else {}
-    counted: set[str] = set()
+    counted: set[str] = set()  # the summary files of the stages already counted
     rows = []
     for run_id, run in ftconfig.run_table(config).items():
         if Path(layout.shear_snapshots(results, run_id)).is_file():
@@ -256,16 +258,20 @@ def work_left(results: Path, config: dict, progress: pd.DataFrame,
         if state.suction_kpa is not None:
             todo.append(("wet", layout.wetted_summary(results, state.state_id), ftconfig.wet_parameters(config, state)))
         for stage, summary, params in todo:
-            if not Path(summary).is_file():
-                sample_id = state.sample.sample_id
-                if stage == "prepare" and sample_id in partial:
-                    row = partial[sample_id]
-                    stages.append(f"prepare from pass {row['pass']} step {row['step']}")
-                    hours += 0.0 if sample_id in counted else row["core_h_left"]
-                    counted.add(sample_id)
-                    continue
-                stages.append(stage)
-                hours += job_resources.expected_seconds(stage, params) / 3600.0
+            if Path(summary).is_file():
+                continue
+            sample_id = state.sample.sample_id
+            if stage == "prepare" and sample_id in partial:
+                row = partial[sample_id]
+                label, stage_hours = f"prepare from pass {row['pass']} step {row['step']}", row["core_h_left"]
+            else:
+                label, stage_hours = stage, job_resources.expected_seconds(stage, params) / 3600.0
+            if str(summary) in counted:
+                stages.append(f"{label} (shared)")
+                continue
+            counted.add(str(summary))
+            stages.append(label)
+            hours += stage_hours
         if run_id in measured:
             stages.append(f"shear from {100 * measured[run_id]['strain']:.2f} %")
             hours += measured[run_id]["core_h_to_target"]
