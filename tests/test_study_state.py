@@ -113,6 +113,34 @@ def test_restore_plans_only_unfinished_work(tmp_path):
     assert again.get("prepare_sample", 0) == 0 and again["shear"] == 11
 
 
+@pytest.mark.timeout(600)
+def test_an_upstream_item_restored_again_stays_older_than_what_was_made_from_it(tmp_path):
+    """A sample's folder deleted after a restore (by hand, or by a Snakemake that started to redo it) and
+    restored again: it gets the mtimes of the first restore, not a new shift that would make it the newest
+    file, so no state or run made from it is planned again."""
+    source, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
+    _study(source)
+    study_state.save(source, state_dir)
+    study_state.restore(state_dir, fresh)
+    sample = fresh / "samples" / "hertz-narrow-dense-seed1"
+    first = {p.relative_to(fresh): p.stat().st_mtime for p in sample.rglob("*") if p.is_file()}
+    shutil.rmtree(sample)
+    time.sleep(1.5)  # a new shift (now - newest) would differ by this much
+    lines = study_state.restore(state_dir, fresh)
+    assert "restored  samples/hertz-narrow-dense-seed1.tar.xz (prepared)" in lines
+    again = {p.relative_to(fresh): p.stat().st_mtime for p in sample.rglob("*") if p.is_file()}
+    assert again == pytest.approx(first, abs=1e-3)
+    state = fresh / "states" / "hertz-narrow-dense-seed1-p10kPa" / "compressed.json"
+    assert max(again.values()) < state.stat().st_mtime
+    solver_path = fresh / "solver" / "liggghts.path"
+    solver_path.parent.mkdir(parents=True)
+    solver_path.write_text("/usr/bin/liggghts\n")
+    counts = job_counts((lambda o: o.stdout + o.stderr)(plan(results_dir=str(fresh))))
+    for upstream in ("prepare_sample", "compress_sample", "wet_sample"):
+        assert counts.get(upstream, 0) == 0
+    assert counts["shear"] == 11
+
+
 def test_save_is_deterministic_and_incremental(tmp_path):
     source, state_dir = tmp_path / "results", tmp_path / "study-state"
     _study(source)

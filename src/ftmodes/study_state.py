@@ -641,6 +641,26 @@ def _archive_problem(state_dir: Path, name: str, entry: dict) -> str | None:
 
 # in results/ while a restore unpacks an item: its name (a restore killed there left that item incomplete)
 RESTORING = ".study-state-restoring"
+# in results/: the mtime shift of its first restore, reused by every later one (see restore)
+RESTORE_SHIFT = ".study-state-shift.json"
+
+
+def _restore_shift(results: Path, newest_mtime: float) -> float:
+    """The seconds restored mtimes move forward: the newest saved file to now at the first restore into
+    ``results``, the same shift at every later one. A later restore of an upstream item alone (its folder
+    deleted, a sample restored again) then gives it the mtimes it had, older than the states already made
+    from it; a new shift would make it the newest file and Snakemake would re-run all that depends on it.
+    Never so far that a file would land in the future (an item saved after the first restore)."""
+    now = time.time()
+    record = results / RESTORE_SHIFT
+    fresh = max(0.0, now - newest_mtime)
+    try:
+        shift = min(float(json.loads(record.read_text())["shift_s"]), fresh)
+    except (OSError, ValueError, KeyError, TypeError):
+        shift = fresh
+    if not record.is_file():
+        record.write_text(json.dumps({"shift_s": shift}) + "\n")
+    return shift
 
 
 def _extract(state_dir: Path, name: str, entry: dict, results: Path, shift: float) -> None:
@@ -699,9 +719,9 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
     """Unpack every archive whose item ``results`` lacks (or holds less far); returns one line per item.
 
     Nothing in ``results`` is overwritten by an older state: an item already there, or a shear that got
-    further than its archive, is left alone. Restored files get their saved mtimes shifted to end at now, so
-    restore an item's inputs together with it: an upstream state restored under a downstream output that
-    results already hold would make that output look outdated. An archive that is missing or does not match
+    further than its archive, is left alone. Restored files get their saved mtimes shifted to end at now, by
+    the shift of the first restore into ``results`` at every later one (:func:`_restore_shift`), so that an
+    upstream item restored again under the outputs made from it stays older than they are. An archive that is missing or does not match
     the manifest is refused, and so is one saved with other parameters than ``config`` (validated; named
     ``config_name`` in messages) gives its stage; the others are restored, then :class:`RestoreRefused`
     names the refused ones.
@@ -714,7 +734,7 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
         # new as the checkout: restored files are moved forward in time together, the newest to now, which
         # keeps their order (every output stays newer than its inputs).
         newest = max((entry["newest_mtime"] for entry in manifest["items"].values()), default=0.0)
-        shift = max(0.0, time.time() - newest)
+        shift = _restore_shift(results, newest)
         refused = []
         # the item a killed restore was unpacking: some of its files may be there, others not
         marker = results / RESTORING
