@@ -155,8 +155,10 @@ def _restore_command(state_dir: Path, results: Path) -> list[str]:
 
 
 def _files(results: Path) -> dict[str, bytes]:
-    """Every file of a restored results/ by name (the lock of study_state aside: it has no file)."""
-    return {p.relative_to(results).as_posix(): p.read_bytes() for p in sorted(results.rglob("*")) if p.is_file()}
+    """Every file of a restored results/ by name (the lock of study_state aside: it has no file; the record
+    of the first restore's mtime shift aside: it holds the time of that restore)."""
+    return {p.relative_to(results).as_posix(): p.read_bytes() for p in sorted(results.rglob("*"))
+            if p.is_file() and p.name != study_state.RESTORE_SHIFT}
 
 
 def _no_partial_file(results: Path, plain: dict[str, bytes], when: str) -> None:

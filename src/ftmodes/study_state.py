@@ -655,12 +655,12 @@ def _restore_shift(results: Path, newest_mtime: float) -> float:
     record = results / RESTORE_SHIFT
     fresh = max(0.0, now - newest_mtime)
     try:
-        shift = min(float(json.loads(record.read_text())["shift_s"]), fresh)
-    except (OSError, ValueError, KeyError, TypeError):
-        shift = fresh
-    if not record.is_file():
-        record.write_text(json.dumps({"shift_s": shift}) + "\n")
-    return shift
+        return min(float(json.loads(record.read_text())["shift_s"]), fresh)
+    except (OSError, ValueError, KeyError, TypeError):  # the first restore (or a record cut by a kill)
+        tmp = record.with_name(record.name + ".tmp")
+        tmp.write_text(json.dumps({"shift_s": fresh}) + "\n")
+        tmp.rename(record)
+        return fresh
 
 
 def _extract(state_dir: Path, name: str, entry: dict, results: Path, shift: float) -> None:
