@@ -6,7 +6,8 @@ the current rule gives, both from the run's newest checkpoint.
 
 Each variant shears a copy of the run's checkpoint folder (restart, loop state, partial series, step
 record) by ``--increment`` of axial strain with its ``numerics.shear`` overrides on top of
-config/config.yaml; the default variants are "kept" (the run's own step: the settings the run was started
+config/config.yaml (a key ``numerics.KEY`` sets a key of ``numerics`` itself, e.g. a step below the Rayleigh
+step: ``'{"hertz_dt": "rayleigh", "numerics.dt_fraction_rayleigh": 0.14}'``); the default variants are "kept" (the run's own step: the settings the run was started
 with) and "default" (the current defaults: the run moves to the rule's step at the checkpoint, as the study's
 own resume does, ``shear.shear_time_step``). The copy's checkpoint key is re-made for the shortened target
 strain (the only other change), so both variants resume instead of starting afresh. Prints, per variant, the
@@ -42,7 +43,11 @@ DEFAULT_VARIANTS = {"kept": KEPT, "default": {}}
 
 def _params(run_id: str, overrides: dict, target: float | None = None) -> tuple[dict, ftconfig.Run]:
     raw = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-    raw.setdefault("numerics", {}).setdefault("shear", {}).update(overrides)
+    for key, value in overrides.items():  # "numerics.KEY": a key of numerics itself (the Rayleigh step's fraction)
+        if key.startswith("numerics."):
+            raw.setdefault("numerics", {})[key.removeprefix("numerics.")] = value
+        else:
+            raw.setdefault("numerics", {}).setdefault("shear", {})[key] = value
     if target is not None:  # the snapshots past it go (those before keep their indices in the loop state)
         raw["shear"]["target_axial_strain"] = target
         raw["shear"]["snapshot_strains"] = [s for s in raw["shear"]["snapshot_strains"] if s <= target]
@@ -108,7 +113,8 @@ def main() -> int:
     parser.add_argument("run_id")
     parser.add_argument("--results", type=Path, default=Path("results"))
     parser.add_argument("--increment", type=float, default=0.005)
-    parser.add_argument("--variant", action="append", default=[], help="TAG=JSON of numerics.shear overrides")
+    parser.add_argument("--variant", action="append", default=[],
+                        help='TAG=JSON of numerics.shear overrides ("numerics.KEY" for a key of numerics)')
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--workdir", type=Path)
     args = parser.parse_args()
