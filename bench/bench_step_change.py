@@ -7,9 +7,9 @@ the current rule gives, both from the run's newest checkpoint.
 Each variant shears a copy of the run's checkpoint folder (restart, loop state, partial series, step
 record) by ``--increment`` of axial strain with its ``numerics.shear`` overrides on top of
 config/config.yaml (a key ``numerics.KEY`` sets a key of ``numerics`` itself, e.g. a step below the Rayleigh
-step: ``'{"hertz_dt": "rayleigh", "numerics.dt_fraction_rayleigh": 0.14}'``); the default variants are "kept" (the run's own step: the settings the run was started
-with) and "default" (the current defaults: the run moves to the rule's step at the checkpoint, as the study's
-own resume does, ``shear.shear_time_step``). The copy's checkpoint key is re-made for the shortened target
+step: ``'{"dt_safety": 1.0, "numerics.dt_fraction_rayleigh": 0.14}'``); the default variants are "kept" (the
+run's own step: the settings the run was started with) and "default" (the current defaults: the run moves
+to the rule's step at the checkpoint, as the study's own resume does, ``shear.shear_time_step``). The copy's checkpoint key is re-made for the shortened target
 strain (the only other change), so both variants resume instead of starting afresh. Prints, per variant, the
 steps taken, q/p over the second half of the increment (mean ± std), e and ε_v at its end, the UFR
 (median, p90, share above the bound), the paused share and the lateral interval-mean deviation

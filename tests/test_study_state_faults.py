@@ -202,7 +202,7 @@ def test_a_restore_interrupted_after_any_file_is_completed_by_the_next(saved_stu
     its macro series or key)."""
     state_dir, plain, _ = saved_study
     replace = os.replace
-    for n in range(1, len(plain) + 1):
+    for n in range(1, len(plain) + 2):  # the shift record's rename comes first, then every file's
         results, calls = tmp_path / f"crashed{n}", []
 
         def crashing_replace(src, dst):

@@ -656,10 +656,8 @@ def _restore_shift(results: Path, newest_mtime: float) -> float:
     fresh = max(0.0, now - newest_mtime)
     try:
         return min(float(json.loads(record.read_text())["shift_s"]), fresh)
-    except (OSError, ValueError, KeyError, TypeError):  # the first restore (or a record cut by a kill)
-        tmp = record.with_name(record.name + ".tmp")
-        tmp.write_text(json.dumps({"shift_s": fresh}) + "\n")
-        tmp.rename(record)
+    except (OSError, ValueError, KeyError, TypeError):  # the first restore (or an unreadable record)
+        runner.atomic_write_json(record, {"shift_s": fresh})
         return fresh
 
 
@@ -721,8 +719,8 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
     Nothing in ``results`` is overwritten by an older state: an item already there, or a shear that got
     further than its archive, is left alone. Restored files get their saved mtimes shifted to end at now, by
     the shift of the first restore into ``results`` at every later one (:func:`_restore_shift`), so that an
-    upstream item restored again under the outputs made from it stays older than they are. An archive that is missing or does not match
-    the manifest is refused, and so is one saved with other parameters than ``config`` (validated; named
+    upstream item restored again under the outputs made from it stays older than they are. An archive that
+    is missing or does not match the manifest is refused, and so is one saved with other parameters than ``config`` (validated; named
     ``config_name`` in messages) gives its stage; the others are restored, then :class:`RestoreRefused`
     names the refused ones.
     """
@@ -731,8 +729,8 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
         lines = recover(state_dir)
         manifest = read_manifest(state_dir)
         # Snakemake re-runs a job whose script is newer than its outputs, and a fresh clone's scripts are as
-        # new as the checkout: restored files are moved forward in time together, the newest to now, which
-        # keeps their order (every output stays newer than its inputs).
+        # new as the checkout: restored files are moved forward in time together, the newest to now (at the
+        # first restore into results), which keeps their order (every output stays newer than its inputs).
         newest = max((entry["newest_mtime"] for entry in manifest["items"].values()), default=0.0)
         shift = _restore_shift(results, newest)
         refused = []
