@@ -52,6 +52,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ftmodes.io.dumps import DumpFormatError, read_macro
+from ftmodes import snakemake_lock
 from ftmodes.protocol import runner
 from ftmodes.protocol.checkpoint import digest_path
 from ftmodes.protocol.checkpoint import file_sha256 as _file_sha256
@@ -722,7 +723,8 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
     upstream item restored again under the outputs made from it stays older than they are. An archive that
     is missing or does not match the manifest is refused, and so is one saved with other parameters than ``config`` (validated; named
     ``config_name`` in messages) gives its stage; the others are restored, then :class:`RestoreRefused`
-    names the refused ones.
+    names the refused ones. A restored file that a killed Snakemake had marked incomplete (it was running
+    that stage) loses the mark, so that the next Snakemake keeps it (:mod:`ftmodes.snakemake_lock`).
     """
     state_dir, results = Path(state_dir), Path(results)
     with _locked(state_dir, "restore", create=False), _locked(results, "restore"):
@@ -737,6 +739,7 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
         # the item a killed restore was unpacking: some of its files may be there, others not
         marker = results / RESTORING
         interrupted = marker.read_text().strip() if marker.is_file() else None
+        placed: list[Path] = []
         for name, entry in manifest["items"].items():
             problem = _archive_problem(state_dir, name, entry)
             other = _parameter_problem(state_dir, name, entry, config, config_name) if problem is None else None
@@ -762,8 +765,13 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
                     for stale in (pass_folder / "checkpoints").glob("ckpt.*"):
                         stale.unlink()
             _extract(state_dir, name, entry, results, shift)
+            placed += [results / f for f in entry["files"]]
             lines.append(f"restored  {name} ({entry['status']})")
         marker.unlink(missing_ok=True)
+        # a Snakemake killed while it ran the stage of a file restored here marked that file incomplete
+        cleared = snakemake_lock.clear_incomplete_marks(placed)
+        if cleared is not None:
+            lines.append(("WARNING   " if "left alone" in cleared else "cleared   ") + cleared)
     if refused:
         raise RestoreRefused(f"{len(refused)} archive(s) refused, the rest restored:\n" + "\n".join(refused), lines)
     return lines
