@@ -1,9 +1,11 @@
 """Snakemake script of rule `compress_sample`: a thin call into ftmodes.protocol.stages."""
+from ftmodes.config import with_config_caps
 from ftmodes.protocol.stages import compress_sample
 from ftmodes.solver import Launch
 
 compress_sample(
-    params=snakemake.params.state,  # noqa: F821 (injected by Snakemake)
+    # the rule's params hold the stage limits fixed (workflow/rules/common.smk): the config's values back
+    params=with_config_caps(snakemake.params.state, snakemake.config),  # noqa: F821 (injected by Snakemake)
     inputs=dict(snakemake.input.items()),  # noqa: F821
     outputs=dict(snakemake.output.items()),  # noqa: F821
     log=snakemake.log[0],  # noqa: F821

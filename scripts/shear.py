@@ -1,9 +1,11 @@
 """Snakemake script of rule `shear`: a thin call into ftmodes.protocol.stages."""
+from ftmodes.config import with_config_caps
 from ftmodes.protocol.stages import shear
 from ftmodes.solver import Launch
 
 shear(
-    params=snakemake.params.run,  # noqa: F821 (injected by Snakemake)
+    # the rule's params hold the stage limits fixed (workflow/rules/common.smk): the config's values back
+    params=with_config_caps(snakemake.params.run, snakemake.config),  # noqa: F821 (injected by Snakemake)
     inputs=dict(snakemake.input.items()),  # noqa: F821
     outputs=dict(snakemake.output.items()),  # noqa: F821
     log=snakemake.log[0],  # noqa: F821

@@ -123,7 +123,24 @@ def validate_config(raw: dict[str, Any]) -> dict[str, Any]:
         lines = [f"config key '{_key_path(e)}': {e.message}" for e in errors]
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines))
     _check_semantics(config)
-    return config
+    return _schema_ordered(config, schema)
+
+
+def _schema_ordered(instance: Any, schema: dict) -> Any:
+    """``instance`` with every mapping's keys in the schema's order (keys it does not name after them, as
+    given). Snakemake records a rule's params by their repr, in which key order counts: a config that names
+    a key (a raised cap, a default spelled out) would otherwise move it ahead of the defaults filled in after
+    it and re-run every finished stage (rerun-triggers: params) although no value changed. A config in the
+    schema's order (config/config.yaml) is left as it was."""
+    if isinstance(instance, dict):
+        props = schema.get("properties", {})
+        extra = schema.get("additionalProperties")
+        names = [k for k in props if k in instance] + [k for k in instance if k not in props]
+        return {k: _schema_ordered(instance[k], props.get(k, extra if isinstance(extra, dict) else {}))
+                for k in names}
+    if isinstance(instance, list) and isinstance(schema.get("items"), dict):
+        return [_schema_ordered(item, schema["items"]) for item in instance]
+    return instance
 
 
 def _check_semantics(config: dict[str, Any]) -> None:
@@ -301,25 +318,54 @@ def sample_table(config: dict[str, Any]) -> dict[str, Sample]:
     return {run.state.sample.sample_id: run.state.sample for run in expand_runs(config)}
 
 
-# Keys that only stop a stage gone wrong (a step cap), each with the value every checkpoint key and every
-# saved state's parameters were made under until the key stopped depending on it (2026-12-18). A stage that
-# ends within a cap computes the same under any value, so a pass's checkpoint key and restore's check of a
-# saved state hold the cap at this value: raising it re-keys nothing, and a pass stopped by it resumes from
-# its checkpoint.
-STAGE_CAPS = {("numerics", "prep", "max_steps"): 2_000_000}
+# Keys that only stop a stage gone wrong (a step cap, the hard time limit of one LIGGGHTS process), each with
+# the value every checkpoint key and every saved state's parameters were made under until the key stopped
+# depending on it (the prep cap 2026-12-18, the others 2026-12-22: each at its default, never changed until
+# then). A stage that ends within its limits computes the same under any value, so the checkpoint keys (a
+# preparation pass's, a shear's) and restore's check of a saved state hold each at this value: raising one
+# re-keys nothing, and a stage it stopped resumes from its checkpoint.
+STAGE_CAPS = {("numerics", "prep", "max_steps"): 2_000_000, ("numerics", "timeout_s"): 36000,
+              ("numerics", "compress", "max_steps"): 3_000_000, ("numerics", "wet", "max_steps"): 3_000_000}
+
+
+def _with_caps(params: dict[str, Any], value_of) -> dict[str, Any]:
+    """A copy of ``params`` with each ``STAGE_CAPS`` key it holds set to ``value_of(path)``."""
+    held = copy.deepcopy(params)
+    for path in STAGE_CAPS:
+        node = held
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and path[-1] in node:
+            node[path[-1]] = value_of(path)
+    return held
 
 
 def with_caps_held(params: dict[str, Any]) -> dict[str, Any]:
     """A copy of ``params`` with each ``STAGE_CAPS`` key it holds set to its held value (what checkpoint keys
     and saved-state checks compare)."""
-    held = copy.deepcopy(params)
-    for path, value in STAGE_CAPS.items():
-        node = held
-        for part in path[:-1]:
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict) and path[-1] in node:
-            node[path[-1]] = value
-    return held
+    return _with_caps(params, STAGE_CAPS.__getitem__)
+
+
+def workflow_params(params: dict[str, Any]) -> dict[str, Any]:
+    """A stage's params as its rule hands them to Snakemake: each ``STAGE_CAPS`` key at its schema default.
+    Snakemake re-runs a job whose recorded params changed (``rerun-triggers: params``), and a finished job
+    whose cap was raised in the config (a stage stopped by it elsewhere) must not run again; the stage gets
+    the config's value back from :func:`with_config_caps`. The default, not the held value: it is what
+    the params of every job run so far under the default config recorded."""
+    return _with_caps(params, lambda path: schema_default(".".join(path)))
+
+
+def with_config_caps(params: dict[str, Any], config: dict[str, Any]) -> dict[str, Any]:
+    """``params`` (a rule's, :func:`workflow_params`) with each ``STAGE_CAPS`` key at its value in
+    ``config`` (the workflow's, validated here: defaults filled in): what the stage runs under."""
+    config = validate_config(config)
+
+    def value_of(path):
+        node = config
+        for part in path:
+            node = node[part]
+        return node
+    return _with_caps(params, value_of)
 
 
 # The numerics sub-sections each stage reads. Workflow params carry only these, so that tuning, e.g., the
@@ -379,8 +425,10 @@ def wet_parameters(config: dict[str, Any], state: State) -> dict[str, Any]:
 
 def run_description(config: dict[str, Any], run: Run) -> dict[str, Any]:
     """Run metadata for the netCDF attributes (the convert_run rule's params): the run's own full
-    configuration, nothing of other runs (so adding a suction does not re-run the conversion of existing runs)."""
-    return {**run.describe(), "config": json.dumps(shear_parameters(config, run), sort_keys=True, default=str)}
+    configuration, nothing of other runs (so adding a suction does not re-run the conversion of existing runs),
+    its limits at their defaults (:func:`workflow_params`: a raised limit changes nothing computed)."""
+    return {**run.describe(),
+            "config": json.dumps(workflow_params(shear_parameters(config, run)), sort_keys=True, default=str)}
 
 
 # numerics.shear keys that only one contact law reads. A run carries only its own law's keys: its params,

@@ -205,7 +205,7 @@ properties:
       skin_diameters: {type: number, exclusiveMinimum: 0, default: 0.1, description: "neighbour skin in d̄"}
       domain_factor: {type: number, minimum: 1.5, default: 1.7, description: "simulation domain edge / initial RVE edge"}
       wall_extent_factor: {type: number, minimum: 1.2, default: 1.5, description: "wall square edge / initial RVE edge (walls overlap at the edges)"}
-      timeout_s: {type: number, exclusiveMinimum: 0, default: 36000, description: "hard (SIGKILL) limit of one LIGGGHTS process"}
+      timeout_s: {type: number, exclusiveMinimum: 0, default: 36000, description: "hard (SIGKILL) limit of one LIGGGHTS process; a limit only (config.STAGE_CAPS): raising it re-keys no checkpoint and re-runs no finished stage, and a shear it stopped resumes from its checkpoint"}
       prep:
         type: object
         additionalProperties: false
@@ -230,7 +230,7 @@ properties:
           jam_relax_steps: {type: integer, minimum: 1, default: 2000, description: "relaxation without growth that confirms a candidate jam"}
           edge_tolerance: {type: number, exclusiveMinimum: 0, default: 0.04, description: "accepted |edge/target - 1| after rescaling; else a second pass with the measured fraction"}
           max_passes: {type: integer, minimum: 1, default: 2}
-          max_steps: {type: integer, minimum: 1000, default: 5000000, description: "a pass that has not jammed within this many steps stops with an error; a cap only (config.STAGE_CAPS): raising it re-keys nothing, and a pass it stopped resumes from its checkpoint. Full-size Hooke wide passes (16 356 spheres at 9.0e-11 s) need more than 2 000 000, the default until 2026-12-18: the slow growth starts at coordination 1 (solid fraction 0.30) and grows 0.019 in ln(solid fraction) per 100 000 steps with its jam checks"}
+          max_steps: {type: integer, minimum: 1000, default: 5000000, description: "a pass that has not jammed within this many steps stops with an error; a cap only (config.STAGE_CAPS): raising it re-keys nothing, re-runs no finished stage, and a pass it stopped resumes from its checkpoint. Full-size Hooke wide passes (16 356 spheres at 9.0e-11 s) need more than 2 000 000, the default until 2026-12-18: the slow growth starts at coordination 1 (solid fraction 0.30) and grows 0.019 in ln(solid fraction) per 100 000 steps with its jam checks"}
       compress:
         type: object
         additionalProperties: false
@@ -249,14 +249,14 @@ properties:
           creep_tolerance: {type: number, exclusiveMinimum: 0, default: 5.0e-6, description: "largest void-ratio drift |de|/(1+e) over one undamped window of undamped_hold_steps; a window that drifts more starts a new one (full-size Hertz narrow at 10 kPa: dense 1.6e-6, loose 1.3e-5 in its first window, and that loose state then crept under the shear at rest; wetted states 1e-7)"}
           sigma_star_tolerance: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Hertz: |sigma*/target - 1| of eq 15"}
           sigma_star_iterations: {type: integer, minimum: 1, default: 6}
-          max_steps: {type: integer, minimum: 1000, default: 3000000}
+          max_steps: {type: integer, minimum: 1000, default: 3000000, description: "a stage that has not reached its state within this many steps stops with an error; a cap only (config.STAGE_CAPS): raising it re-runs no finished stage"}
       wet:
         type: object
         additionalProperties: false
         default: {}
         properties:
           min_steps: {type: integer, minimum: 0, default: 20000}
-          max_steps: {type: integer, minimum: 1000, default: 3000000}
+          max_steps: {type: integer, minimum: 1000, default: 3000000, description: "a stage that has not reached its state within this many steps stops with an error; a cap only (config.STAGE_CAPS): raising it re-runs no finished stage"}
       shear:
         type: object
         additionalProperties: false

@@ -30,16 +30,19 @@ wildcard_constraints:
     run_id="|".join(RUNS) or "NONE",
 
 
+# The LIGGGHTS stages' params carry their limits (step caps, the time limit) at fixed values: a limit raised
+# in the config must not re-run finished stages (rerun-triggers: params); each script puts the config's value
+# back (ftconfig.workflow_params, ftconfig.with_config_caps).
 def sample_params(wildcards):
-    return ftconfig.prepare_parameters(config, SAMPLES[wildcards.sample_id])
+    return ftconfig.workflow_params(ftconfig.prepare_parameters(config, SAMPLES[wildcards.sample_id]))
 
 
 def compress_params(wildcards):
-    return ftconfig.compress_parameters(config, COMPRESSED[wildcards.compressed_id])
+    return ftconfig.workflow_params(ftconfig.compress_parameters(config, COMPRESSED[wildcards.compressed_id]))
 
 
 def wet_params(wildcards):
-    return ftconfig.wet_parameters(config, WET_STATES[wildcards.wet_state_id])
+    return ftconfig.workflow_params(ftconfig.wet_parameters(config, WET_STATES[wildcards.wet_state_id]))
 
 
 def wet_source(wildcards):
@@ -53,7 +56,7 @@ def state_restart(run_id):
 
 
 def shear_params(wildcards):
-    return ftconfig.shear_parameters(config, RUNS[wildcards.run_id])
+    return ftconfig.workflow_params(ftconfig.shear_parameters(config, RUNS[wildcards.run_id]))
 
 
 def run_description(wildcards):

@@ -20,6 +20,7 @@ import threading
 from contextlib import contextmanager
 from pathlib import Path
 
+from ftmodes import config as ftconfig
 from ftmodes.io.restart import restart_problem
 from ftmodes.protocol import capillary_inputs, runner
 
@@ -50,7 +51,9 @@ STEP_SIZE_KEYS = {"dt_safety": 1.0, "dt_max_fraction_rayleigh": 1.0, "hooke_dt_f
 
 
 def keyed_params(params: dict) -> dict:
-    """``params`` as the checkpoint key sees them: the step-size keys at their fixed values."""
+    """``params`` as the checkpoint key sees them: the step-size keys at their fixed values, and the stage
+    limits (``config.STAGE_CAPS``: the hard time limit of a LIGGGHTS process) at their held ones."""
+    params = ftconfig.with_caps_held(params)
     shear = params.get("numerics", {}).get("shear")
     if not shear:
         return params
