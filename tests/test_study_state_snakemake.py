@@ -97,12 +97,22 @@ def test_marks_are_found_under_either_spelling_and_a_live_snakemakes_stand(tmp_p
         mark = snakemake_lock._mark_path(tmp_path, key)
         mark.parent.mkdir(parents=True, exist_ok=True)
         mark.write_text("{}")
-        assert snakemake_lock.incomplete_marks(tmp_path, [output]) == {output: mark}
+        assert snakemake_lock.incomplete_marks(tmp_path, [output]) == {output: [mark]}
         monkeypatch.setattr(snakemake_lock, "live_snakemakes", lambda directory: [4242])
         assert "left alone" in snakemake_lock.clear_incomplete_marks([output]) and mark.is_file()
         monkeypatch.undo()
         assert snakemake_lock.clear_incomplete_marks([output]).startswith("cleared")
         assert not mark.exists() and snakemake_lock.clear_incomplete_marks([output]) is None
+    # results/ a symbolic link (to scratch space, say): Snakemake keys the path as the rule spells it
+    scratch = tmp_path / "scratch"
+    (scratch / "samples" / SAMPLE).mkdir(parents=True)
+    linked = tmp_path / "linked"
+    linked.symlink_to(scratch, target_is_directory=True)
+    output = linked / "samples" / SAMPLE / "prepared.json"
+    output.write_text("finished")
+    mark = snakemake_lock._mark_path(tmp_path, f"linked/samples/{SAMPLE}/prepared.json")
+    mark.write_text("{}")
+    assert snakemake_lock.incomplete_marks(tmp_path, [output]) == {output: [mark]}
     # a path longer than a file name: Snakemake cuts the mark's name into folders; both cut it alike
     from types import SimpleNamespace
     from snakemake.persistence.file import FilePersistence
@@ -117,4 +127,4 @@ def test_marks_are_found_under_either_spelling_and_a_live_snakemakes_stand(tmp_p
     assert mark == Path(theirs) and mark.parent != subject
     mark.parent.mkdir(parents=True)
     mark.write_text("{}")
-    assert snakemake_lock.incomplete_marks(tmp_path, [deep]) == {deep: mark}
+    assert snakemake_lock.incomplete_marks(tmp_path, [deep]) == {deep: [mark]}

@@ -71,7 +71,7 @@ def clear_stale_lock(directory: str | Path = ".") -> str:
 def workdir_of(path: str | Path) -> Path | None:
     """The Snakemake working directory ``path`` lies in: its nearest folder (itself included) that holds a
     ``.snakemake``; None where no Snakemake has run."""
-    path = Path(path).resolve()
+    path = Path(os.path.abspath(path))
     return next((folder for folder in (path, *path.parents) if (folder / ".snakemake").is_dir()), None)
 
 
@@ -85,18 +85,18 @@ def _mark_path(directory: Path, key: str) -> Path:
     return subject.joinpath(*["@" + part for part in parts[:-1]], parts[-1])
 
 
-def incomplete_marks(directory: str | Path, files: list[str | Path]) -> dict[Path, Path]:
-    """The ``files`` that Snakemake in ``directory`` has marked incomplete, each with its mark. A file counts
-    under either spelling a rule may give it: relative to ``directory`` or absolute."""
-    directory = Path(directory).resolve()
-    found = {}
+def incomplete_marks(directory: str | Path, files: list[str | Path]) -> dict[Path, list[Path]]:
+    """The ``files`` that Snakemake in ``directory`` has marked incomplete, each with its marks. A file counts
+    under either spelling a rule may give it: relative to ``directory`` or absolute (symbolic links not
+    followed: Snakemake keys a path as spelled)."""
+    directory = Path(os.path.abspath(directory))
+    found: dict[Path, list[Path]] = {}
     for file in files:
-        path = Path(file).resolve()
+        path = Path(os.path.abspath(file))
         keys = [str(path)] + ([path.relative_to(directory).as_posix()] if path.is_relative_to(directory) else [])
-        for key in keys:
-            mark = _mark_path(directory, key)
-            if mark.is_file():
-                found[path] = mark
+        marks = [mark for mark in (_mark_path(directory, key) for key in keys) if mark.is_file()]
+        if marks:
+            found[path] = marks
     return found
 
 
@@ -112,7 +112,7 @@ def clear_incomplete_marks(files: list[str | Path]) -> str | None:
     if running:
         return (f"{len(marks)} restored file(s) marked incomplete by a running Snakemake (pid "
                 f"{', '.join(map(str, running))}): marks left alone; that Snakemake may redo their stage")
-    for mark in marks.values():
+    for mark in (m for found in marks.values() for m in found):
         mark.unlink(missing_ok=True)
     return (f"cleared Snakemake's incomplete mark of {len(marks)} restored file(s), left by a Snakemake killed "
             f"while their job ran (else the next one would delete them and redo the stage): "
