@@ -42,6 +42,7 @@ def _rule_params(config: dict) -> list[str]:
     for run in ftconfig.run_table(config).values():
         out += [repr(ftconfig.workflow_params(ftconfig.shear_parameters(config, run))),
                 repr(ftconfig.run_description(config, run))]
+    out.append(repr(ftconfig.workflow_params(config)))  # the report rules' (common.smk, report_config)
     return out
 
 

@@ -45,6 +45,11 @@ def wet_params(wildcards):
     return ftconfig.workflow_params(ftconfig.wet_parameters(config, WET_STATES[wildcards.wet_state_id]))
 
 
+def report_config():
+    """The config the report rules read, its limits held as the stages' are: a raised limit re-runs no report."""
+    return ftconfig.workflow_params(config)
+
+
 def wet_source(wildcards):
     """The compressed state a wetted state (of either bridge law) starts from."""
     return WET_STATES[wildcards.wet_state_id].compressed_id

@@ -41,7 +41,7 @@ rule report:
                        patterns=["{name}.png"], caption="../report/figures.rst", category="Figures"),
     params:
         runs=lambda w: [RUNS[r].describe() for r in RUNS],
-        config=config,
+        config=report_config(),
     threads: 1
     resources:
         **stage_resources("report"),
@@ -68,7 +68,7 @@ rule bridge_law_comparison:
                       caption="../report/bridge_law.rst", category="Capillary model"),
     params:
         runs=lambda w: [RUNS[r].describe() for r in RUNS],
-        config=config,
+        config=report_config(),
     threads: 1
     resources:
         **stage_resources("report"),
