@@ -8,6 +8,7 @@ import json
 import math
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from ftmodes import config as ftconfig
@@ -186,3 +187,32 @@ def test_a_preparation_past_its_guess_falls_back_to_the_scheduler(tmp_path):
     assert row["steps_left"] == pytest.approx(max(0.0, job_resources.stage_steps("prepare", params) - 300_000), abs=1)
     (tmp_path / "samples" / WIDE / "prepared.json").write_text("{}")  # prepared: nothing in progress
     assert status.preparations_in_progress(tmp_path, cfg).empty
+
+
+def test_stages_without_a_measured_cost_are_projected_at_this_machines_speed(tmp_path):
+    """A shear measured at 3.0 ms a step where the scheduler expects E ms: this machine is 3.0/E of the
+    reference, and every stage not begun (and a preparation in progress without a CPU record) is projected
+    at that fraction of its estimate; the measured shear keeps its own projection."""
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml"))
+    _shear_in_progress(tmp_path, False)
+    _preparation_in_progress(tmp_path, 1.9e-7, 0.57)
+    (tmp_path / "samples" / WIDE / "prepare_work" / "pass1" / "prepare.log.cpu.json").unlink()  # estimated
+    progress, preparing = status.shears_in_progress(tmp_path, cfg), status.preparations_in_progress(tmp_path, cfg)
+    params = ftconfig.shear_parameters(cfg, ftconfig.run_table(cfg)[RUN])
+    estimate_ms = 1e3 * job_resources.expected_seconds("shear", params) / job_resources.stage_steps("shear", params)
+    factors = status.machine_factors(progress, preparing)  # the preparation is not measured: not in them
+    assert factors == pytest.approx({"shear": 3.0 / round(estimate_ms, 2), "all": 3.0 / round(estimate_ms, 2)})
+    factor = factors["shear"]
+    assert status.machine_factors(pd.DataFrame(), None) == {}
+
+    plain = status.work_left(tmp_path, cfg, progress, preparing).set_index("run")["core_h"]
+    scaled = status.work_left(tmp_path, cfg, progress, preparing, factors).set_index("run")["core_h"]
+    assert scaled[RUN] == pytest.approx(plain[RUN], abs=0.06)  # its compress is small; its shear is measured
+    unbegun = "hertz-wide-loose-dry-sstar0.001-seed1"  # prepare, compress, shear: all estimates
+    assert scaled[unbegun] == pytest.approx(factor * plain[unbegun], abs=0.06)
+    wide = next(r for r in scaled.index if r.startswith("hooke-wide-dense"))
+    assert scaled[wide] == pytest.approx(factor * plain[wide], abs=0.06)
+    # a stage that has its own measured factor takes it, not the shear's
+    own = status.work_left(tmp_path, cfg, progress, preparing, {"shear": factor, "prepare": 1.0, "all": factor})
+    prep = preparing.iloc[0]["core_h_left"]
+    assert own.set_index("run")["core_h"][wide] == pytest.approx(prep + factor * (plain[wide] - prep), abs=0.06)

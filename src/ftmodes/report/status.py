@@ -128,6 +128,12 @@ def measured_step_cost(log: Path | None, last_runs: int = 400) -> tuple[float, i
     return sum(r[0] * r[1] for r in recent) / recent_steps, recent_steps, "wall"
 
 
+def _estimated_step_cost(stage: str, params: dict) -> float:
+    """The scheduler's core-seconds per step of ``stage`` (ftmodes.job_resources: costs measured on a reference
+    machine of the study)."""
+    return job_resources.expected_seconds(stage, params) / job_resources.stage_steps(stage, params)
+
+
 def _step_cost(log: Path | None, stage: str, params: dict) -> tuple[float, str]:
     """Core-seconds per step of ``stage`` and where the number comes from: measured as CPU time in ``log``,
     else the scheduler's estimate (a wall time of unknown load, a session of before CPU records not running
@@ -135,9 +141,28 @@ def _step_cost(log: Path | None, stage: str, params: dict) -> tuple[float, str]:
     measured = measured_step_cost(log)
     if measured is not None and measured[2] != "wall":
         return measured[0], f"measured ({measured[1]} steps, {measured[2]})"
-    estimate = job_resources.expected_seconds(stage, params) / job_resources.stage_steps(stage, params)
+    estimate = _estimated_step_cost(stage, params)
     return estimate, "estimate" if measured is None else \
         f"estimate (its log: {1e3 * measured[0]:.2f} ms wall per step, load unknown)"
+
+
+def machine_factors(*tables: pd.DataFrame) -> dict[str, float]:
+    """This machine against the scheduler's reference: per stage (``prepare``, ``shear``) the median of
+    measured / estimated cost per step over the stages in progress whose cost is measured (rows of
+    :func:`shears_in_progress` and :func:`preparations_in_progress`), and under ``"all"`` the median over
+    all of them. Empty when none is measured. Machines of one kind differ by 3x in this project's records
+    (1.4 and 4.5 ms for the same 10 kPa step), so a stage not begun is projected at this machine's speed."""
+    ratios: dict[str, list[float]] = {}
+    for table in tables:
+        if table is None or table.empty or "estimate_ms_per_step" not in table:
+            continue
+        for row in table.to_dict("records"):
+            if str(row["cost_source"]).startswith("measured") and row["estimate_ms_per_step"] > 0:
+                ratios.setdefault(row["stage"], []).append(row["ms_per_step"] / row["estimate_ms_per_step"])
+    factors = {stage: float(np.median(values)) for stage, values in ratios.items()}
+    if ratios:
+        factors["all"] = float(np.median([v for values in ratios.values() for v in values]))
+    return factors
 
 
 def _in_progress(items: dict, finished, progress) -> pd.DataFrame:
@@ -183,7 +208,8 @@ def shear_progress(results: Path, run_id: str, params: dict) -> dict | None:
     return {"run": run_id, "strain": round(strain, 5), "checkpoint_strain": round(float(
                 macro[macro["step"] <= ck["sstep"] + 0.5]["axial_strain"].iloc[-1]), 5),
             "shear_step": int(ck["sstep"]), "dt_s": dt_now, "steps_per_percent": round(steps_per_percent),
-            "ms_per_step": round(1e3 * cost, 2), "cost_source": source,
+            "ms_per_step": round(1e3 * cost, 2), "cost_source": source, "stage": "shear",
+            "estimate_ms_per_step": round(1e3 * _estimated_step_cost("shear", params), 2),
             "core_h_per_percent": round(core_h_per_percent, 3),
             "core_h_to_target": round(max(0.0, target - strain) * 100 * core_h_per_percent, 2)}
 
@@ -222,7 +248,9 @@ def preparation_progress(results: Path, sample_id: str, params: dict) -> dict | 
     return {"sample": sample_id, "pass": index, "step": step, "solid_fraction": round(phi, 4),
             "solid_fraction_guess": round(guess, 4), "dlnphi_per_100k_steps": round(rate, 4),
             "steps_left": int(round(steps_left)), "steps_left_basis": basis, "ms_per_step": round(1e3 * cost, 2),
-            "cost_source": source, "core_h_left": round(steps_left * cost / 3600.0, 2)}
+            "cost_source": source, "stage": "prepare",
+            "estimate_ms_per_step": round(1e3 * _estimated_step_cost("prepare", params), 2),
+            "core_h_left": round(steps_left * cost / 3600.0, 2)}
 
 
 def preparations_in_progress(results: Path, config: dict) -> pd.DataFrame:
@@ -236,11 +264,23 @@ def shears_in_progress(results: Path, config: dict) -> pd.DataFrame:
 
 
 def work_left(results: Path, config: dict, progress: pd.DataFrame,
-              preparing: pd.DataFrame | None = None) -> pd.DataFrame:
+              preparing: pd.DataFrame | None = None, factors: dict[str, float] | None = None) -> pd.DataFrame:
     """Per unfinished run of ``config``: the stages still to do and their projected core-hours. A stage that
     several runs share (a sample's preparation, a compressed state) is counted once, in the first run that
     needs it, and named in the others as ``(shared)``; a preparation in progress (``preparing``) is counted
-    from where it stands."""
+    from where it stands. A stage not begun takes the scheduler's estimate times ``factors`` (of
+    :func:`machine_factors`: its stage's, else ``"all"``, else 1)."""
+    factors = factors or {}
+
+    def factor(stage: str) -> float:
+        return factors.get(stage, factors.get("all", 1.0))
+
+    def scaled(stage: str, params: dict) -> float:
+        return job_resources.expected_seconds(stage, params) / 3600.0 * factor(stage)
+
+    def in_progress_hours(row: dict, stage: str, column: str) -> float:  # its own cost if measured
+        return row[column] * (1.0 if str(row["cost_source"]).startswith("measured") else factor(stage))
+
     measured = {row["run"]: row for row in progress.to_dict("records")} if not progress.empty else {}
     partial = {row["sample"]: row for row in preparing.to_dict("records")} if preparing is not None and \
         not preparing.empty else {}
@@ -263,9 +303,10 @@ def work_left(results: Path, config: dict, progress: pd.DataFrame,
             sample_id = state.sample.sample_id
             if stage == "prepare" and sample_id in partial:
                 row = partial[sample_id]
-                label, stage_hours = f"prepare from pass {row['pass']} step {row['step']}", row["core_h_left"]
+                label = f"prepare from pass {row['pass']} step {row['step']}"
+                stage_hours = in_progress_hours(row, "prepare", "core_h_left")
             else:
-                label, stage_hours = stage, job_resources.expected_seconds(stage, params) / 3600.0
+                label, stage_hours = stage, scaled(stage, params)
             if str(summary) in counted:
                 stages.append(f"{label} (shared)")
                 continue
@@ -274,10 +315,10 @@ def work_left(results: Path, config: dict, progress: pd.DataFrame,
             hours += stage_hours
         if run_id in measured:
             stages.append(f"shear from {100 * measured[run_id]['strain']:.2f} %")
-            hours += measured[run_id]["core_h_to_target"]
+            hours += in_progress_hours(measured[run_id], "shear", "core_h_to_target")
         else:
             stages.append("shear")
-            hours += job_resources.expected_seconds("shear", ftconfig.shear_parameters(config, run)) / 3600.0
+            hours += scaled("shear", ftconfig.shear_parameters(config, run))
         rows.append({"run": run_id, "left": ", ".join(stages), "core_h": round(hours, 1)})
     return pd.DataFrame(rows)
 
@@ -291,7 +332,8 @@ def main(argv: list[str] | None = None) -> int:
     config = ftconfig.validate_config(ftconfig.load_config(args.config))
     progress = shears_in_progress(args.results, config)
     preparing = preparations_in_progress(args.results, config)
-    left = work_left(args.results, config, progress, preparing)
+    factors = machine_factors(progress, preparing)
+    left = work_left(args.results, config, progress, preparing, factors)
     for title, table in (("Prepared samples", samples(args.results)), ("Preparations in progress", preparing),
                          ("Compressed and wetted states", states(args.results)),
                          ("Shears in progress", progress), ("Finished shears", shears(args.results)),
@@ -304,6 +346,9 @@ def main(argv: list[str] | None = None) -> int:
     if not left.empty:
         print(f"\ntotal left: {left['core_h'].sum():.1f} core-hours in {len(left)} runs "
               f"({left['core_h'].sum() / 2:.1f} h on two cores)")
+        if factors:
+            print("stages without a measured cost: the scheduler's estimates x this machine's measured / "
+                  "estimated cost per step of the stages in progress (" + ", ".join(f"{k} {v:.2f}" for k, v in factors.items()) + ")")
     return 0
 
 
