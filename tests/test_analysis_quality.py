@@ -78,3 +78,19 @@ def test_shear_index_errors_name_the_file(tmp_path):
     good.write_text(json.dumps({"steps": 5}))
     assert read_shear_index(good) == {"steps": 5}
     assert math.isnan(session_core_hours(tmp_path))
+
+
+def test_the_critical_window_has_its_own_lateral_deviation():
+    """Axial strain 0.01 a check: the last 0.05 of strain (checks 94-99, critical_window) hold six of σ2's
+    ten 2 % checks, so its interval means deviate by 1 % there; the 5 % check 50 (2.5 %) lies outside."""
+    macro = macro_series().assign(axial_strain=("step", 0.01 * np.arange(1, 101)))
+    index = {"sigma3_target_pa": TARGET}
+    q = shear_quality(macro, index, critical_window_strain=0.05)
+    assert q["lateral_deviation_interval_mean_max"] == pytest.approx(0.025)
+    assert q["lateral_deviation_interval_mean_max_critical"] == pytest.approx(0.01)
+    assert q["lateral_deviation_interval_mean_p99_critical"] == pytest.approx(0.01)
+    # a window that reaches check 50 sees it
+    assert shear_quality(macro, index, critical_window_strain=0.6)["lateral_deviation_interval_mean_max_critical"] \
+        == pytest.approx(0.025)
+    for missing in (shear_quality(macro, index), shear_quality(macro_series(), index, critical_window_strain=0.05)):
+        assert math.isnan(missing["lateral_deviation_interval_mean_p99_critical"])

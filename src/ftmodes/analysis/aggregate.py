@@ -31,6 +31,7 @@ import xarray as xr
 from scipy import stats
 
 from ftmodes import layout
+from ftmodes.config import schema_default
 from ftmodes.analysis.collapse import ks_matrix
 from ftmodes.analysis.distributions import QUANTITIES
 from ftmodes.analysis.fits import ESTIMATORS
@@ -137,7 +138,8 @@ def dynamic_columns(ds: xr.Dataset) -> dict[str, float]:
 
 
 def summary_row(ds: xr.Dataset, run: dict[str, Any], macro: xr.Dataset | None = None,
-                shear_index: dict[str, Any] | None = None, shear_dir: str | Path | None = None) -> dict[str, Any]:
+                shear_index: dict[str, Any] | None = None, shear_dir: str | Path | None = None,
+                critical_window_strain: float | None = None) -> dict[str, Any]:
     row = {key: run.get(key, ds.attrs.get(key)) for key in RUN_COLUMNS}
     # the bridge law of a wet run ("" dry): a toroidal run's description carries none (its ids and keys
     # are those of before the choice), so without this column an exact run would count as a seed of its twin
@@ -157,7 +159,7 @@ def summary_row(ds: xr.Dataset, run: dict[str, Any], macro: xr.Dataset | None = 
         row["q_p_peak_smoothed"], row["strain_at_q_p_peak_smoothed"] = smoothed_peak(
             macro["axial_strain"].values, macro["stress_ratio"].values)
     if macro is not None:
-        row.update(shear_quality(macro, shear_index or {}, shear_dir))
+        row.update(shear_quality(macro, shear_index or {}, shear_dir, critical_window_strain))
     return row
 
 
@@ -205,12 +207,14 @@ def aggregate(analyses, macros, runs, analysis_config, out_summary, out_conditio
             wanted = ("axial_strain", "stress_ratio", "sigma2", "sigma3", "sigma2_interval_mean",
                       "sigma3_interval_mean", "ufr", "loading")
             macro_by_run[_run_id_of(str(path), ds)] = ds[[v for v in wanted if v in ds.variables]].load()
+    window = float((analysis_config or {}).get("critical_window_strain",
+                                               schema_default("analysis.critical_window_strain")))
     rows = []
     for run_id, ds in datasets:
         run = described.get(run_id, {"run_id": run_id})
         shear = shear_by_run.get(run_id)
         rows.append(summary_row(ds, run, macro_by_run.get(run_id), read_shear_index(shear),
-                                shear.parent if shear is not None else None))
+                                shear.parent if shear is not None else None, window))
     summary = pd.DataFrame(rows)
     conditions = condition_table(summary)
     for path, table in ((out_summary, summary), (out_conditions, conditions)):

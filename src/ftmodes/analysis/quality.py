@@ -6,7 +6,10 @@ is the state during the interval that ends at it, shear.in prints before it deci
 
 - lateral deviation of a check: max over the two lateral axes of |σ/σ3_target − 1|, from the single-step
   wall stresses (``sigma2``, ``sigma3``) and from the interval means over the check (``sigma*_interval_mean``,
-  what the rate rule judges); the largest and the 99th percentile over every check of the shear;
+  what the rate rule judges); the largest and the 99th percentile over every check of the shear, and the
+  interval means' two over the critical window alone (``_critical``: the checks the critical-state numbers
+  are taken from, ``ftmodes.analysis.critical.critical_window``), so that a run missing the 2 % goal says
+  whether its critical state is touched;
 - ``ufr_above_limit_fraction``: share of the checks whose UFR exceeds the bound;
 - ``paused_step_fraction``: share of the shear's steps spent in intervals with the axial loading paused;
 - ``core_hours``: summed over every session's log (so killed and resumed sessions count), the CPU seconds
@@ -27,8 +30,9 @@ import numpy as np
 
 LOOP_TIME = re.compile(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs", re.MULTILINE)
 QUALITY_COLUMNS = ["lateral_deviation_max", "lateral_deviation_p99", "lateral_deviation_interval_mean_max",
-                   "lateral_deviation_interval_mean_p99", "ufr_above_limit_fraction", "paused_step_fraction",
-                   "shear_steps", "shear_sessions", "core_hours"]
+                   "lateral_deviation_interval_mean_p99", "lateral_deviation_interval_mean_max_critical",
+                   "lateral_deviation_interval_mean_p99_critical", "ufr_above_limit_fraction",
+                   "paused_step_fraction", "shear_steps", "shear_sessions", "core_hours"]
 
 
 def read_shear_index(path: str | Path | None) -> dict[str, Any]:
@@ -67,8 +71,12 @@ def session_core_hours(shear_dir: str | Path) -> float:
     return seconds / 3600.0 if found else math.nan
 
 
-def shear_quality(macro, index: dict[str, Any], shear_dir: str | Path | None = None) -> dict[str, float]:
-    """The QUALITY_COLUMNS of one run (NaN where the inputs do not record what a column needs)."""
+def shear_quality(macro, index: dict[str, Any], shear_dir: str | Path | None = None,
+                  critical_window_strain: float | None = None) -> dict[str, float]:
+    """The QUALITY_COLUMNS of one run (NaN where the inputs do not record what a column needs; the
+    ``_critical`` ones also without ``critical_window_strain`` or an ``axial_strain`` series)."""
+    from ftmodes.analysis.critical import critical_window
+
     out = {name: math.nan for name in QUALITY_COLUMNS}
     target = float(index.get("sigma3_target_pa", math.nan))
     for suffix, name in (("", "lateral_deviation"), ("_interval_mean", "lateral_deviation_interval_mean")):
@@ -76,6 +84,10 @@ def shear_quality(macro, index: dict[str, Any], shear_dir: str | Path | None = N
         if deviation.size:
             out[f"{name}_max"] = float(deviation.max())
             out[f"{name}_p99"] = float(np.quantile(deviation, 0.99))
+            if suffix and critical_window_strain is not None and "axial_strain" in macro:
+                window = deviation[critical_window(macro["axial_strain"].values, float(critical_window_strain))]
+                out[f"{name}_max_critical"] = float(window.max())
+                out[f"{name}_p99_critical"] = float(np.quantile(window, 0.99))
     limit = float(index.get("ufr_limit", math.nan))
     if "ufr" in macro and math.isfinite(limit):
         out["ufr_above_limit_fraction"] = float(np.mean(np.asarray(macro["ufr"].values) > limit))

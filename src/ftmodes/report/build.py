@@ -25,7 +25,8 @@ SUMMARY_COLUMNS = ["run_id", "contact_model", "psd", "density", "moisture", "suc
                    "K_gamma_without_weakest", "K_gamma_all", "K_gamma_elastic", "K_gamma_ft", "K_eq18",
                    "K_eq18_nominal", "viscous_dominant_fraction_max", "viscous_force_share_max",
                    "n_tensile_particles_critical", "n_tensile_particles_elastic_critical",
-                   "lateral_deviation_interval_mean_p99", "ufr_above_limit_fraction", "paused_step_fraction",
+                   "lateral_deviation_interval_mean_p99",
+                   "lateral_deviation_interval_mean_p99_critical", "ufr_above_limit_fraction", "paused_step_fraction",
                    "core_hours", "critical_stationary"]
 
 
