@@ -137,7 +137,8 @@ class FakeSolver:
         start = lines.index("Atoms") + 2
         atoms = np.array([[float(w) for w in ln.split()] for ln in lines[start:] if ln.strip()])
         edge = 2.0 * float(values["pos"]["xhi"])
-        grow = (PHI_JAMMED[self.params["density"]] * edge ** 3 / np.sum(math.pi / 6 * atoms[:, 2] ** 3)) ** (1.0 / 3.0)
+        # (geometry.solid_volume: the same to the bit on every CPU, as this golden set must be)
+        grow = (PHI_JAMMED[self.params["density"]] * edge ** 3 / geometry.solid_volume(atoms[:, 2])) ** (1.0 / 3.0)
         rows = [f"{int(a[0])} {int(a[1])} {grow * a[2] / 2:.16e} {a[4]:.16e} {a[5]:.16e} {a[6]:.16e}"
                 for a in atoms]
         (work / "jammed.dump").write_text(_dump_text(41000, rows, edge, "id type radius x y z"))

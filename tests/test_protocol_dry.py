@@ -28,11 +28,11 @@ def test_hooke_dt_check_rejects_unstable_step():
 @pytest.mark.timeout(600)
 def test_dry_prepare_compress_shear(tmp_path, monkeypatch, liggghts_path):
     monkeypatch.setenv("FTMODES_LIGGGHTS", str(liggghts_path))
-    # lateral tolerance 0.5 %: a 5 d̄ box stays within the default 2 %, and the lateral rate rule must be
+    # lateral tolerance 0.3 %: a 5 d̄ box stays within the default 2 %, and the lateral rate rule must be
     # exercised (checked below)
     cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5},
                                     "shear": {"target_axial_strain": 0.03, "snapshot_strains": [0.0, 0.03]},
-                                    "numerics": {"shear": {"lateral_tolerance": 0.005}}})
+                                    "numerics": {"shear": {"lateral_tolerance": 0.003}}})
     sample = ftconfig.Sample("hertz", "narrow", "dense", 1)
     state = ftconfig.State(sample, "dimensionless", 0.001)
     run = ftconfig.Run(state, "dry")

@@ -21,7 +21,18 @@ def sample_diameters_uniform_by_weight(rng: np.random.Generator, n: int, d_min: 
     """
     u = rng.random(n)
     a, b = d_min ** -2, d_max ** -2
-    return (a - u * (a - b)) ** -0.5
+    # 1/sqrt, not ** -0.5: numpy's power is dispatched by CPU (SVML on AVX-512) and differs in the last bit
+    # between machines; sqrt and division are IEEE-rounded everywhere (see solid_volume)
+    return 1.0 / np.sqrt(a - u * (a - b))
+
+
+def solid_volume(diameters) -> float:
+    """Σ π d³/6, the same to the bit on every CPU: cubes by multiplication (numpy's ``** 3`` is dispatched by
+    CPU and differs in the last bit between machines) and an exactly rounded sum (math.fsum). A second
+    preparation pass's solid-fraction guess is computed from it and keys that pass's checkpoints, so a pass
+    resumed on another machine must find the same value."""
+    d = np.asarray(diameters, dtype=float)
+    return math.fsum(math.pi / 6 * (d * d * d))
 
 
 def diameters_for_solid_volume(rng: np.random.Generator, solid_volume: float, d_min: float,
@@ -30,7 +41,7 @@ def diameters_for_solid_volume(rng: np.random.Generator, solid_volume: float, d_
     chunks, total = [], 0.0
     while total < solid_volume:
         d = sample_diameters_uniform_by_weight(rng, 1024, d_min, d_max)
-        vol = np.cumsum(math.pi / 6 * d ** 3) + total
+        vol = np.cumsum(math.pi / 6 * (d * d * d)) + total  # (not ** 3: solid_volume)
         stop = np.searchsorted(vol, solid_volume)
         if stop < len(d):
             chunks.append(d[:stop + 1])
@@ -153,5 +164,4 @@ def box_volume(box: dict[str, float]) -> float:
 
 
 def void_ratio(box: dict[str, float], diameters: np.ndarray) -> float:
-    solid = float(np.sum(math.pi / 6 * np.asarray(diameters) ** 3))
-    return box_volume(box) / solid - 1.0
+    return box_volume(box) / solid_volume(diameters) - 1.0

@@ -127,8 +127,9 @@ def _expand_once(params: dict, phi_guess: float, work: Path, binary: runner.Solv
     ratio = 2.0 * dump["radius"].to_numpy() / target_d
     if np.ptp(ratio) > 1e-9 * ratio.mean():
         raise runner.BlowUpError(f"radius expansion was not uniform (ratio spread {np.ptp(ratio):.3e})")
-    scale = 1.0 / float(ratio.mean())  # grows the jammed packing to the target PSD
-    phi_jam = float(np.sum(math.pi / 6 * (target_d / scale) ** 3) / edge ** 3)
+    scale = len(ratio) / math.fsum(ratio)  # grows the jammed packing to the target PSD (1 / mean ratio)
+    # the next pass's guess and key: the same to the bit on every machine (geometry.solid_volume)
+    phi_jam = geometry.solid_volume(target_d / scale) / edge ** 3
     logger.info("prepare pass: N=%d phi_guess=%.4f phi_jam=%.4f scale=%.4f steps=%d wall=%.1fs",
                 len(diameters), phi_guess, phi_jam, scale, jammed["step"], wall_time)
     return {"dump": dump, "target_d": target_d, "types": types[ids_sorted - 1], "scale": scale,
