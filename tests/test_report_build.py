@@ -62,6 +62,9 @@ def test_full_matrix_with_two_suctions(tmp_path, legend_spy):
         assert "dry" in joined
     # dry legends name contact model and density; eq 17 legend carries fitted K and K of eq 18
     assert "Hooke, dense" in " ".join(legend_spy[figs.FIGURE_NAMES[4]])
+    # Fig 16: every run's lateral p99 (the fixture's interval means stay within 1 % of σ3)
+    fig16 = legend_spy[figs.FIGURE_NAMES[16]]
+    assert sum("p99 1.0 %, critical" in t for t in fig16) == len(m["runs"]), fig16
     fig8 = " ".join(legend_spy[figs.FIGURE_NAMES[8]])
     assert "K$_{eq18}$ = 1.383" in fig8 and "K$_{eq18}$ = 1.000" in fig8 and "fitted K" in fig8
     table = pd.read_csv(m["outputs"]["replication_csv"], keep_default_na=False)
@@ -77,7 +80,7 @@ def test_dry_only_matrix_draws_no_wet_figures(tmp_path, png_only):
     m = build_matrix(tmp_path, cfg)
     build_report(**m)
     names = {p.stem for p in Path(m["outputs"]["figures"]).glob("*.png")}
-    assert names == {figs.FIGURE_NAMES[n] for n in (4, 5, 6, 7, 8, 13, 14, 15)}  # Fig 13 falls back to dry dense
+    assert names == {figs.FIGURE_NAMES[n] for n in (4, 5, 6, 7, 8, 13, 14, 15, 16)}  # Fig 13 falls back to dry dense
     table = pd.read_csv(m["outputs"]["replication_csv"], keep_default_na=False)
     assert (table[table["section"] == "4 wet"]["result"] == "n/a: not in this matrix").all()
 

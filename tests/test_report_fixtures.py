@@ -81,7 +81,10 @@ def _macro(desc, values, target, p0=1e4, n=241) -> xr.Dataset:
     p = sigma3 + q / 3.0
     data = {"axial_strain": strain, "volumetric_strain": ev, "sigma1": sigma3 + q, "sigma2": sigma3,
             "sigma3": sigma3, "p": p, "q": q, "stress_ratio": qp, "void_ratio": void,
-            "ufr": np.full(n, 0.005), "coordination_number": np.full(n, 4.5)}
+            "ufr": np.full(n, 0.005), "coordination_number": np.full(n, 4.5),
+            # the lateral walls' interval means within ±1 % of σ3 (Fig 16)
+            "sigma2_interval_mean": sigma3 * (1.0 + 0.01 * np.sin(40 * strain)),
+            "sigma3_interval_mean": sigma3 * (1.0 - 0.005 * np.cos(40 * strain))}
     if desc["moisture"] == "wet":
         data["degree_of_saturation"] = np.full(n, values["sr"])
         data["n_bridges"] = np.full(n, 3000.0)
@@ -203,6 +206,8 @@ def _make(tmp_path: Path, config: dict | None, modify, write_netcdf: bool) -> di
         if write_netcdf:
             macro.to_netcdf(run_dir / "macro.nc")
             analysis.to_netcdf(run_dir / "analysis.nc")
+        (run_dir / "shear").mkdir(exist_ok=True)  # the shear's index: its target σ3 and UFR bound (Fig 16)
+        (run_dir / "shear" / "snapshots.json").write_text(json.dumps({"sigma3_target_pa": 1e4, "ufr_limit": 0.01}))
         macros.append(str(run_dir / "macro.nc"))
         analyses.append(str(run_dir / "analysis.nc"))
         pdfs[desc["run_id"]] = analysis

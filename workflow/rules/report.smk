@@ -29,6 +29,8 @@ rule report:
         pdfs=layout.results_file(RESULTS, "aggregate/pdfs.nc"),
         macros=expand(layout.run_file(RESULTS, "{run_id}", "macro.nc"), run_id=RUNS),
         analyses=expand(layout.run_file(RESULTS, "{run_id}", "analysis.nc"), run_id=RUNS),
+        # each shear's target σ3 and UFR bound (Fig 16)
+        shears=expand(layout.shear_snapshots(RESULTS, "{run_id}"), run_id=RUNS),
         capillary=layout.results_file(RESULTS, "report/capillary_toroidal_vs_exact.csv"),
     output:
         replication=layout.results_file(RESULTS, "report/replication.md"),

@@ -145,7 +145,6 @@ def make_shear_output(shear_dir, strains=(0.0, 0.02, 0.05, 0.1), wet: bool = Fal
                           for side, end in enumerate(("lo", "hi"))})
     index = {"snapshots": snapshots, "contact_columns": PAIR_COLUMNS, "wall_columns": WALL_COLUMNS,
              "moisture": "wet" if wet else "dry", "box_at_snapshot": walls_box}
-    (shear_dir / "snapshots.json").write_text(json.dumps(index, indent=1))
     rng = np.random.default_rng(seed)
     strain = np.linspace(0, max(strains), macro_rows)
     ratio = 0.6 + 0.4 * np.exp(-((strain - 0.02) / 0.015) ** 2) * (strain > 0) + rng.normal(0, 0.01, macro_rows)
@@ -156,8 +155,12 @@ def make_shear_output(shear_dir, strains=(0.0, 0.02, 0.05, 0.1), wet: bool = Fal
              "stress_ratio": ratio, "void_ratio": 0.7 - 0.01 * np.exp(-strain / 0.01),
              "ufr": np.full(macro_rows, 0.005), "coordination_number": np.full(macro_rows, 5.0),
              "loading": np.ones(macro_rows)}
+    # the lateral walls' interval means as the single-step values; the target σ3 their median
+    table["sigma2_interval_mean"], table["sigma3_interval_mean"] = table["sigma2"], table["sigma3"]
+    index.update(sigma3_target_pa=float(np.median(table["sigma3"])), ufr_limit=0.01)
     if wet:
         table["degree_of_saturation"] = np.full(macro_rows, 0.017)
         table["n_bridges"] = np.full(macro_rows, 900.0)
+    (shear_dir / "snapshots.json").write_text(json.dumps(index, indent=1))
     write_macro(shear_dir / "macro.txt", table)
     return index

@@ -226,6 +226,12 @@ class ReportData:
     def suctions(self) -> list[float]:
         return sorted({suction_of(r.desc) for r in self.runs.values() if suction_of(r.desc) is not None})
 
+    def shear_index(self, run_id: str) -> dict:
+        """The shear's ``snapshots.json`` (target σ3, UFR bound, steps; ``ftmodes.analysis.quality``), {} if absent."""
+        from ftmodes.analysis.quality import read_shear_index
+
+        return read_shear_index(layout.shear_snapshots(self.results_dir, run_id))
+
     # -- stage JSON ------------------------------------------------------------------------------------
     def stage_json(self, kind: str, identifier: str) -> dict | None:
         """``samples/<id>/prepared.json``, ``states/<id>/compressed.json`` or ``states/<id>/wetted.json``."""

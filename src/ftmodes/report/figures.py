@@ -45,6 +45,7 @@ FIGURE_NAMES = {
     13: "fig13_principal_directions",
     14: "fig14_wall_layer_solid_fraction",  # not in the paper: why e is judged away from the walls
     15: "fig15_elastic_vs_total_normal_force_pdf",  # not in the paper: what the dashpots add to Fn
+    16: "fig16_test_quality",  # not in the paper: how well each shear held σ3 and the UFR bound
 }
 
 MACRO_PANELS = [
@@ -715,6 +716,71 @@ def figure_wall_layer(data: ReportData, out_dir: Path) -> list[Path]:
         return save_figure(fig, out_dir, FIGURE_NAMES[14])
 
 
+# ------------------------------------------------------------- Fig 16 (ours: the test's own quality)
+
+#: the lateral control goal the study holds its runs to (|σ2,3/σ3 − 1| of the interval means, 99th percentile)
+LATERAL_GOAL = 0.02
+
+
+def figure_test_quality(data: ReportData, out_dir: Path) -> list[Path]:
+    """Per shear, against axial strain: (top) the lateral deviation of the interval means,
+    max(|σ2/σ3 − 1|, |σ3/σ3 − 1|) (``ftmodes.analysis.quality.lateral_deviation``), with the 2 % goal; (bottom)
+    the UFR with the run's bound. The critical window (the last ``analysis.critical_window_strain``) is
+    shaded. One column per dry PSD and one for the wet study; every seed drawn."""
+    from ftmodes.analysis.critical import critical_window
+    from ftmodes.analysis.quality import lateral_deviation
+
+    window = float(data.config.get("analysis", {}).get("critical_window_strain",
+                                                       schema_default("analysis.critical_window_strain")))
+    groups = [(f"{psd} PSD, dry", data.conditions(study="dry", psd=psd)) for psd in _study_psds(data, "dry")]
+    groups += [(f"{psd} PSD, wet study", data.conditions(study="wet", psd=psd)) for psd in _study_psds(data, "wet")]
+    series = []  # (column, condition, run, strain, deviation, ufr, bound)
+    for col, (_, conds) in enumerate(groups):
+        for cond in _sort_conditions(conds):
+            for run in cond.runs:
+                index = data.shear_index(run.run_id)
+                macro = run.macro
+                if macro is None or not index or "axial_strain" not in macro:
+                    continue
+                deviation = lateral_deviation(macro, float(index.get("sigma3_target_pa", math.nan)), "_interval_mean")
+                if deviation.size:
+                    series.append((col, cond, run, np.asarray(macro["axial_strain"].values, dtype=float),
+                                   deviation, np.asarray(macro["ufr"].values, dtype=float),
+                                   float(index.get("ufr_limit", math.nan))))
+    columns = sorted({s[0] for s in series})
+    if not columns:
+        return []
+    colours = suction_colours(data.suctions())
+    with report_style():
+        fig, axes = plt.subplots(2, len(columns), figsize=(3.8 * len(columns), 5.6), squeeze=False, sharex="col")
+        for j, col in enumerate(columns):
+            top, bottom = axes[0, j], axes[1, j]
+            for _, cond, run, strain, deviation, ufr, bound in (s for s in series if s[0] == col):
+                style = _dry_style(cond) if cond.desc["study"] == "dry" else _wet_style(cond, colours)
+                crit = critical_window(strain, window)
+                label = (condition_label(cond.desc, omit=("psd",)) +
+                         f": p99 {100 * np.quantile(deviation, 0.99):.1f} %, critical "
+                         f"{100 * np.quantile(deviation[crit], 0.99):.1f} %")
+                top.plot(100 * strain, 100 * deviation, color=style["color"], ls=style["linestyle"], lw=0.6,
+                         label=label)
+                bottom.plot(100 * strain, np.clip(ufr, 1e-6, None), color=style["color"], ls=style["linestyle"],
+                            lw=0.5)
+                if math.isfinite(bound):
+                    bottom.axhline(bound, color="0.3", lw=0.8, ls=":")
+                for ax in (top, bottom):
+                    ax.axvspan(100 * strain[crit].min(), 100 * strain.max(), color="0.92", zorder=0)
+            top.axhline(100 * LATERAL_GOAL, color="0.3", lw=0.8, ls=":")
+            top.set_yscale("log")
+            top.set_ylabel(r"lateral deviation, interval means (%)")
+            top.set_title(groups[col][0])
+            top.legend(fontsize=5.6, loc="upper right", frameon=False)
+            bottom.set_yscale("log")
+            bottom.set_ylabel("unbalanced-force ratio (–)")
+            bottom.set_xlabel(AXIAL_STRAIN_LABEL)
+        fig.tight_layout()
+        return save_figure(fig, out_dir, FIGURE_NAMES[16])
+
+
 def make_all_figures(data: ReportData, out_dir: str | Path) -> tuple[dict[int, list[Path]], list[str]]:
     """Every figure the matrix supports, and the errors of those that failed (the others are still drawn)."""
     out_dir = Path(out_dir)
@@ -731,6 +797,7 @@ def make_all_figures(data: ReportData, out_dir: str | Path) -> tuple[dict[int, l
         13: figure_principal_directions,
         14: figure_wall_layer,
         15: figure_elastic_normal_force,
+        16: figure_test_quality,
     }
     written: dict[int, list[Path]] = {}
     errors: list[str] = []
