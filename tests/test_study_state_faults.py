@@ -218,3 +218,14 @@ def test_a_restore_interrupted_after_any_file_is_completed_by_the_next(saved_stu
         _no_partial_file(results, plain, f"crash after file {n}")
         study_state.restore(state_dir, results)
         assert _files(results) == plain, f"crash after file {n} ({calls[-1]})"
+
+
+def test_a_restore_killed_while_it_wrote_its_shift_record_leaves_no_file_behind(saved_study, tmp_path):
+    """The record's temporary file (a kill between its write and its rename) is removed by the next restore."""
+    state_dir, plain, _ = saved_study
+    results = tmp_path / "left_by_a_kill"
+    results.mkdir()
+    stale = results / f".{study_state.RESTORE_SHIFT}.k1ll3d.tmp"
+    stale.write_text('{"shift_s": 1.0')
+    study_state.restore(state_dir, results)
+    assert not stale.exists() and _files(results) == plain

@@ -654,6 +654,9 @@ def _restore_shift(results: Path, newest_mtime: float) -> float:
     Never so far that a file would land in the future (an item saved after the first restore)."""
     now = time.time()
     record = results / RESTORE_SHIFT
+    # a restore killed while it wrote the record left its temporary file (runner.atomic_write_text's name)
+    for stale in results.glob(f".{RESTORE_SHIFT}.*.tmp"):
+        stale.unlink(missing_ok=True)
     fresh = max(0.0, now - newest_mtime)
     try:
         return min(float(json.loads(record.read_text())["shift_s"]), fresh)
