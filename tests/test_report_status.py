@@ -201,7 +201,9 @@ def test_stages_without_a_measured_cost_are_projected_at_this_machines_speed(tmp
     params = ftconfig.shear_parameters(cfg, ftconfig.run_table(cfg)[RUN])
     estimate_ms = 1e3 * job_resources.expected_seconds("shear", params) / job_resources.stage_steps("shear", params)
     factors = status.machine_factors(progress, preparing)  # the preparation is not measured: not in them
-    assert factors == pytest.approx({"shear": 3.0 / round(estimate_ms, 2), "all": 3.0 / round(estimate_ms, 2)})
+    # from the unrounded costs, not the 2-decimal ms columns (which are 1 % off at an estimate of ~1 ms)
+    assert factors == pytest.approx({"shear": 3.0 / estimate_ms, "all": 3.0 / estimate_ms}, rel=1e-4)
+    assert progress.iloc[0]["cost_vs_estimate"] == pytest.approx(3.0 / estimate_ms, rel=1e-4)
     factor = factors["shear"]
     assert status.machine_factors(pd.DataFrame(), None) == {}
 

@@ -158,11 +158,21 @@ def machine_factors(*tables: pd.DataFrame) -> dict[str, float]:
             continue
         for row in table.to_dict("records"):
             if str(row["cost_source"]).startswith("measured") and row["estimate_ms_per_step"] > 0:
-                ratios.setdefault(row["stage"], []).append(row["ms_per_step"] / row["estimate_ms_per_step"])
+                # the ratio of the unrounded costs where the row has it (ms columns are rounded for display)
+                ratio = row.get("cost_vs_estimate")
+                if ratio is None or not np.isfinite(ratio):
+                    ratio = row["ms_per_step"] / row["estimate_ms_per_step"]
+                ratios.setdefault(row["stage"], []).append(float(ratio))
     factors = {stage: float(np.median(values)) for stage, values in ratios.items()}
     if ratios:
         factors["all"] = float(np.median([v for values in ratios.values() for v in values]))
     return factors
+
+
+def _cost_ratio(cost_s: float, stage: str, params: dict) -> float:
+    """Measured / estimated cost per step from the unrounded costs (4 significant decimals)."""
+    estimate = _estimated_step_cost(stage, params)
+    return round(cost_s / estimate, 4) if estimate > 0 else float("nan")
 
 
 def _in_progress(items: dict, finished, progress) -> pd.DataFrame:
@@ -210,6 +220,7 @@ def shear_progress(results: Path, run_id: str, params: dict) -> dict | None:
             "shear_step": int(ck["sstep"]), "dt_s": dt_now, "steps_per_percent": round(steps_per_percent),
             "ms_per_step": round(1e3 * cost, 2), "cost_source": source, "stage": "shear",
             "estimate_ms_per_step": round(1e3 * _estimated_step_cost("shear", params), 2),
+            "cost_vs_estimate": _cost_ratio(cost, "shear", params),
             "core_h_per_percent": round(core_h_per_percent, 3),
             "core_h_to_target": round(max(0.0, target - strain) * 100 * core_h_per_percent, 2)}
 
@@ -250,6 +261,7 @@ def preparation_progress(results: Path, sample_id: str, params: dict) -> dict | 
             "steps_left": int(round(steps_left)), "steps_left_basis": basis, "ms_per_step": round(1e3 * cost, 2),
             "cost_source": source, "stage": "prepare",
             "estimate_ms_per_step": round(1e3 * _estimated_step_cost("prepare", params), 2),
+            "cost_vs_estimate": _cost_ratio(cost, "prepare", params),
             "core_h_left": round(steps_left * cost / 3600.0, 2)}
 
 
