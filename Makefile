@@ -85,7 +85,13 @@ save-state: env
 	$(BIN)/python -m ftmodes.study_state save --results results --state-dir $(STATE)
 	$(BIN)/python -m ftmodes.study_state show --state-dir $(STATE)
 
-report: env
+# The whole matrix's report from the runs computed: after `make restore-state` of a finished study only the
+# analysis and the report run (minutes). Stops before any job, naming them, if DEM stages would run first
+# (ftmodes.report.plan). The solver path first, as in reproduce (its rule is upstream of every DEM rule).
+report: env liggghts
+	$(BIN)/snakemake --cores 1 results/solver/liggghts.path
+	$(BIN)/python -m ftmodes.report.plan
+	$(BIN)/snakemake --cores $(CORES)
 	$(BIN)/snakemake --cores $(CORES) --report results/report.html
 
 lint: env

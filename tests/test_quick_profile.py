@@ -52,3 +52,15 @@ def test_quick_profile_end_to_end(tmp_path):
             assert float(macro["ufr"].median()) <= 0.03  # config/quick.yaml shear.ufr_limit
     assert (results / "report" / "replication.md").is_file()
     assert any((results / "report" / "figures" / "paper").glob("*.png"))
+
+    # `make report`'s check (ftmodes.report.plan): a finished matrix plans no DEM; one shear output gone and
+    # it refuses, naming that run, before any job
+    plan = [sys.executable, "-m", "ftmodes.report.plan", "--", "--configfile", "config/quick.yaml",
+            "--config", f"results_dir={results}"]
+    finished = subprocess.run(plan, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert finished.returncode == 0 and "no DEM job pending" in finished.stdout, finished.stdout + finished.stderr
+    run_id = summary["run_id"].iloc[0]
+    (results / "runs" / run_id / "shear" / "macro.txt").unlink()
+    unfinished = subprocess.run(plan, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert unfinished.returncode == 3, unfinished.stdout + unfinished.stderr
+    assert f"shear: {run_id}" in unfinished.stderr and "prepare_sample" not in unfinished.stderr
