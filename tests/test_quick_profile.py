@@ -53,14 +53,15 @@ def test_quick_profile_end_to_end(tmp_path):
     assert (results / "report" / "replication.md").is_file()
     assert any((results / "report" / "figures" / "paper").glob("*.png"))
 
-    # `make report`'s check (ftmodes.report.plan): a finished matrix plans no DEM; one shear output gone and
-    # it refuses, naming that run, before any job
+    # `make report`'s check (ftmodes.report.plan): the finished matrix plans no DEM; with a suction added it
+    # refuses before any job, naming the new wetting and shear chains and nothing upstream of them
     plan = [sys.executable, "-m", "ftmodes.report.plan", "--", "--configfile", "config/quick.yaml",
             "--config", f"results_dir={results}"]
     finished = subprocess.run(plan, cwd=REPO, capture_output=True, text=True, timeout=300)
     assert finished.returncode == 0 and "no DEM job pending" in finished.stdout, finished.stdout + finished.stderr
-    run_id = summary["run_id"].iloc[0]
-    (results / "runs" / run_id / "shear" / "macro.txt").unlink()
-    unfinished = subprocess.run(plan, cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert unfinished.returncode == 3, unfinished.stdout + unfinished.stderr
-    assert f"shear: {run_id}" in unfinished.stderr and "prepare_sample" not in unfinished.stderr
+    extended = subprocess.run([*plan, "suctions_kpa=[20,50]"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert extended.returncode == 3, extended.stdout + extended.stderr
+    named = {line.split(":")[0].strip(): set(line.split(":", 1)[1].strip().split(", "))
+             for line in extended.stderr.splitlines() if line.startswith("  ")}
+    assert named == {"wet_sample": {"hertz-narrow-dense-seed1-p10kPa-s50kPa", "hertz-narrow-loose-seed1-p10kPa-s50kPa"},
+                     "shear": {"hertz-narrow-dense-wet-s50kPa-p10kPa-seed1", "hertz-narrow-loose-wet-s50kPa-p10kPa-seed1"}}
