@@ -654,8 +654,8 @@ def _restore_shift(results: Path, newest_mtime: float) -> float:
     Never so far that a file would land in the future (an item saved after the first restore)."""
     now = time.time()
     record = results / RESTORE_SHIFT
-    # a restore killed while it wrote the record left its temporary file (runner.atomic_write_text's name)
-    for stale in results.glob(f".{RESTORE_SHIFT}.*.tmp"):
+    # a restore killed while it wrote the record left its temporary file
+    for stale in runner.leftover_temporaries(record):
         stale.unlink(missing_ok=True)
     fresh = max(0.0, now - newest_mtime)
     try:

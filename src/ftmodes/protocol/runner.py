@@ -126,10 +126,23 @@ def read_keyvalues(path: Path) -> dict[str, float]:
     return parse_keyvalues(Path(path).read_text())
 
 
+def _temporary_affixes(path: Path) -> tuple[str, str]:
+    """The prefix and suffix of the temporary file an atomic write of ``path`` goes through."""
+    return f".{path.name}.", ".tmp"
+
+
+def leftover_temporaries(path: Path) -> list[Path]:
+    """The temporary files that atomic writes of ``path`` killed before their rename left behind."""
+    path = Path(path)
+    prefix, suffix = _temporary_affixes(path)
+    return sorted(path.parent.glob(f"{prefix}*{suffix}"))
+
+
 def atomic_write_text(path: Path, text: str) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    prefix, suffix = _temporary_affixes(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=prefix, suffix=suffix)
     with os.fdopen(fd, "w") as handle:
         handle.write(text)
         handle.flush()
@@ -140,7 +153,8 @@ def atomic_write_text(path: Path, text: str) -> None:
 def atomic_copy(src: Path, dst: Path) -> None:
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp")
+    prefix, suffix = _temporary_affixes(dst)
+    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=prefix, suffix=suffix)
     os.close(fd)
     shutil.copyfile(src, tmp)
     os.replace(tmp, dst)

@@ -154,25 +154,21 @@ def machine_factors(*tables: pd.DataFrame) -> dict[str, float]:
     (1.4 and 4.5 ms for the same 10 kPa step), so a stage not begun is projected at this machine's speed."""
     ratios: dict[str, list[float]] = {}
     for table in tables:
-        if table is None or table.empty or "estimate_ms_per_step" not in table:
+        if table is None or table.empty or "cost_vs_estimate" not in table:
             continue
         for row in table.to_dict("records"):
-            if str(row["cost_source"]).startswith("measured") and row["estimate_ms_per_step"] > 0:
-                # the ratio of the unrounded costs where the row has it (ms columns are rounded for display)
-                ratio = row.get("cost_vs_estimate")
-                if ratio is None or not np.isfinite(ratio):
-                    ratio = row["ms_per_step"] / row["estimate_ms_per_step"]
-                ratios.setdefault(row["stage"], []).append(float(ratio))
+            # the ratio of the unrounded costs (the ms columns are rounded for display)
+            if str(row["cost_source"]).startswith("measured") and np.isfinite(row["cost_vs_estimate"]):
+                ratios.setdefault(row["stage"], []).append(float(row["cost_vs_estimate"]))
     factors = {stage: float(np.median(values)) for stage, values in ratios.items()}
     if ratios:
         factors["all"] = float(np.median([v for values in ratios.values() for v in values]))
     return factors
 
 
-def _cost_ratio(cost_s: float, stage: str, params: dict) -> float:
-    """Measured / estimated cost per step from the unrounded costs (4 significant decimals)."""
-    estimate = _estimated_step_cost(stage, params)
-    return round(cost_s / estimate, 4) if estimate > 0 else float("nan")
+def _cost_ratio(cost_s: float, estimate_s: float) -> float:
+    """Measured / estimated cost per step from the unrounded costs (4 decimals); NaN without an estimate."""
+    return round(cost_s / estimate_s, 4) if estimate_s > 0 else float("nan")
 
 
 def _in_progress(items: dict, finished, progress) -> pd.DataFrame:
@@ -214,13 +210,13 @@ def shear_progress(results: Path, run_id: str, params: dict) -> dict | None:
     steps_per_percent = (rescale * float(recent["step"].iloc[-1] - recent["step"].iloc[0]) / (100 * d_strain)
                          if d_strain > 0 else float("nan"))
     cost, source = _step_cost(_newest_log(Path(layout.run_dir(results, run_id)) / "shear" / "work"), "shear", params)
+    estimate = _estimated_step_cost("shear", params)
     core_h_per_percent = steps_per_percent * cost / 3600.0
     return {"run": run_id, "strain": round(strain, 5), "checkpoint_strain": round(float(
                 macro[macro["step"] <= ck["sstep"] + 0.5]["axial_strain"].iloc[-1]), 5),
             "shear_step": int(ck["sstep"]), "dt_s": dt_now, "steps_per_percent": round(steps_per_percent),
             "ms_per_step": round(1e3 * cost, 2), "cost_source": source, "stage": "shear",
-            "estimate_ms_per_step": round(1e3 * _estimated_step_cost("shear", params), 2),
-            "cost_vs_estimate": _cost_ratio(cost, "shear", params),
+            "estimate_ms_per_step": round(1e3 * estimate, 2), "cost_vs_estimate": _cost_ratio(cost, estimate),
             "core_h_per_percent": round(core_h_per_percent, 3),
             "core_h_to_target": round(max(0.0, target - strain) * 100 * core_h_per_percent, 2)}
 
@@ -252,6 +248,7 @@ def preparation_progress(results: Path, sample_id: str, params: dict) -> dict | 
             if len(recent) > 1 and recent[-1]["step"] > recent[0]["step"] else float("nan"))
     guess = prepare.first_solid_fraction_guess(params)
     cost, source = _step_cost(folder / "prepare.log", "prepare", params)
+    estimate = _estimated_step_cost("prepare", params)
     if rate > 0 and phi < guess:
         steps_left, basis = 1e5 * np.log(guess / phi) / rate, "to the guess at its rate"
     else:  # not growing (or past the guess): the scheduler's steps of a pass, less those done
@@ -260,8 +257,7 @@ def preparation_progress(results: Path, sample_id: str, params: dict) -> dict | 
             "solid_fraction_guess": round(guess, 4), "dlnphi_per_100k_steps": round(rate, 4),
             "steps_left": int(round(steps_left)), "steps_left_basis": basis, "ms_per_step": round(1e3 * cost, 2),
             "cost_source": source, "stage": "prepare",
-            "estimate_ms_per_step": round(1e3 * _estimated_step_cost("prepare", params), 2),
-            "cost_vs_estimate": _cost_ratio(cost, "prepare", params),
+            "estimate_ms_per_step": round(1e3 * estimate, 2), "cost_vs_estimate": _cost_ratio(cost, estimate),
             "core_h_left": round(steps_left * cost / 3600.0, 2)}
 
 
