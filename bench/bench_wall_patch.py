@@ -3,9 +3,12 @@ step with and without it, and whether it changes the trajectory.
 
     .venv/bin/python bench/bench_wall_patch.py [RUN_ID] [--results results] [--steps 3000] [--rounds 6]
         [--check-steps 2000] [--callgrind 400] [--patch 0006-...patch] [--build-baseline] [--workdir DIR]
+        [--config config/config.yaml [config/beyond.yaml]]
 
-Both binaries continue RUN_ID's shear (default hertz-narrow-dense-dry-p10kPa-seed1) from its newest
-checkpoint (results/runs/<run>/checkpoints, copied, never written) with the study's own shear input
+Both binaries continue RUN_ID's shear (default hertz-narrow-dense-dry-p10kPa-seed1; a run of an overlay's
+matrix with --config) from its newest checkpoint (results/runs/<run>/checkpoints, copied, never written),
+or, where the run keeps none (a finished run), start it afresh from its compressed or wetted state, with the
+study's own shear input
 (shear.in rendered as a resumed shear renders it: walls, servo, control loop, measurements every
 check_every steps), stopped after a fixed number of steps, no snapshots and no checkpoints.
 "A" is the build without --patch (ftmodes.solver.patch_set_binary), "B" the project's build
@@ -62,15 +65,13 @@ def segment_input(params: dict, start_restart: Path, ckdir: Path, steps: int, wo
     ending after ``steps`` shear steps (rounded up to check_every) with full-precision dumps of the final state."""
     logger = shear.stage_logger(None)
     folders = shear._folders({"macro": work / "shear" / "macro.txt"}, {"checkpoint_dir": ckdir})
-    ck = checkpoint.latest_checkpoint(ckdir)
-    if ck is None:
-        raise SystemExit(f"{ckdir} holds no complete checkpoint")
+    ck = checkpoint.latest_checkpoint(ckdir)  # None: a fresh shear from the start state
     snaps = sorted(float(s) for s in params["shear"]["snapshot_strains"])
     values, _, _ = shear.session_values(params, ck, folders, start_restart, runner.Solver(Path(binary)), 0, snaps,
                                         logger)
     values.update(next_snap="1e9", next_ckpt=10 ** 12)  # no snapshot, no checkpoint in the segment
     text = runner.render("shear.in", {**values, "workdir": str(work.resolve())})
-    end = int(ck["sstep"]) + steps
+    end = (int(ck["sstep"]) if ck is not None else 0) + steps
     stop = f'if "${{sstep}} >= {end}" then "jump SELF finished"\n'
     text = text.replace("label           shear_loop\n", "label           shear_loop\n" + stop, 1)
     assert stop in text, "shear.in has no 'label shear_loop'"
@@ -90,13 +91,12 @@ def prepare(params: dict, start_restart: Path, source_ck: Path, steps: int, work
         shutil.rmtree(work)
     ckdir = work / "checkpoints"
     ckdir.mkdir(parents=True)
-    ck = checkpoint.latest_checkpoint(source_ck)
-    if ck is None:
-        raise SystemExit(f"{source_ck} holds no complete checkpoint")
-    for path in (ck["restart"], Path(ck["restart"]).with_suffix(".state"), source_ck / "time_step.json",
-                 source_ck / "macro.partial", source_ck / "snapshots.log"):
-        if Path(path).is_file():
-            shutil.copy(path, ckdir / Path(path).name)
+    ck = checkpoint.latest_checkpoint(source_ck) if source_ck.is_dir() else None
+    if ck is not None:
+        for path in (ck["restart"], Path(ck["restart"]).with_suffix(".state"), source_ck / "time_step.json",
+                     source_ck / "macro.partial", source_ck / "snapshots.log"):
+            if Path(path).is_file():
+                shutil.copy(path, ckdir / Path(path).name)
     return segment_input(params, start_restart, ckdir, steps, work, binary)
 
 
@@ -220,17 +220,19 @@ def main() -> int:
     parser.add_argument("--binary-a", type=Path, default=None, help="A: this LIGGGHTS binary instead")
     parser.add_argument("--binary-b", type=Path, default=None, help="B: this LIGGGHTS binary instead")
     parser.add_argument("--workdir", type=Path, default=None)
+    parser.add_argument("--config", nargs="+", default=["config/config.yaml"],
+                        help="config file and overlays (e.g. config/config.yaml config/beyond.yaml)")
     args = parser.parse_args()
-    cfg = ftconfig.validate_config(ftconfig.load_config(REPO / "config" / "config.yaml"))
+    cfg = ftconfig.load_config(*(REPO / c for c in args.config))
     runs = ftconfig.run_table(cfg)
     if args.run_id not in runs:
-        raise SystemExit(f"run {args.run_id!r} is not in config/config.yaml's matrix")
+        raise SystemExit(f"run {args.run_id!r} is not in the matrix of {' '.join(args.config)}")
     run_cfg = runs[args.run_id]
     params = ftconfig.shear_parameters(cfg, run_cfg)
     start_restart = ftconfig.shear_start_restart(args.results, run_cfg)
     source_ck = args.results / "runs" / args.run_id / "checkpoints"
-    if not start_restart.is_file() or checkpoint.latest_checkpoint(source_ck) is None:
-        print(f"skipped: needs {start_restart} and a checkpoint in {source_ck}")
+    if not start_restart.is_file():
+        print(f"skipped: needs {start_restart}")
         return 0
     try:
         baseline = args.binary_a or solver.patch_set_binary([args.patch], build=args.build_baseline)
@@ -240,9 +242,11 @@ def main() -> int:
     binaries = {"A": baseline, "B": args.binary_b or solver.liggghts_binary()}
     work = args.workdir or Path(tempfile.mkdtemp(prefix="ftmodes-bench-wallpatch-"))
     timeout = float(params["numerics"]["timeout_s"])
-    ck = checkpoint.latest_checkpoint(source_ck)
-    print(f"{args.run_id} from checkpoint {ck['restart'].name} (shear step {int(ck['sstep'])}); "
-          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; work dir {work}")
+    ck = checkpoint.latest_checkpoint(source_ck) if source_ck.is_dir() else None
+    start = (f"checkpoint {ck['restart'].name} (shear step {int(ck['sstep'])})" if ck is not None
+             else f"the start of its shear ({start_restart.name}: the run has no checkpoint)")
+    print(f"{args.run_id} from {start}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
+          f"work dir {work}")
     named = {"A": args.binary_a is not None, "B": args.binary_b is not None}
     for tag, binary in binaries.items():
         what = "" if named[tag] else f" (without {args.patch})" if tag == "A" else " (all patches)"

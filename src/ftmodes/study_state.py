@@ -622,6 +622,7 @@ def _save(results: Path, state_dir: Path, config: dict | None = None) -> list[st
     for item in items:
         if item.kind == "run" and item.status == "shear-partial":
             lines += _drop_superseded_snapshots(state_dir, manifest, item, removals)
+    with_snapshots = _runs_with_saved_snapshots(manifest, items)
     for item in items:
         contents = _read_item(results, item.files)
         digest = _content_digest(contents)
@@ -632,7 +633,7 @@ def _save(results: Path, state_dir: Path, config: dict | None = None) -> list[st
                         for copy, _ in log_copies(name, log, saved))):
             lines.append(f"unchanged {name} ({item.status})")
             continue
-        if _only_derived_files_changed(state_dir, name, entry, item, contents, items, manifest):
+        if _only_derived_files_changed(state_dir, name, entry, item, contents, with_snapshots):
             lines.append(f"unchanged {name} ({item.status}; its re-made {', '.join(DERIVED_RUN_FILES)} not saved: "
                          f"a restore re-makes them from its snapshots)")
             continue
@@ -668,19 +669,19 @@ def _save(results: Path, state_dir: Path, config: dict | None = None) -> list[st
     return lines
 
 
-def _run_has_saved_snapshots(manifest: dict, run_id: str, items: list[Item] = ()) -> bool:
-    """Whether the state holds (or this save writes) snapshots of ``run_id``: its analysis can be re-made."""
-    return (any(e["kind"] == "snapshot" and e["id"].split("/")[0] == run_id for e in manifest["items"].values())
-            or any(i.kind == "snapshot" and i.item_id.split("/")[0] == run_id for i in items))
+def _runs_with_saved_snapshots(manifest: dict, items: list[Item] = ()) -> set[str]:
+    """The runs of which the state holds (or this save writes) snapshots: their analysis can be re-made."""
+    return ({e["id"].split("/")[0] for e in manifest["items"].values() if e["kind"] == "snapshot"}
+            | {i.item_id.split("/")[0] for i in items if i.kind == "snapshot"})
 
 
 def _only_derived_files_changed(state_dir: Path, name: str, entry: dict, item: Item, contents: dict,
-                                items: list[Item], manifest: dict) -> bool:
+                                with_snapshots: set[str]) -> bool:
     """A finished run saved before, with snapshots in the state, whose files other than DERIVED_RUN_FILES
     are byte for byte those of its archive: only a re-made conversion or analysis differs."""
     if not (item.kind == "run" and item.status == "finished" and entry.get("status") == "finished"
             and name.endswith(ARCHIVE_SUFFIX) and (state_dir / name).is_file()
-            and _run_has_saved_snapshots(manifest, item.item_id, items)):
+            and item.item_id in with_snapshots):
         return False
     kept = {f for f in item.files if Path(f).name not in DERIVED_RUN_FILES}
     if kept != {f for f in entry.get("files", []) if Path(f).name not in DERIVED_RUN_FILES}:
@@ -896,6 +897,7 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
         marker = results / RESTORING
         interrupted = marker.read_text().strip() if marker.is_file() else None
         placed: list[Path] = []
+        with_snapshots = _runs_with_saved_snapshots(manifest)
         for name, entry in manifest["items"].items():
             problem = _archive_problem(state_dir, name, entry)
             other = _parameter_problem(state_dir, name, entry, config, config_name) if problem is None else None
@@ -909,7 +911,7 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
                 lines.append(f"REFUSED   {name} (see below)")
                 continue
             reanalysed = (entry["kind"] == "run" and entry["status"] == "finished"
-                          and _run_has_saved_snapshots(manifest, entry["id"]))
+                          and entry["id"] in with_snapshots)
             if _already_there(results, entry, interrupted=name == interrupted, reanalysed=reanalysed):
                 lines.append(f"kept      {name} (results already hold it)")
                 continue

@@ -30,6 +30,7 @@ than dropping it silently.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -194,6 +195,16 @@ def _log_density(model: str, x: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, 
     return log_m, d_log
 
 
+@functools.lru_cache(maxsize=16)
+def _grid_model(model: str, bin_centers: bytes) -> np.ndarray:
+    """The model density at every K of _K_GRID (grid x bins), made once per binning: a bootstrap fits ~30
+    chunks of replicates on the same bins."""
+    x = np.frombuffer(bin_centers, dtype=float)
+    grid = np.exp(_log_density(model, x[None, :], _K_GRID[:, None])[0])
+    grid.flags.writeable = False
+    return grid
+
+
 def k_lsq_vectorised(model: str, bin_centers: np.ndarray, densities: np.ndarray, iterations: int = 30) -> np.ndarray:
     """Least-squares K of ``model`` ("K_eq17" or "K_gamma_lsq") on each row of ``densities`` (replicates x bins).
 
@@ -206,7 +217,7 @@ def k_lsq_vectorised(model: str, bin_centers: np.ndarray, densities: np.ndarray,
     use = x > 0
     x, y = x[use], y[:, use]
     valid = np.all(np.isfinite(y), axis=1) & np.any(y > 0, axis=1)
-    grid_model = np.exp(_log_density(model, x[None, :], _K_GRID[:, None])[0])  # (grid, bins)
+    grid_model = _grid_model(model, x.tobytes())  # (grid, bins)
     sse = ((grid_model[None, :, :] - y[:, None, :]) ** 2).sum(axis=2)
     k = _K_GRID[np.argmin(sse, axis=1)]
 
@@ -223,6 +234,8 @@ def k_lsq_vectorised(model: str, bin_centers: np.ndarray, densities: np.ndarray,
         r_new, jac_new = residual(trial)
         sse_new = (r_new ** 2).sum(axis=1)
         better = sse_new < best
+        if not better.any():  # every row has converged: the steps left would repeat this one
+            break
         k = np.where(better, trial, k)
         r = np.where(better[:, None], r_new, r)
         jac = np.where(better[:, None], jac_new, jac)

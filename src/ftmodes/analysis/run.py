@@ -560,9 +560,25 @@ def run_statistics(macro, contacts, particles, analysis_config: dict[str, Any] |
 # ------------------------------------------------------------------------------ analysis.nc layout
 
 
-def put(ds: xr.Dataset, name: str, dims, values, units: str, description: str) -> None:
-    """Store ``values`` as variable ``name`` of ``ds`` with its units and description."""
-    ds[name] = (dims, np.asarray(values), {"units": units, "description": description})
+class DatasetLayout:
+    """analysis.nc's variables and coordinates gathered as (dims, values, attrs) and made into one Dataset at the
+    end: a variable set on a Dataset aligns it against every variable already there, and the ~220 of
+    analysis.nc took a quarter of a run's analysis so."""
+
+    def __init__(self, coords: dict, attrs: dict):
+        self.data_vars: dict[str, tuple] = {}
+        self.coords, self.attrs = dict(coords), dict(attrs)
+
+    def __setitem__(self, name: str, variable: tuple) -> None:
+        self.data_vars[name] = variable
+
+    def dataset(self) -> xr.Dataset:
+        return xr.Dataset(self.data_vars, coords=self.coords, attrs=self.attrs)
+
+
+def put(ds: DatasetLayout, name: str, dims, values, units: str, description: str, **attrs) -> None:
+    """Store ``values`` as variable ``name`` of ``ds`` with its units, description and any other attributes."""
+    ds[name] = (dims, np.asarray(values), {"units": units, "description": description, **attrs})
 
 
 def state_quantity_table(stats: RunStatistics, key: str, suffix: str = "") -> np.ndarray:
@@ -634,7 +650,7 @@ def _region_text(suffix: str) -> str:
             "from every wall)" if suffix == "" else " over every particle-particle interaction")
 
 
-def _put_distributions(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> None:
+def _put_distributions(ds: DatasetLayout, stats: RunStatistics, suffix: str) -> None:
     """pdf, means, sample sizes, range fractions, tensile fraction and fit samples of a region."""
     where = _region_text(suffix)
 
@@ -667,15 +683,14 @@ def _put_distributions(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> Non
         "mean of the positive part of the sample: the normalisation of the K fits")
 
 
-def _put_k_estimates(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> None:
+def _put_k_estimates(ds: DatasetLayout, stats: RunStatistics, suffix: str) -> None:
     """K of every estimator of a region: per state with its bootstrap interval and without the weakest
     contacts, and of the critical window pooled with its two-level interval."""
     where, bootstrap, window = _region_text(suffix), stats.bootstrap, stats.per_window[suffix]
     for estimator, description in ESTIMATORS.items():
         name = f"{estimator}{suffix}"
         put(ds, name, ("state", "quantity"), state_quantity_table(stats, estimator, suffix), "1",
-            f"K, {description}" + where)
-        ds[name].attrs["estimator"] = description
+            f"K, {description}" + where, estimator=description)
         for bound in ("low", "high"):
             put(ds, f"{name}_ci_{bound}", ("state", "quantity"),
                 state_quantity_table(stats, f"{estimator}_ci_{bound}", suffix), "1",
@@ -694,7 +709,7 @@ def _put_k_estimates(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> None:
                 f"{name}_window (snapshots, then contacts)")
 
 
-def _put_viscous_shares(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> None:
+def _put_viscous_shares(ds: DatasetLayout, stats: RunStatistics, suffix: str) -> None:
     where, shares = _region_text(suffix), stats.shares[suffix]
     put(ds, f"viscous_dominant_fraction{suffix}", ("snapshot",), shares[:, 0], "1",
         "share of the solid particle-particle contacts whose dashpot part of the normal force exceeds its "
@@ -705,7 +720,7 @@ def _put_viscous_shares(ds: xr.Dataset, stats: RunStatistics, suffix: str) -> No
         "solid particle-particle contacts behind viscous_*" + where)
 
 
-def _put_sizes(ds: xr.Dataset, stats: RunStatistics) -> None:
+def _put_sizes(ds: DatasetLayout, stats: RunStatistics) -> None:
     put(ds, "n_window_snapshots", (), len(stats.window_snapshots), "1", "snapshots pooled in the *_window K")
     put(ds, "K_eq18", (), stats.k18, "1", "eq 18: 1.5 (2/3)^((d_max - d_min)/d_mean) from the sample's diameters")
     put(ds, "K_eq18_nominal", (), stats.k18_nominal, "1", "eq 18 from the configured PSD ratios (max - min)")
@@ -714,7 +729,7 @@ def _put_sizes(ds: xr.Dataset, stats: RunStatistics) -> None:
             "snapshot")
 
 
-def _put_directions(ds: xr.Dataset, stats: RunStatistics) -> None:
+def _put_directions(ds: DatasetLayout, stats: RunStatistics) -> None:
     """Eq 20 P(θ), sign classes and mean particle stress of every force variant and region."""
     directions = stats.directions
     for variant, region in directions["variants"]:
@@ -735,7 +750,7 @@ def _put_directions(ds: xr.Dataset, stats: RunStatistics) -> None:
         "particles whose centre lies interior_margin or more from every wall")
 
 
-def _put_critical_samples(ds: xr.Dataset, stats: RunStatistics) -> None:
+def _put_critical_samples(ds: DatasetLayout, stats: RunStatistics) -> None:
     for q in QUANTITIES:
         samples = stats.per_state["critical", ""][q]["samples"]
         ds[f"critical_samples_{q}"] = (f"critical_sample_{q}", samples,
@@ -767,7 +782,7 @@ CRITICAL_STATE_SCALARS = {
 }
 
 
-def _put_critical_state(ds: xr.Dataset, stats: RunStatistics) -> None:
+def _put_critical_state(ds: DatasetLayout, stats: RunStatistics) -> None:
     """The macro critical state, the interior void ratios, the wall-layer profile and the coordination."""
     for key, (units, description) in CRITICAL_STATE_SCALARS.items():
         put(ds, key, (), stats.crit[key], units, description)
@@ -799,7 +814,7 @@ def micro_variable(name: str) -> str:
     return name
 
 
-def _put_micromechanics(ds: xr.Dataset, stats: RunStatistics) -> None:
+def _put_micromechanics(ds: DatasetLayout, stats: RunStatistics) -> None:
     """The per-snapshot micromechanics of both regions, the wall stresses they are compared with."""
     ds.coords["axis_a"] = ("axis_a", ["x", "y", "z"], {"description": "first tensor index (lever / normal)"})
     ds.coords["axis_b"] = ("axis_b", ["x", "y", "z"], {"description": "second tensor index (force / normal)"})
@@ -824,8 +839,7 @@ def _put_micromechanics(ds: xr.Dataset, stats: RunStatistics) -> None:
 
 def analysis_dataset(stats: RunStatistics) -> xr.Dataset:
     """The statistics of one run laid out as analysis.nc (structure documented in docs/analysis.md)."""
-    ds = xr.Dataset(coords={**_state_coordinates(stats), **_snapshot_coordinates(stats)},
-                    attrs=_dataset_attributes(stats))
+    ds = DatasetLayout({**_state_coordinates(stats), **_snapshot_coordinates(stats)}, _dataset_attributes(stats))
     for suffix in REGIONS:
         _put_distributions(ds, stats, suffix)
         _put_k_estimates(ds, stats, suffix)
@@ -835,7 +849,7 @@ def analysis_dataset(stats: RunStatistics) -> xr.Dataset:
     _put_critical_samples(ds, stats)
     _put_critical_state(ds, stats)
     _put_micromechanics(ds, stats)
-    return ds
+    return ds.dataset()
 
 
 def analyse_run(macro, contacts, particles, analysis_config: dict[str, Any], psd: dict[str, Any] | None,

@@ -14,7 +14,7 @@ from ftmodes.config import schema_default
 from .. import distributions as dist
 from ..data import Condition, ReportData, RunData, summary_value
 from .tolerances import KS_COLLAPSE, WEAK_FORCE
-from .verdicts import Row, fmt_number, mean_sigma
+from .verdicts import Row, check_greater, combine_sigmas, fmt_number, fmt_percent, mean_sigma
 
 
 def select_runs(data: ReportData, **filters) -> list[RunData]:
@@ -68,6 +68,14 @@ def weak_mean(conds: Sequence[Condition], state: str, quantity: str) -> tuple[fl
     """Mean weak fraction over conditions and its σ."""
     values = [weak_fraction(c, state, quantity) for c in conds]
     return float(np.mean(values)), mean_sigma([weak_sigma(c, state, quantity) for c in conds])
+
+
+def check_more_weak(row: Row, more: Sequence[Condition], fewer: Sequence[Condition], names: tuple[str, str],
+                    state: str, quantity: str) -> Row:
+    """pass when the conditions ``more`` have a larger mean weak share of ``quantity`` at ``state`` than the
+    conditions ``fewer`` (:func:`weak_mean`; σ of the difference from both binomial σ)."""
+    (p_more, s_more), (p_fewer, s_fewer) = weak_mean(more, state, quantity), weak_mean(fewer, state, quantity)
+    return check_greater(row, p_more, p_fewer, names, fmt=fmt_percent, sigma=combine_sigmas(s_more, s_fewer))
 
 
 def run_sample_size(run: RunData, state: str, quantity: str) -> float:

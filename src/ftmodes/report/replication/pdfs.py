@@ -6,10 +6,9 @@ from __future__ import annotations
 import math
 
 from ..data import ReportData
-from .evidence import (ks_distance, ks_floor, max_ks, same_curve_row, select_runs, weak_fraction, weak_mean,
-                       weak_sigma)
+from .evidence import check_more_weak, ks_distance, ks_floor, max_ks, same_curve_row, select_runs
 from .tolerances import WEAK_FORCE
-from .verdicts import Row, check_greater, combine_sigmas, fmt_number, fmt_percent
+from .verdicts import Row, check_greater, fmt_number
 
 
 def dry_pdf_rows(data: ReportData) -> list[Row]:
@@ -45,27 +44,20 @@ def dry_pdf_rows(data: ReportData) -> list[Row]:
         hooke_runs = [c for c in data.conditions(study="dry", psd=psd, contact_model="hooke")]
         hertz_runs = [c for c in data.conditions(study="dry", psd=psd, contact_model="hertz")]
         if hooke_runs and hertz_runs:
-            (p_hooke, s_hooke), (p_hertz, s_hertz) = (weak_mean(hooke_runs, "critical", "overlap"),
-                                                      weak_mean(hertz_runs, "critical", "overlap"))
-            check_greater(row, p_hooke, p_hertz, ("Hooke", "Hertz"), fmt=fmt_percent, sigma=combine_sigmas(s_hooke, s_hertz))
+            check_more_weak(row, hooke_runs, hertz_runs, ("Hooke", "Hertz"), "critical", "overlap")
             row.basis = "mean over densities"
         rows.append(row)
         row = Row(section, f"Hertz has more weak normal forces than Hooke at the initial state, "
                   f"P(F/F̄ < {WEAK_FORCE:g}) ({psd}, dense)", "Hertz > Hooke (flatter)")
         if hooke and hertz:
-            check_greater(row, weak_fraction(hertz, "initial", "normal_force"),
-                          weak_fraction(hooke, "initial", "normal_force"), ("Hertz", "Hooke"), fmt=fmt_percent,
-                          sigma=combine_sigmas(weak_sigma(hertz, "initial", "normal_force"),
-                                         weak_sigma(hooke, "initial", "normal_force")))
+            check_more_weak(row, [hertz], [hooke], ("Hertz", "Hooke"), "initial", "normal_force")
         rows.append(row)
     narrow = data.conditions(study="dry", psd="narrow")
     wide = data.conditions(study="dry", psd="wide")
     row = Row(section, f"wide PSD has more weak critical-state normal forces than narrow, "
               f"P(F/F̄ < {WEAK_FORCE:g})", "wide > narrow")
     if narrow and wide:
-        (p_wide, s_wide), (p_narrow, s_narrow) = (weak_mean(wide, "critical", "normal_force"),
-                                                  weak_mean(narrow, "critical", "normal_force"))
-        check_greater(row, p_wide, p_narrow, ("wide", "narrow"), fmt=fmt_percent, sigma=combine_sigmas(s_wide, s_narrow))
+        check_more_weak(row, wide, narrow, ("wide", "narrow"), "critical", "normal_force")
         row.basis = "mean over contact models and densities"
     rows.append(row)
     return rows

@@ -37,9 +37,7 @@ def _preparation_row(data: ReportData, condition: dict, friction: float | None, 
     if friction is not None:
         claim += f", preparation friction {friction:g} (not the paper's)"
     row = Row("2.5 preparation", claim, f"{paper_void_ratio:.2f}")
-    runs = select_runs(data, **condition, **({} if friction is None else {"prep_friction": friction}))
-    if friction is None:
-        runs = [r for r in runs if r.desc.get("prep_friction") is None]
+    runs = select_runs(data, **condition, prep_friction=friction)  # None: the paper's friction
     if not runs:
         return row
     interior, cell = [], []

@@ -13,8 +13,8 @@ from ftmodes.config import schema_default
 
 from ..data import Condition, ReportData, RunData
 from ..style import suction_of
-from .evidence import (CRITICAL_VARIABLE, critical_sigma, max_ks, require_stationary, same_curve_row,
-                       select_runs, stationarity_note, summary_mean, weak_fraction, weak_sigma, window_mean)
+from .evidence import (CRITICAL_VARIABLE, check_more_weak, critical_sigma, max_ks, require_stationary,
+                       same_curve_row, select_runs, stationarity_note, summary_mean, window_mean)
 from .tolerances import (CRITICAL_E_ABS, CRITICAL_Q_P_ABS, SR_ABS, SR_PAPER, SR_PAPER_SUCTION_KPA, WEAK_FORCE,
                          WET_Q_P_INCREASE, WET_Q_P_INCREASE_ABS, WETTING_DE_ABS)
 from .verdicts import (Row, check_agree, check_greater, check_within, combine_sigmas, fmt_number, fmt_percent,
@@ -125,10 +125,7 @@ def _weak_force_rows(pair: _WetDryPair) -> list[Row]:
         row = Row(WET_SECTION, f"more weak {quantity.replace('_', ' ')}s (F/F̄ < {WEAK_FORCE:g}) "
                   f"wet than dry, {state} state ({pair.tag})", "wet > dry")
         if wet_cond and dry_cond:
-            check_greater(row, weak_fraction(wet_cond, state, quantity),
-                          weak_fraction(dry_cond, state, quantity), ("wet", "dry"), fmt=fmt_percent,
-                          sigma=combine_sigmas(weak_sigma(wet_cond, state, quantity),
-                                         weak_sigma(dry_cond, state, quantity)))
+            check_more_weak(row, [wet_cond], [dry_cond], ("wet", "dry"), state, quantity)
             row.basis = "analysis.nc pdf"
         rows.append(row)
     return rows
