@@ -162,8 +162,10 @@ def final_state(work: Path) -> dict:
     walls = binary_dump.read_dump(work / "walls.bin", shear.WALL_COLUMNS).table
     walls = walls.sort_values(["id_i", "mesh_id", "tri_id"]).reset_index(drop=True)
     macro = read_macro(work / "checkpoints" / "macro.partial")
-    start = read_macro(work / "macro.start")
-    macro = macro[macro["step"] > start["step"].iloc[-1] + 0.5].reset_index(drop=True)  # the segment's rows
+    start_rows = [ln for ln in (work / "macro.start").read_text().splitlines() if ln and not ln.startswith("#")]
+    if start_rows:  # from a checkpoint: the rows after it are the segment's (a fresh shear's are all its own)
+        start = read_macro(work / "macro.start")
+        macro = macro[macro["step"] > start["step"].iloc[-1] + 0.5].reset_index(drop=True)
     return {"atoms": atoms.reset_index(drop=True), "walls": walls, "macro": macro}
 
 
