@@ -208,6 +208,54 @@ def compare(work_a: Path, work_b: Path) -> float:
     return worst
 
 
+def same_trajectory(params: dict, start_restart: Path, source_ck: Path, steps: int, work: Path,
+                    binaries: dict[str, Path], timeout: float) -> float:
+    """``steps`` steps with binary A and with B from the same start; the largest relative difference (printed)."""
+    print(f"== same trajectory: {steps} steps with each binary")
+    inputs = {tag: prepare(params, start_restart, source_ck, steps, work / f"check_{tag}", binaries["B"])
+              for tag in binaries}
+    for tag, binary in binaries.items():
+        run(binary, inputs[tag], timeout)
+    worst = compare(work / "check_A", work / "check_B")
+    print(f"  largest relative difference: {worst:.3e}")
+    return worst
+
+
+def timing(params: dict, start_restart: Path, source_ck: Path, steps: int, rounds: int, work: Path,
+           binaries: dict[str, Path], timeout: float) -> dict[str, float]:
+    """``rounds`` rounds of A and B (ABBA...), ``steps`` steps each; printed per run and summarised; returns
+    the median of the rounds' B/A ratios of the wall clock and of the CPU time per step."""
+    print(f"== timing: {rounds} rounds x {steps} steps per binary, order alternating (ABBA...)")
+    inputs = {tag: prepare(params, start_restart, source_ck, steps, work / f"time_{tag}", binaries["B"])
+              for tag in binaries}
+    setups = {tag: prepare(params, start_restart, source_ck, 0, work / f"setup_{tag}", binaries["B"])
+              for tag in binaries}
+    wall: dict[str, list[float]] = {"A": [], "B": []}
+    cpu: dict[str, list[float]] = {"A": [], "B": []}
+    for rnd in range(rounds):
+        order = ("A", "B") if rnd % 2 == 0 else ("B", "A")
+        for tag in order:
+            loop, n_steps, cpu_run = run(binaries[tag], inputs[tag], timeout)
+            _, _, cpu_setup = run(binaries[tag], setups[tag], timeout)
+            wall[tag].append(1e3 * loop / n_steps)
+            cpu[tag].append(1e3 * (cpu_run - cpu_setup) / n_steps)
+            print(f"  round {rnd + 1} {tag}: {n_steps} steps, loop {wall[tag][-1]:.3f} ms/step wall clock, "
+                  f"{cpu[tag][-1]:.3f} ms/step CPU (run {cpu_run:.2f} s - setup-only run {cpu_setup:.2f} s; "
+                  f"load {os.getloadavg()[0]:.2f})", flush=True)
+        print(f"  round {rnd + 1}: B/A = {wall['B'][-1] / wall['A'][-1]:.3f} wall clock, "
+              f"{cpu['B'][-1] / cpu['A'][-1]:.3f} CPU")
+    summary = {}
+    for label, series in (("wall clock", wall), ("CPU", cpu)):
+        med = {tag: statistics.median(v) for tag, v in series.items()}
+        ratios = [b / a for a, b in zip(series["A"], series["B"])]
+        summary[label] = statistics.median(ratios)
+        print(f"  {label}: A median {med['A']:.3f} ms/step (best {min(series['A']):.3f}), B median "
+              f"{med['B']:.3f} (best {min(series['B']):.3f}); B/A: ratio of the medians "
+              f"{med['B'] / med['A']:.3f}, median of the rounds' ratios {summary[label]:.3f} "
+              f"(range {min(ratios):.3f}-{max(ratios):.3f}), best/best {min(series['B']) / min(series['A']):.3f}")
+    return summary
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_id", nargs="?", default="hertz-narrow-dense-dry-p10kPa-seed1")
@@ -256,41 +304,9 @@ def main() -> int:
 
     worst = None
     if args.check_steps > 0:
-        print(f"== same trajectory: {args.check_steps} steps with each binary")
-        inputs = {tag: prepare(params, start_restart, source_ck, args.check_steps, work / f"check_{tag}", binaries["B"])
-                  for tag in binaries}
-        for tag, binary in binaries.items():
-            run(binary, inputs[tag], timeout)
-        worst = compare(work / "check_A", work / "check_B")
-        print(f"  largest relative difference: {worst:.3e}")
-
+        worst = same_trajectory(params, start_restart, source_ck, args.check_steps, work, binaries, timeout)
     if args.rounds > 0:
-        print(f"== timing: {args.rounds} rounds x {args.steps} steps per binary, order alternating (ABBA...)")
-        inputs = {tag: prepare(params, start_restart, source_ck, args.steps, work / f"time_{tag}", binaries["B"])
-                  for tag in binaries}
-        setups = {tag: prepare(params, start_restart, source_ck, 0, work / f"setup_{tag}", binaries["B"])
-                  for tag in binaries}
-        wall: dict[str, list[float]] = {"A": [], "B": []}
-        cpu: dict[str, list[float]] = {"A": [], "B": []}
-        for rnd in range(args.rounds):
-            order = ("A", "B") if rnd % 2 == 0 else ("B", "A")
-            for tag in order:
-                loop, steps, cpu_run = run(binaries[tag], inputs[tag], timeout)
-                _, _, cpu_setup = run(binaries[tag], setups[tag], timeout)
-                wall[tag].append(1e3 * loop / steps)
-                cpu[tag].append(1e3 * (cpu_run - cpu_setup) / steps)
-                print(f"  round {rnd + 1} {tag}: {steps} steps, loop {wall[tag][-1]:.3f} ms/step wall clock, "
-                      f"{cpu[tag][-1]:.3f} ms/step CPU (run {cpu_run:.2f} s - setup-only run {cpu_setup:.2f} s; "
-                      f"load {os.getloadavg()[0]:.2f})", flush=True)
-            print(f"  round {rnd + 1}: B/A = {wall['B'][-1] / wall['A'][-1]:.3f} wall clock, "
-                  f"{cpu['B'][-1] / cpu['A'][-1]:.3f} CPU")
-        for label, series in (("wall clock", wall), ("CPU", cpu)):
-            med = {tag: statistics.median(v) for tag, v in series.items()}
-            ratios = [b / a for a, b in zip(series["A"], series["B"])]
-            print(f"  {label}: A median {med['A']:.3f} ms/step (best {min(series['A']):.3f}), B median "
-                  f"{med['B']:.3f} (best {min(series['B']):.3f}); B/A: ratio of the medians "
-                  f"{med['B'] / med['A']:.3f}, median of the rounds' ratios {statistics.median(ratios):.3f} "
-                  f"(range {min(ratios):.3f}-{max(ratios):.3f}), best/best {min(series['B']) / min(series['A']):.3f}")
+        timing(params, start_restart, source_ck, args.steps, args.rounds, work, binaries, timeout)
     if args.callgrind > 0:
         print(f"== instructions per step (callgrind, {args.callgrind} steps minus 0 steps)")
         counts = {}
