@@ -1,4 +1,4 @@
-"""The cost record (ftmodes.protocol.cost_record): each LIGGGHTS run of a shear appends its CPU seconds, steps,
+"""The cost record (ftmodes.cost_record): each LIGGGHTS run of a shear appends its CPU seconds, steps,
 machine and date to ``shear/cost.jsonl``, which the study state keeps beside the run's archive, so that
 ``core_hours`` is the sum over every session on any machine, and a fresh clone's is the same. With LIGGGHTS,
 tests/test_protocol_restart.py checks the record of a real shear killed and resumed."""
@@ -15,7 +15,7 @@ from test_study_state import FINISHED, PARTIAL, _study, _write
 from ftmodes import study_state
 from ftmodes.analysis.quality import shear_quality
 from ftmodes.io.dumps import read_macro
-from ftmodes.protocol import cost_record
+from ftmodes import cost_record
 
 LOG = "Loop time of 10.5 on 1 procs for 200 steps with 9000 atoms\n\nLoop time of 4.5 on 1 procs for 100 steps\n"
 

@@ -11,10 +11,10 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src" / "ftmodes"
 
 
-def _top_level_imports(path: Path) -> set[str]:
-    """Modules a file imports when it is imported (not those imported inside a function)."""
+def _imports(path: Path) -> set[str]:
+    """Modules a file imports, at its top or inside a function (a lazy import is an arrow all the same)."""
     names = set()
-    for node in ast.parse(path.read_text()).body:
+    for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             names |= {alias.name for alias in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module:
@@ -25,7 +25,7 @@ def _top_level_imports(path: Path) -> set[str]:
 @pytest.mark.parametrize("layer", ["analysis", "capillary"])
 def test_lower_layers_do_not_import_the_protocol(layer):
     offenders = {f"{path.relative_to(SRC)}: {name}" for path in sorted((SRC / layer).glob("*.py"))
-                 for name in _top_level_imports(path) if name.startswith("ftmodes.protocol")}
+                 for name in _imports(path) if name.startswith("ftmodes.protocol")}
     assert not offenders, f"the {layer} layer imports the solver protocol: {sorted(offenders)}"
 
 

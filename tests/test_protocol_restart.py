@@ -36,7 +36,8 @@ from conftest import kill_after_checkpoints
 
 from ftmodes import config as ftconfig
 from ftmodes.io.dumps import read_dump, read_macro
-from ftmodes.protocol import checkpoint, cost_record, numerics, runner, stages
+from ftmodes import cost_record
+from ftmodes.protocol import checkpoint, numerics, runner, stages
 from ftmodes.solver import SolverError
 
 pytestmark = pytest.mark.liggghts

@@ -59,7 +59,8 @@ from pathlib import Path
 
 from ftmodes.io.dumps import DumpFormatError, read_macro
 from ftmodes import snakemake_lock
-from ftmodes.protocol import cost_record, runner
+from ftmodes import cost_record
+from ftmodes.protocol import runner
 from ftmodes.protocol.checkpoint import digest_path
 from ftmodes.protocol.checkpoint import file_sha256 as _file_sha256
 from ftmodes.protocol.checkpoint import free_space, key_history
@@ -75,7 +76,7 @@ PENDING = ".pending"
 DEFAULT_DIR = "study-state"
 DEFAULT_CONFIG = "config/config.yaml"
 # file names of the logs a stage appends to while it runs: kept as plain files beside the archive (the cost
-# record, ftmodes.protocol.cost_record: one line per LIGGGHTS run, so a run's cost travels with it)
+# record, ftmodes.cost_record: one line per LIGGGHTS run, so a run's cost travels with it)
 APPENDED_LOGS = ("macro.partial", "progress.txt", cost_record.RECORD_NAME)
 LOGS_SUFFIX = ".logs"
 # xz preset: 6 is the default; binary restart files (doubles) compress by ~2x whatever the preset.
@@ -238,7 +239,7 @@ FINISHED_RUN_FILES = ("macro.nc", "analysis.nc", "shear/macro.txt", "shear/snaps
 # save does not rewrite the run's archive for re-made ones alone (the DEM outputs are what it keeps).
 DERIVED_RUN_FILES = ("macro.nc", "analysis.nc")
 REANALYSED_RUN_FILE = "analysis.nc"
-# the shear's cost record (ftmodes.protocol.cost_record), saved with the run where it has one: a run
+# the shear's cost record (ftmodes.cost_record), saved with the run where it has one: a run
 # finished before the record existed has none, so its archive stays as it was
 SHEAR_COST_RECORD = f"shear/{cost_record.RECORD_NAME}"
 

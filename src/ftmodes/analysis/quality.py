@@ -13,7 +13,7 @@ is the state during the interval that ends at it, shear.in prints before it deci
 - ``ufr_above_limit_fraction``: share of the checks whose UFR exceeds the bound;
 - ``paused_step_fraction``: share of the shear's steps spent in intervals with the axial loading paused;
 - ``core_hours``: summed over every session (so killed and resumed sessions count), the CPU seconds the
-  session had, from the shear's cost record (``shear/cost.jsonl``, ``ftmodes.protocol.cost_record``: it
+  session had, from the shear's cost record (``shear/cost.jsonl``, ``ftmodes.cost_record``: it
   travels with the study state, so any machine's sessions count on every machine), and for a session the
   record lacks from this machine's log: its ``.cpu.json`` (``ftmodes.solver``), else its LIGGGHTS "Loop
   time of T on P procs" lines' T × P (wall time: too long on a loaded machine); without either, the last
@@ -33,6 +33,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ftmodes import cost_record
 
 LOOP_TIME = re.compile(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs", re.MULTILINE)
 #: units and description of each quality column (summary.csv; the study dataset's attributes)
@@ -82,9 +84,8 @@ def lateral_deviation(macro, target_pa: float, suffix: str = "") -> np.ndarray:
 
 
 def session_core_hours(shear_dir: str | Path, sessions: int | None = None) -> dict:
-    """What is known of the CPU cost of a shear's sessions (``ftmodes.protocol.cost_record.sessions_cost``:
+    """What is known of the CPU cost of a shear's sessions (``ftmodes.cost_record.sessions_cost``:
     its cost record, and this machine's logs in ``work/`` for the sessions the record lacks)."""
-    from ftmodes.protocol import cost_record
 
     shear_dir = Path(shear_dir)
     return cost_record.sessions_cost(shear_dir / cost_record.RECORD_NAME, shear_dir / "work", sessions)

@@ -20,7 +20,7 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from ftmodes import files, solver
+from ftmodes import cost_record, files, solver
 
 # package data (pyproject.toml); a Path: the shear's checkpoint key hashes two of these files
 TEMPLATE_DIR = Path(str(resources.files("ftmodes.protocol") / "templates"))
@@ -203,7 +203,6 @@ def run_input(template: str, values: dict, workdir: Path, name: str, binary: Pat
 def _record_cost(record: Path, log: Path, name: str, wall_s: float, binary: Path | Solver, ended: str) -> None:
     """Append the run's line to its cost record; a record that cannot be written (a full disk) does not fail
     the run: the next run's backfill takes it from the log."""
-    from ftmodes.protocol import cost_record
 
     ranks = binary.launch.ranks if isinstance(binary, Solver) else 1
     try:

@@ -13,7 +13,8 @@ import numpy as np
 from ftmodes import solver
 from ftmodes.io import binary_dump
 from ftmodes.io.dumps import DumpFormatError, read_dump, read_macro
-from ftmodes.protocol import capillary_inputs, checkpoint, cost_record, geometry, numerics, runner, servo
+from ftmodes import cost_record
+from ftmodes.protocol import capillary_inputs, checkpoint, geometry, numerics, runner, servo
 from ftmodes.protocol.common import (box_dims, common_values, length_limits, servo_walls, stage_friction,
                                      stage_logger, state_summary)
 
