@@ -221,3 +221,19 @@ def test_a_second_preparation_friction_gets_its_own_preparation_row(tmp_path):
     assert paper_row["result"] == "fail" and "0.68" in paper_row["ours"]
     assert other_row["result"] == "pass" and "0.636" in other_row["ours"]
     assert not any("preparation friction" in c for c in table["claim"] if "Hooke" in c)
+
+
+def test_a_second_preparation_friction_gets_its_own_critical_state_rows(tmp_path):
+    """The dense = loose claims of section 3.1 are judged once more with the loose sample of another friction
+    (its own summary rows): the invented matrix gives every run of a condition one critical state, so the
+    rows pass; its critical q/p moved 0.2 away from the dense run's fails them, and leaves the paper's rows."""
+    cfg = base_config(tmp_path / "results", wet=False,
+                      preparation={"friction": {"loose": {"hertz": {"narrow": 0.9, "wide": [0.9, 0.3]}}}})
+    claim = "unique critical q/p: dense = loose (wide, Hertz{})"
+    other = claim.format("; loose prepared with friction 0.3, not the paper's")
+    table = rep.replication_table(build_data(tmp_path / "same", cfg))
+    assert row(table, other)["result"] == "pass" and row(table, claim.format(""))["result"] == "pass"
+    moved = rep.replication_table(build_data(tmp_path / "moved", cfg, _shift("q_p_critical", 0.2, prep_friction=0.3)))
+    assert row(moved, other)["result"] == "fail"
+    assert row(moved, claim.format(""))["result"] == "pass"
+    assert not any("friction" in c for c in table["claim"] if "Hooke" in c and "critical" in c)

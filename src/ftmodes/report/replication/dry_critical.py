@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from ..data import ReportData
 from ..style import MODEL_NAMES
-from .evidence import (CRITICAL_VARIABLE, critical_sigma, peak_stress_ratio, require_stationary, seeds_text,
-                       select_runs, stationarity_note, summary_mean)
+from .evidence import (CRITICAL_VARIABLE, critical_sigma, other_prep_frictions, peak_stress_ratio, require_stationary,
+                       seeds_text, select_runs, stationarity_note, summary_mean)
 from .tolerances import CRITICAL_E_ABS, CRITICAL_Q_P_ABS
 from .verdicts import Row, check_agree, check_greater, combine_sigmas
 
@@ -25,21 +25,27 @@ def dry_critical_rows(data: ReportData) -> list[Row]:
     for psd in psds:
         for model in ["hooke", "hertz"]:
             dense = select_runs(data, study="dry", psd=psd, contact_model=model, density="dense")
-            loose = select_runs(data, study="dry", psd=psd, contact_model=model, density="loose")
-            name = f"{psd}, {MODEL_NAMES[model]}"
-            basis = f"summary.csv, {seeds_text(dense + loose)}" + stationarity_note(data, dense + loose)
-            for column, label, tol in (("q_p_critical", "q/p", CRITICAL_Q_P_ABS),
-                                       ("e_critical", "e", CRITICAL_E_ABS)):
-                row = Row(section, f"unique critical {label}: dense = loose ({name})", "Δ ≈ 0", basis=basis)
+            condition = dict(study="dry", psd=psd, contact_model=model, density="loose")
+            # the paper's loose sample, then one per other preparation friction (a recalibrated density)
+            for friction in [None] + other_prep_frictions(data, **condition):
+                loose = select_runs(data, **condition, **({} if friction is None else {"prep_friction": friction}))
+                name = f"{psd}, {MODEL_NAMES[model]}"
+                if friction is not None:
+                    name += f"; loose prepared with friction {friction:g}, not the paper's"
+                basis = f"summary.csv, {seeds_text(dense + loose)}" + stationarity_note(data, dense + loose)
+                for column, label, tol in (("q_p_critical", "q/p", CRITICAL_Q_P_ABS),
+                                           ("e_critical", "e", CRITICAL_E_ABS)):
+                    row = Row(section, f"unique critical {label}: dense = loose ({name})", "Δ ≈ 0", basis=basis)
+                    if dense and loose:
+                        agree(row, dense, loose, column, tol, ("dense", "loose"))
+                    rows.append(row)
+                row = Row(section, f"dense peak q/p above loose ({name})", "dense > loose", basis=basis)
                 if dense and loose:
-                    agree(row, dense, loose, column, tol, ("dense", "loose"))
+                    (peak_dense, source), (peak_loose, _) = (peak_stress_ratio(data, dense),
+                                                             peak_stress_ratio(data, loose))
+                    check_greater(row, peak_dense, peak_loose, ("dense", "loose"))
+                    row.basis = f"summary.csv {source}, {seeds_text(dense + loose)}"
                 rows.append(row)
-            row = Row(section, f"dense peak q/p above loose ({name})", "dense > loose", basis=basis)
-            if dense and loose:
-                (peak_dense, source), (peak_loose, _) = peak_stress_ratio(data, dense), peak_stress_ratio(data, loose)
-                check_greater(row, peak_dense, peak_loose, ("dense", "loose"))
-                row.basis = f"summary.csv {source}, {seeds_text(dense + loose)}"
-            rows.append(row)
         for density in ["dense", "loose"]:
             hooke = select_runs(data, study="dry", psd=psd, contact_model="hooke", density=density)
             hertz = select_runs(data, study="dry", psd=psd, contact_model="hertz", density=density)

@@ -70,6 +70,13 @@ def weak_mean(conds: Sequence[Condition], state: str, quantity: str) -> tuple[fl
     return float(np.mean(values)), mean_sigma([weak_sigma(c, state, quantity) for c in conds])
 
 
+def other_prep_frictions(data: ReportData, **condition) -> list[float]:
+    """The preparation frictions other than the paper's (a ``prep_friction`` in the run's description) that
+    runs of ``condition`` were prepared with (``preparation.friction`` per PSD, e.g. config/beyond.yaml)."""
+    return sorted({r.desc["prep_friction"] for r in data.runs.values() if r.desc.get("prep_friction") is not None
+                   and all(r.desc.get(k) == v for k, v in condition.items())})
+
+
 def check_more_weak(row: Row, more: Sequence[Condition], fewer: Sequence[Condition], names: tuple[str, str],
                     state: str, quantity: str) -> Row:
     """pass when the conditions ``more`` have a larger mean weak share of ``quantity`` at ``state`` than the

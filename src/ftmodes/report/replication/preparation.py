@@ -6,16 +6,9 @@ import numpy as np
 
 from ..data import ReportData
 from ..style import MODEL_NAMES
-from .evidence import select_runs
+from .evidence import other_prep_frictions, select_runs
 from .tolerances import PAPER_PREP_VOID_RATIO, PREP_VOID_RATIO_ABS
 from .verdicts import Row, check_within, fmt_number, mark_missing
-
-
-def _other_frictions(data: ReportData, **condition) -> list[float]:
-    """The preparation frictions other than the paper's (a ``prep_friction`` in the run's description) that
-    runs of ``condition`` were prepared with (``preparation.friction`` per PSD, e.g. config/beyond.yaml)."""
-    return sorted({r.desc["prep_friction"] for r in data.runs.values() if r.desc.get("prep_friction") is not None
-                   and all(r.desc.get(k) == v for k, v in condition.items())})
 
 
 def preparation_rows(data: ReportData) -> list[Row]:
@@ -25,7 +18,7 @@ def preparation_rows(data: ReportData) -> list[Row]:
     for (psd, density), paper_void_ratio in PAPER_PREP_VOID_RATIO.items():
         for model in ["hooke", "hertz"]:
             condition = dict(psd=psd, density=density, contact_model=model)
-            frictions = [None] + _other_frictions(data, **condition)
+            frictions = [None] + other_prep_frictions(data, **condition)
             for friction in frictions:
                 rows.append(_preparation_row(data, condition, friction, paper_void_ratio))
     return rows
