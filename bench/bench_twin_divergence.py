@@ -58,12 +58,7 @@ def _params() -> dict:
 
 
 def _compressed(work: Path) -> Path:
-    sp = ftconfig.sample_parameters(ftconfig.validate_config(BASE), SAMPLE)
-    stages.prepare_sample(sp, {}, {"restart": work / "p.restart", "summary": work / "p.json"}, work / "log", {})
-    stages.compress_sample({**sp, "stress_kind": "dimensionless", "stress_value": 0.001},
-                           {"restart": work / "p.restart", "summary": work / "p.json"},
-                           {"restart": work / "c.restart", "summary": work / "c.json"}, work / "log", {})
-    return work / "c.restart"
+    return stages.prepare_and_compress(ftconfig.sample_parameters(ftconfig.validate_config(BASE), SAMPLE), work)
 
 
 def _end(out: Path) -> dict:

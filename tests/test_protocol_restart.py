@@ -35,8 +35,8 @@ import pytest
 from conftest import kill_after_checkpoints
 
 from ftmodes import config as ftconfig
-from ftmodes.io.dumps import read_dump, read_macro
 from ftmodes import cost_record
+from ftmodes.io.dumps import read_dump, read_macro
 from ftmodes.protocol import checkpoint, numerics, runner, stages
 from ftmodes.solver import SolverError
 
@@ -64,11 +64,7 @@ def compressed(tmp_path_factory, liggghts_path):
     os.environ["FTMODES_LIGGGHTS"] = str(liggghts_path)
     work = tmp_path_factory.mktemp("compressed")
     sp = ftconfig.sample_parameters(ftconfig.validate_config(BASE), SAMPLE)
-    stages.prepare_sample(sp, {}, {"restart": work / "p.restart", "summary": work / "p.json"}, work / "log", {})
-    stages.compress_sample({**sp, "stress_kind": "dimensionless", "stress_value": 0.001},
-                           {"restart": work / "p.restart", "summary": work / "p.json"},
-                           {"restart": work / "c.restart", "summary": work / "c.json"}, work / "log", {})
-    return work / "c.restart"
+    return stages.prepare_and_compress(sp, work)
 
 
 def _read_macro(path: Path) -> pd.DataFrame:

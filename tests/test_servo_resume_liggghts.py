@@ -63,10 +63,7 @@ def reference(tmp_path_factory, liggghts_path):
     work = tmp_path_factory.mktemp("servo_resume")
     base = {"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5}}
     sp = ftconfig.sample_parameters(ftconfig.validate_config(base), SAMPLE)
-    stages.prepare_sample(sp, {}, {"restart": work / "p.restart", "summary": work / "p.json"}, work / "log", {})
-    stages.compress_sample({**sp, "stress_kind": "dimensionless", "stress_value": 0.001},
-                           {"restart": work / "p.restart", "summary": work / "p.json"},
-                           {"restart": work / "c.restart", "summary": work / "c.json"}, work / "log", {})
+    stages.prepare_and_compress(sp, work)
     ref = work / "ref"
     seal = checkpoint.seal
     checkpoint.seal = functools.partial(seal, keep=1000)

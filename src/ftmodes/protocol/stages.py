@@ -13,6 +13,8 @@ checks the result and writes its outputs atomically (a failed stage leaves no co
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ftmodes.protocol import numerics
 from ftmodes.protocol.checkpoint import checkpoint_key as _checkpoint_key
 from ftmodes.protocol.checkpoint import latest_checkpoint
@@ -33,8 +35,22 @@ def _classes_from_params(params: dict) -> numerics.SizeClasses:
     return numerics.size_classes(params)
 
 
+def prepare_and_compress(sample_params: dict, work: Path, stress_kind: str = "dimensionless",
+                         stress_value: float = 0.001) -> Path:
+    """A sample prepared and compressed in ``work`` as the workflow's two rules make it (``p.restart`` and
+    ``p.json``, then ``c.restart`` and ``c.json``; logs in ``work/log``); the compressed restart. For tests and
+    benchmarks that shear a small state of their own."""
+    work = Path(work)
+    prepared = {"restart": work / "p.restart", "summary": work / "p.json"}
+    prepare_sample(sample_params, {}, prepared, work / "log", {})
+    compress_sample({**sample_params, "stress_kind": stress_kind, "stress_value": stress_value}, prepared,
+                    {"restart": work / "c.restart", "summary": work / "c.json"}, work / "log", {})
+    return work / "c.restart"
+
+
 __all__ = ["CONTACT_COLUMNS", "MACRO_COLUMNS", "MAX_OVERLAP_COLUMN", "PARTICLE_COLUMNS", "WALL_COLUMNS",
-           "WET_COLUMNS", "acoustic_servo", "compress_sample", "latest_checkpoint", "prepare_sample", "shear",
+           "WET_COLUMNS", "acoustic_servo", "compress_sample", "latest_checkpoint", "prepare_and_compress",
+           "prepare_sample", "shear",
            "wet_sample",
            # used by tests and benchmarks (bench/bench_timestep.py)
            "_checkpoint_key", "_classes_from_params", "_common_values", "_logger", "_shear_time_step",
