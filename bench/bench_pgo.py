@@ -16,8 +16,8 @@
 
 The default runs are a dry and a wet (toroidal, s = 20 kPa) Hertz narrow dense shear at 10 kPa and the dry
 Hooke narrow dense sigma* shear of the paper's matrix, each started afresh (results/states must hold their
-states: `make restore-state`). Training and measurement use the same inputs. docs/protocol.md, "Compiler
-flags", lists what it measured.
+states: `make restore-state`). Training and measurement use the same inputs. envs/liggghts/README.md,
+"Compiler flags", lists what it measured.
 """
 
 from __future__ import annotations
