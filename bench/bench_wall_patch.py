@@ -91,7 +91,7 @@ def prepare(params: dict, start_restart: Path, source_ck: Path, steps: int, work
         shutil.rmtree(work)
     ckdir = work / "checkpoints"
     ckdir.mkdir(parents=True)
-    ck = checkpoint.latest_checkpoint(source_ck) if source_ck.is_dir() else None
+    ck = checkpoint.latest_checkpoint(source_ck)  # None (also for a missing folder): a fresh shear
     if ck is not None:
         for path in (ck["restart"], Path(ck["restart"]).with_suffix(".state"), source_ck / "time_step.json",
                      source_ck / "macro.partial", source_ck / "snapshots.log"):
@@ -163,9 +163,8 @@ def final_state(work: Path) -> dict:
     walls = walls.sort_values(["id_i", "mesh_id", "tri_id"]).reset_index(drop=True)
     macro = read_macro(work / "checkpoints" / "macro.partial")
     start_rows = [ln for ln in (work / "macro.start").read_text().splitlines() if ln and not ln.startswith("#")]
-    if start_rows:  # from a checkpoint: the rows after it are the segment's (a fresh shear's are all its own)
-        start = read_macro(work / "macro.start")
-        macro = macro[macro["step"] > start["step"].iloc[-1] + 0.5].reset_index(drop=True)
+    if start_rows:  # from a checkpoint: the rows after its last step are the segment's (a fresh shear's: all)
+        macro = macro[macro["step"] > float(start_rows[-1].split()[0]) + 0.5].reset_index(drop=True)
     return {"atoms": atoms.reset_index(drop=True), "walls": walls, "macro": macro}
 
 
@@ -292,7 +291,7 @@ def main() -> int:
     binaries = {"A": baseline, "B": args.binary_b or solver.liggghts_binary()}
     work = args.workdir or Path(tempfile.mkdtemp(prefix="ftmodes-bench-wallpatch-"))
     timeout = float(params["numerics"]["timeout_s"])
-    ck = checkpoint.latest_checkpoint(source_ck) if source_ck.is_dir() else None
+    ck = checkpoint.latest_checkpoint(source_ck)
     start = (f"checkpoint {ck['restart'].name} (shear step {int(ck['sstep'])})" if ck is not None
              else f"the start of its shear ({start_restart.name}: the run has no checkpoint)")
     print(f"{args.run_id} from {start}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "

@@ -86,7 +86,6 @@ def lateral_deviation(macro, target_pa: float, suffix: str = "") -> np.ndarray:
 def session_core_hours(shear_dir: str | Path, sessions: int | None = None) -> dict:
     """What is known of the CPU cost of a shear's sessions (``ftmodes.cost_record.sessions_cost``:
     its cost record, and this machine's logs in ``work/`` for the sessions the record lacks)."""
-
     shear_dir = Path(shear_dir)
     return cost_record.sessions_cost(shear_dir / cost_record.RECORD_NAME, shear_dir / "work", sessions)
 

@@ -50,8 +50,7 @@ def prepare_and_compress(sample_params: dict, work: Path, stress_kind: str = "di
 
 __all__ = ["CONTACT_COLUMNS", "MACRO_COLUMNS", "MAX_OVERLAP_COLUMN", "PARTICLE_COLUMNS", "WALL_COLUMNS",
            "WET_COLUMNS", "acoustic_servo", "compress_sample", "latest_checkpoint", "prepare_and_compress",
-           "prepare_sample", "shear",
-           "wet_sample",
+           "prepare_sample", "shear", "wet_sample",
            # used by tests and benchmarks (bench/bench_timestep.py)
            "_checkpoint_key", "_classes_from_params", "_common_values", "_logger", "_shear_time_step",
            "_stage_friction", "_state_summary"]
