@@ -127,37 +127,47 @@ def test_docs_rule_graph_is_the_workflows():
 WIDE_LOOSE_FRICTIONS = "preparation={friction: {loose: {hertz: {narrow: 0.9, wide: [0.9, 1.3]}}}}"
 
 
-@pytest.mark.timeout(600)
-@pytest.mark.parametrize("edit", ["suctions_kpa=[20,50]", "capillary={model: [toroidal, exact]}",
-                                  WIDE_LOOSE_FRICTIONS],
-                         ids=["second-suction", "exact-bridge-law", "second-prep-friction"])
-def test_new_suction_reruns_only_the_new_wet_chains(tmp_path, edit):
-    """With every output of the default study present and recorded, adding a suction (or the exact bridge
-    law beside the toroidal one) plans exactly the new wet chains plus the cross-run summary and report
-    (which must include them): not one toroidal job. A second preparation friction of the Hertz wide loose
-    samples (the paper's 0.9 kept) plans the one new sample's chain, and no job of the paper's samples."""
+@pytest.fixture(scope="module")
+def touched_study(tmp_path_factory) -> Path:
+    """A copy of the repository's workflow (its tracked files but the saved study state, which planning does
+    not read) in which every output of the default study is present and recorded (`--touch`): the study of
+    a user who has run it all. Shared by the edits below: they only plan (`-n`), which changes no output."""
+    tree = tmp_path_factory.mktemp("touched-study")
     files = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True)
     for name in files.stdout.split():
         src = REPO / name
-        if src.is_file():
-            dst = tmp_path / name
+        if src.is_file() and not name.startswith("study-state/"):
+            dst = tree / name
             dst.parent.mkdir(parents=True, exist_ok=True)
             dst.write_bytes(src.read_bytes())
-    summary = subprocess.run([*SNAKEMAKE, "--summary"], cwd=tmp_path, capture_output=True, text=True,
+    summary = subprocess.run([*SNAKEMAKE, "--summary"], cwd=tree, capture_output=True, text=True,
                              timeout=300)
     assert summary.returncode == 0, summary.stderr
     for line in summary.stdout.splitlines()[1:]:
-        path = tmp_path / line.split("\t")[0]
+        path = tree / line.split("\t")[0]
         if path.name == "paper":  # directory output
             path.mkdir(parents=True, exist_ok=True)
         else:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.touch()
-    touch = subprocess.run([*SNAKEMAKE, "--touch", "--cores", "1"], cwd=tmp_path, capture_output=True,
+    touch = subprocess.run([*SNAKEMAKE, "--touch", "--cores", "1"], cwd=tree, capture_output=True,
                            text=True, timeout=300)
     assert touch.returncode == 0, touch.stderr
-    unchanged = subprocess.run([*SNAKEMAKE, "-n"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    unchanged = subprocess.run([*SNAKEMAKE, "-n"], cwd=tree, capture_output=True, text=True, timeout=300)
     assert "Nothing to be done" in unchanged.stdout + unchanged.stderr
+    return tree
+
+
+@pytest.mark.timeout(600)
+@pytest.mark.parametrize("edit", ["suctions_kpa=[20,50]", "capillary={model: [toroidal, exact]}",
+                                  WIDE_LOOSE_FRICTIONS],
+                         ids=["second-suction", "exact-bridge-law", "second-prep-friction"])
+def test_new_suction_reruns_only_the_new_wet_chains(touched_study, edit):
+    """With every output of the default study present and recorded, adding a suction (or the exact bridge
+    law beside the toroidal one) plans exactly the new wet chains plus the cross-run summary and report
+    (which must include them): not one toroidal job. A second preparation friction of the Hertz wide loose
+    samples (the paper's 0.9 kept) plans the one new sample's chain, and no job of the paper's samples."""
+    tmp_path = touched_study
     more = subprocess.run([*SNAKEMAKE, "-n", "--quiet", "rules", "--config", edit],
                           cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert more.returncode == 0, more.stderr

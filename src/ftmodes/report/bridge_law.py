@@ -33,7 +33,7 @@ from ftmodes.analysis.aggregate import t_interval
 
 from . import distributions as dist
 from .data import Condition, ReportData, RunData, condition_key
-from .style import atomic_output, bridge_law_of, report_style, suction_of, write_text_atomic
+from .style import atomic_output, bridge_law_of, report_style, save_figure, suction_of, write_text_atomic
 
 LAWS = (layout.DEFAULT_BRIDGE_LAW, "exact")
 #: metric -> (label, unit, scale for the Markdown table, digits)
@@ -250,10 +250,7 @@ def comparison_figure(curves: pd.DataFrame, per_seed: pd.DataFrame, table: pd.Da
             if metric == "delta_q_p_wet_dry":
                 ax.axhline(0.5, color="0.6", lw=0.8, ls=":")  # the paper's +0.5 at 20 kPa
         axes.flat[1].legend(fontsize=7)
-        for target in (Path(path), Path(path).with_suffix(".pdf")):
-            with atomic_output(target) as temporary:
-                fig.savefig(temporary, format=target.suffix[1:])
-        plt.close(fig)
+        save_figure(fig, Path(path).parent, Path(path).stem)  # the PNG and a PDF beside it
 
 
 def build_comparison(data: ReportData, outputs: Mapping[str, Any], config: Mapping[str, Any]) -> pd.DataFrame:

@@ -144,14 +144,35 @@ def write_text_atomic(path: str | Path, text: str) -> None:
         temporary.write_text(text)
 
 
+def _layout_once(fig):
+    """Lay ``fig`` out once for every format it is saved in and return the box to save (savefig's
+    ``bbox_inches``): the tight box of :rc:`savefig.bbox` padded by :rc:`savefig.pad_inches`, or the rc value
+    itself when it is not "tight". Left to savefig, a tight box and a layout engine (also the placeholder
+    that ``tight_layout()`` leaves) cost a full text layout before each format, about as much as drawing
+    the figure; here it is done once and the engine's result kept."""
+    bbox, dpi = matplotlib.rcParams["savefig.bbox"], matplotlib.rcParams["savefig.dpi"]
+    # at the saving resolution, as savefig lays out: text extents (in inches) depend slightly on it
+    figure_dpi, fig.dpi = fig.dpi, fig.dpi if dpi == "figure" else dpi
+    try:
+        fig.draw_without_rendering()  # runs the layout engine, places ticks and texts
+        if bbox == "tight":
+            bbox = fig.get_tightbbox().padded(matplotlib.rcParams["savefig.pad_inches"])
+    finally:
+        fig.dpi = figure_dpi
+    # no engine left (not even the placeholder of "none"), so that savefig does not lay it out again
+    fig.set_layout_engine(None)
+    return bbox
+
+
 def save_figure(fig, directory: str | Path, name: str) -> list[Path]:
     """Write ``name``.png and ``name``.pdf into ``directory`` (each under a temporary name, then renamed);
     return the paths and close the figure."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     paths = [directory / f"{name}.{ext}" for ext in SAVE_FORMATS]
+    bbox = _layout_once(fig)
     for path, ext in zip(paths, SAVE_FORMATS):
         with atomic_output(path) as temporary:
-            fig.savefig(temporary, format=ext)
+            fig.savefig(temporary, format=ext, bbox_inches=bbox)
     plt.close(fig)
     return paths
