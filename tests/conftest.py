@@ -8,13 +8,17 @@ cannot turn a green CI into a run that tested nothing."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
+import shutil
 import signal
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 from ftmodes.solver import SolverError, liggghts_binary
 
@@ -93,6 +97,86 @@ def binary_without_patch(patch: str) -> Path:
     except SolverError as err:
         reason = f"no build without {patch}: {str(err)[-300:]} (ftmodes.solver.patch_set_binary(..., build=True))"
     pytest.skip(reason)
+
+
+class StageCache:
+    """Small samples that several test files start from (prepared; compressed), made once per test session
+    for all its pytest-xdist workers: each is keyed by its stage's parameters (the rule's params, as the
+    workflow passes them) and the binary, so two files share a sample exactly when they would have made the
+    same one (serial LIGGGHTS is deterministic), and a file whose parameters differ makes its own. The folders
+    are read-only to tests: a test that writes beside a cached file copies it first (``copy_into``)."""
+
+    DONE = "done.json"
+
+    def __init__(self, root: Path, binary: Path):
+        self.root, self.binary = Path(root), Path(binary)
+
+    def _once(self, kind: str, key: dict, make) -> Path:
+        key = {"kind": kind, "binary": str(self.binary), **key}
+        digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
+        folder = self.root / f"{kind}-{digest}"
+        self.root.mkdir(parents=True, exist_ok=True)
+        with FileLock(f"{folder}.lock"):  # another worker making it: wait for it
+            if not (folder / self.DONE).is_file():
+                shutil.rmtree(folder, ignore_errors=True)  # a worker that failed half-way
+                folder.mkdir()
+                previous = os.environ.get("FTMODES_LIGGGHTS")
+                os.environ["FTMODES_LIGGGHTS"] = str(self.binary)
+                try:
+                    make(folder)
+                finally:
+                    if previous is None:
+                        os.environ.pop("FTMODES_LIGGGHTS")
+                    else:
+                        os.environ["FTMODES_LIGGGHTS"] = previous
+                (folder / self.DONE).write_text(json.dumps(key, sort_keys=True, default=str))
+        return folder
+
+    def prepared(self, config: dict, sample) -> Path:
+        """A folder with ``p.restart`` and ``p.json``: ``sample`` prepared under ``config``."""
+        from ftmodes import config as ftconfig
+        from ftmodes.protocol import stages
+
+        params = ftconfig.prepare_parameters(config, sample)
+
+        def make(folder: Path) -> None:
+            outputs = {"restart": folder / "p.restart", "summary": folder / "p.json"}
+            stages.prepare_sample(params, {}, outputs, folder / "log", {})
+
+        return self._once("prepared", {"params": params}, make)
+
+    def compressed(self, config: dict, state) -> Path:
+        """A folder with ``c.restart`` and ``c.json``: the dry ``state`` compressed from its cached sample."""
+        from ftmodes import config as ftconfig
+        from ftmodes.protocol import stages
+
+        prepared = self.prepared(config, state.sample)
+        params = ftconfig.compress_parameters(config, state)
+        inputs = {"restart": prepared / "p.restart", "summary": prepared / "p.json"}
+
+        def make(folder: Path) -> None:
+            outputs = {"restart": folder / "c.restart", "summary": folder / "c.json"}
+            stages.compress_sample(params, inputs, outputs, folder / "log", {})
+
+        return self._once("compressed", {"params": params, "from": prepared.name}, make)
+
+    @staticmethod
+    def copy_into(folder: Path, work: Path) -> Path:
+        """The cached files of ``folder`` (restarts and summaries) copied into ``work``; ``work``."""
+        work.mkdir(parents=True, exist_ok=True)
+        for path in folder.glob("*.restart"):
+            shutil.copy2(path, work / path.name)
+        for path in folder.glob("[pc].json"):
+            shutil.copy2(path, work / path.name)
+        return work
+
+
+@pytest.fixture(scope="session")
+def stage_cache(tmp_path_factory, worker_id, liggghts_path) -> StageCache:
+    """The session's StageCache, in a folder every xdist worker of the run shares (the parent of the
+    workers' base temporary folders; the base folder itself without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return StageCache((base.parent if worker_id != "master" else base) / "stage-cache", liggghts_path)
 
 
 MODEL_HEADERS = Path(__file__).resolve().parents[1] / "envs" / "liggghts" / "models"

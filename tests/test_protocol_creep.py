@@ -29,13 +29,14 @@ def _drift(e_rows: dict[int, float], start: int, end: int) -> float:
 
 
 @pytest.fixture(scope="module")
-def prepared(tmp_path_factory, liggghts_path):
-    tmp = tmp_path_factory.mktemp("creep")
+def prepared(tmp_path_factory, liggghts_path, stage_cache):
     mp = pytest.MonkeyPatch()
     mp.setenv("FTMODES_LIGGGHTS", str(liggghts_path))
     cfg = ftconfig.validate_config({"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5}})
-    sp = ftconfig.sample_parameters(cfg, ftconfig.Sample("hertz", "narrow", "dense", 1))
-    stages.prepare_sample(sp, {}, {"restart": tmp / "p.restart", "summary": tmp / "p.json"}, tmp / "log", {})
+    sample = ftconfig.Sample("hertz", "narrow", "dense", 1)
+    sp = ftconfig.sample_parameters(cfg, sample)
+    # the compressions below write beside the sample: a copy of the session's cached one
+    tmp = stage_cache.copy_into(stage_cache.prepared(cfg, sample), tmp_path_factory.mktemp("creep"))
     yield tmp, sp
     mp.undo()
 

@@ -60,11 +60,11 @@ def _shear_params(overrides: dict | None = None) -> dict:
 
 
 @pytest.fixture(scope="module")
-def compressed(tmp_path_factory, liggghts_path):
+def compressed(stage_cache, liggghts_path):
+    """The compressed restart of SAMPLE at σ* = 0.001 (the session's cached one: read, never written)."""
     os.environ["FTMODES_LIGGGHTS"] = str(liggghts_path)
-    work = tmp_path_factory.mktemp("compressed")
-    sp = ftconfig.sample_parameters(ftconfig.validate_config(BASE), SAMPLE)
-    return stages.prepare_and_compress(sp, work)
+    state = ftconfig.State(SAMPLE, "dimensionless", 0.001)
+    return stage_cache.compressed(ftconfig.validate_config(BASE), state) / "c.restart"
 
 
 def _read_macro(path: Path) -> pd.DataFrame:

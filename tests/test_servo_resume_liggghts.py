@@ -57,13 +57,12 @@ def _params(target: float) -> dict:
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory, liggghts_path):
+def reference(tmp_path_factory, liggghts_path, stage_cache):
     """The compressed sample and its shear to STRAIN, uninterrupted, with every checkpoint kept."""
     os.environ["FTMODES_LIGGGHTS"] = str(liggghts_path)
-    work = tmp_path_factory.mktemp("servo_resume")
     base = {"studies": {"dry": {}, "wet": {}}, "rve": {"edge_diameters": 5}}
-    sp = ftconfig.sample_parameters(ftconfig.validate_config(base), SAMPLE)
-    stages.prepare_and_compress(sp, work)
+    cached = stage_cache.compressed(ftconfig.validate_config(base), ftconfig.State(SAMPLE, "dimensionless", 0.001))
+    work = stage_cache.copy_into(cached, tmp_path_factory.mktemp("servo_resume"))
     ref = work / "ref"
     seal = checkpoint.seal
     checkpoint.seal = functools.partial(seal, keep=1000)
@@ -156,7 +155,7 @@ def test_a_run_that_is_not_resumed_is_the_same_as_with_the_build_without_the_pat
 
 
 @pytest.fixture(scope="module")
-def wet_reference(tmp_path_factory, liggghts_path):
+def wet_reference(tmp_path_factory, liggghts_path, stage_cache):
     """A small wet shear (edge 5 d̄, Hertz narrow dense, 10 kPa, s = 20 kPa) to 0.4 %, every checkpoint kept."""
     os.environ["FTMODES_LIGGGHTS"] = str(liggghts_path)
     work = tmp_path_factory.mktemp("wet_resume")
@@ -166,10 +165,7 @@ def wet_reference(tmp_path_factory, liggghts_path):
     run = ftconfig.run_table(cfg)["hertz-narrow-dense-wet-s20kPa-p10kPa-seed1"]
     dry = next(s for s in ftconfig.compressed_table(cfg).values()
                if s.sample == run.state.sample and s.stress_tag == run.state.stress_tag)
-    stages.prepare_sample(ftconfig.sample_parameters(cfg, run.state.sample), {},
-                          {"restart": work / "p.restart", "summary": work / "p.json"}, work / "log", {})
-    stages.compress_sample(ftconfig.compress_parameters(cfg, dry), {"restart": work / "p.restart", "summary": work / "p.json"},
-                           {"restart": work / "c.restart", "summary": work / "c.json"}, work / "log", {})
+    stage_cache.copy_into(stage_cache.compressed(cfg, dry), work)
     stages.wet_sample(ftconfig.wet_parameters(cfg, run.state), {"restart": work / "c.restart", "summary": work / "c.json"},
                       {"restart": work / "w.restart", "summary": work / "w.json"}, work / "log", {})
     params = ftconfig.shear_parameters(cfg, run)

@@ -107,12 +107,11 @@ def matrix(liggghts_path):
 
 
 @pytest.fixture(scope="module")
-def prepared(matrix, tmp_path_factory):
+def prepared(matrix, stage_cache):
+    """The compression's input: the session's cached sample (the test checks that it stays untouched)."""
     cfg, dry, _ = matrix
-    work = tmp_path_factory.mktemp("prepared")
-    outputs = {"restart": work / "p.restart", "summary": work / "p.json"}
-    stages.prepare_sample(ftconfig.prepare_parameters(cfg, dry.sample), {}, outputs, work / "log", {})
-    return outputs
+    work = stage_cache.prepared(cfg, dry.sample)
+    return {"restart": work / "p.restart", "summary": work / "p.json"}
 
 
 def _outputs_in(folder: Path) -> dict:
