@@ -172,11 +172,12 @@ class StageCache:
 
 
 @pytest.fixture(scope="session")
-def stage_cache(tmp_path_factory, worker_id, liggghts_path) -> StageCache:
+def stage_cache(tmp_path_factory, liggghts_path) -> StageCache:
     """The session's StageCache, in a folder every xdist worker of the run shares (the parent of the
     workers' base temporary folders; the base folder itself without xdist)."""
     base = tmp_path_factory.getbasetemp()
-    return StageCache((base.parent if worker_id != "master" else base) / "stage-cache", liggghts_path)
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    return StageCache(shared / "stage-cache", liggghts_path)
 
 
 MODEL_HEADERS = Path(__file__).resolve().parents[1] / "envs" / "liggghts" / "models"
