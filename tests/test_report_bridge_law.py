@@ -93,11 +93,72 @@ def test_a_law_without_effect_is_not_resolved(tmp_path):
     assert row["difference_ci_low"] < 0 < row["difference_ci_high"] and row["resolved"] == "no"
 
 
-def test_one_seed_gives_no_verdict(tmp_path):
-    data = build_data(tmp_path, base_config(tmp_path / "results", dry=False, seeds=(1,),
+def _one_seed(tmp_path):
+    return build_data(tmp_path, base_config(tmp_path / "results", dry=False, seeds=(1,),
                                             capillary={"model": ["toroidal", "exact"]}), _modify)
-    table = bridge_law.comparison_table(bridge_law.per_seed_table(data))
-    assert set(table["resolved"]) == {"n/a"} and (table["n_pairs"] <= 1).all()
+
+
+def _stationary(run, sd: float, seed: int, n: int = 2001) -> None:
+    """The run's macro (in memory) replaced by a stationary critical state sampled n times over the same
+    strain: each series' last value, q/p with white noise of standard deviation ``sd``."""
+    strain = run.macro["axial_strain"].values
+    series = {name: np.full(n, run.macro[name].values[-1]) for name in ("stress_ratio", "void_ratio")}
+    series["stress_ratio"] += np.random.default_rng(seed).normal(0.0, sd, n)
+    series["axial_strain"] = np.linspace(strain[0], strain[-1], n)
+    run.macro = xr.Dataset({name: ("step", values) for name, values in series.items()})
+
+
+def test_one_seed_is_judged_by_the_runs_sampling_noise(tmp_path):
+    """One seed pair (the full-size study): no t interval, so the paired difference is judged against the
+    two runs' critical-window noise. White noise of σ_x = 0.01 on q/p gives each window mean the standard
+    error σ_x / sqrt(n) of n independent samples; the pair's σ is the two in quadrature."""
+    data = _one_seed(tmp_path)
+    window = data.config["analysis"]["critical_window_strain"]
+    for k, run in enumerate(data.runs.values()):
+        _stationary(run, 0.01, seed=k)
+    per_seed = bridge_law.per_seed_table(data)
+    strain = next(iter(data.runs.values())).macro["axial_strain"].values
+    n_window = int((strain >= strain.max() - window).sum())
+    expected = 0.01 / math.sqrt(n_window)
+    # the AR(1) estimate of white noise: the standard error of n independent samples (with ~330 samples its
+    # own sampling error and the lag-1 estimate clipped at 0 leave it within ~15 %; a σ of the samples, not
+    # of their mean, would be sqrt(n) ≈ 18 times larger)
+    assert n_window > 300
+    assert per_seed["q_p_critical_sigma"].to_numpy() == pytest.approx(expected, rel=0.2)
+    wet_dry = per_seed["delta_q_p_wet_dry_sigma"].to_numpy()
+    assert (wet_dry >= per_seed["q_p_critical_sigma"].to_numpy()).all()  # the dry run's noise adds to it
+    table = bridge_law.comparison_table(per_seed)
+    assert (table["n_pairs"] <= 1).all()
+    for density in ("dense", "loose"):
+        row = table[(table["density"] == density) & (table["metric"] == "q_p_critical")].iloc[0]
+        sub = per_seed[per_seed["density"] == density].set_index("bridge_law")
+        assert row["difference_sigma"] == pytest.approx(math.hypot(*sub["q_p_critical_sigma"]), rel=1e-12)
+        # the exact law's invented effect (0.061) is far beyond 2 σ (≈ 0.003)
+        assert row["difference_mean"] == pytest.approx(EXACT_EFFECT[1], abs=1e-3)
+        assert (row["resolved"], row["resolved_by"]) == ("yes", "2 σ")
+        assert "±" in bridge_law.cell(row, "difference")
+    # S_r after wetting is a state's value, not an estimate: no σ, no verdict
+    wetted = table[table["metric"] == "degree_of_saturation_wetted"]
+    assert set(wetted["resolved"]) == {"n/a"} and wetted["difference_sigma"].isna().all()
+
+
+def test_a_single_pair_within_two_sigma_is_not_resolved():
+    def per_seed(exact_q_p: float) -> pd.DataFrame:
+        rows = [{"psd": "narrow", "density": "dense", "suction_kpa": 20.0, "seed": 1, "bridge_law": law,
+                 "run_id": law, "dry_run_id": "dry", **{m: math.nan for m in bridge_law.METRICS},
+                 **{f"{m}_sigma": math.nan for m in bridge_law.METRICS}, "q_p_critical": value,
+                 "q_p_critical_sigma": sigma} for law, value, sigma in (("toroidal", 1.10, 0.004),
+                                                                        ("exact", exact_q_p, 0.003))]
+        return pd.DataFrame(rows)
+
+    def row(exact_q_p: float):
+        table = bridge_law.comparison_table(per_seed(exact_q_p))
+        return table[table["metric"] == "q_p_critical"].iloc[0]
+
+    # σ of the difference: sqrt(0.004² + 0.003²) = 0.005, so 2 σ = 0.010
+    assert row(1.13)["difference_sigma"] == pytest.approx(0.005, rel=1e-12)
+    assert row(1.13)["resolved"] == "yes" and row(1.08)["resolved"] == "yes"  # either sign
+    assert row(1.108)["resolved"] == "no" and row(1.092)["resolved"] == "no"
 
 
 def test_the_tensile_particle_share_counts_the_last_snapshot():

@@ -15,8 +15,13 @@ beside the dry run sheared from the same state. Per run this module takes:
 
 Per condition (PSD, density, suction) it gives each law's seed mean with its t interval, and the paired
 difference exact − toroidal with its t interval: the two runs of a seed start from the same compressed
-state, so the pairing removes the sample-to-sample spread. A difference is *resolved* when that interval
-excludes zero (two seeds at least).
+state, so the pairing removes the sample-to-sample spread. With two seed pairs or more a difference is
+*resolved* when that interval excludes zero. With one pair (a full-size study) the seed-to-seed spread is
+unknown and the difference is judged against the sampling noise of the two runs instead (``*_sigma``): the
+AR(1) standard error of each critical-window mean (q/p, e, S_r; ``distributions.window_mean_sigma``) and
+the binomial error of each share from its sample size; resolved beyond ``distributions.NOISE_SIGMAS`` σ,
+as the replication table's verdicts. That σ is the run's own noise about its stationary mean, not the spread
+between samples.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import pandas as pd
 
 from ftmodes import layout
 from ftmodes.analysis.aggregate import t_interval
+from ftmodes.config import schema_default
 
 from . import distributions as dist
 from .data import Condition, ReportData, RunData, condition_key
@@ -49,6 +55,12 @@ METRICS: dict[str, tuple[str, str, float, int]] = {
     "tensile_particle_share": ("tensile particles (eq 19), last snapshot", "%", 100.0, 1),
 }
 CONDITION = ["psd", "density", "suction_kpa"]
+#: the macro series whose critical-window mean a metric is (its σ: that mean's AR(1) standard error)
+WINDOW_SERIES = {"degree_of_saturation": "degree_of_saturation", "q_p_critical": "stress_ratio",
+                 "e_critical": "void_ratio"}
+#: the shares of the critical state and the sample each is a fraction of (``Condition.n_samples``)
+SHARE_SAMPLES = {"weak_normal_force_share": "normal_force", "weak_tangential_force_share": "tangential_force",
+                 "tensile_contact_share": "normal_force"}
 
 
 def _scalar(run: RunData, name: str) -> float:
@@ -75,6 +87,43 @@ def tensile_particle_share(run: RunData) -> float:
     if "n_particles_unloaded" in ds:
         total += float(ds["n_particles_unloaded"].isel(direction_strain=-1).values)
     return float(signs.sel(sign="tensile").values) / total if total > 0 else math.nan
+
+
+def _window_sigma(run: RunData | None, series: str, window: float) -> float:
+    macro = None if run is None else run.macro
+    if macro is None or series not in macro or "axial_strain" not in macro:
+        return math.nan
+    strain = np.asarray(macro["axial_strain"].values, dtype=float)
+    values = np.asarray(macro[series].values, dtype=float)
+    return dist.window_mean_sigma(values[strain >= np.nanmax(strain) - window])
+
+
+def _interior_particles_last(run: RunData) -> float:
+    ds = run.analysis
+    if ds is None or "n_particles_sign" not in ds:
+        return math.nan
+    total = float(ds["n_particles_sign"].isel(direction_strain=-1).sum().values)
+    if "n_particles_unloaded" in ds:
+        total += float(ds["n_particles_unloaded"].isel(direction_strain=-1).values)
+    return total
+
+
+def run_sigmas(data: ReportData, run: RunData, dry: RunData | None, metrics: Mapping[str, float]) -> dict[str, float]:
+    """Each metric's sampling σ within ``run`` (``metrics``: its run_metrics): the critical-window means'
+    AR(1) standard errors, combined with the dry run's for Δ(q/p); the shares' binomial errors. S_r after
+    wetting is a state's value, not an estimate: NaN."""
+    window = float(data.config.get("analysis", {}).get("critical_window_strain",
+                                                       schema_default("analysis.critical_window_strain")))
+    one = Condition(condition_key(run.desc), [run])
+    sigmas = {name: _window_sigma(run, series, window) for name, series in WINDOW_SERIES.items()}
+    sigmas["degree_of_saturation_wetted"] = math.nan
+    dry_q_p = _window_sigma(dry, "stress_ratio", window) if dry is not None else math.nan
+    sigmas["delta_q_p_wet_dry"] = dist.combine_sigmas(sigmas["q_p_critical"], dry_q_p)
+    for name, quantity in SHARE_SAMPLES.items():
+        sigmas[name] = dist.fraction_sigma(metrics[name], one.n_samples("critical", quantity))
+    sigmas["tensile_particle_share"] = dist.fraction_sigma(metrics["tensile_particle_share"],
+                                                           _interior_particles_last(run))
+    return {f"{name}_sigma": sigmas[name] for name in METRICS}
 
 
 def run_metrics(data: ReportData, run: RunData, dry: RunData | None) -> dict[str, float]:
@@ -105,17 +154,29 @@ def per_seed_table(data: ReportData) -> pd.DataFrame:
             continue
         desc = run.desc
         reference = dry.get((desc.get("psd"), desc.get("density"), desc.get("seed")))
+        metrics = run_metrics(data, run, reference)
         rows.append({"psd": desc.get("psd"), "density": desc.get("density"), "suction_kpa": suction_of(desc),
                      "seed": int(desc.get("seed")), "bridge_law": bridge_law_of(desc), "run_id": run.run_id,
                      "dry_run_id": reference.run_id if reference is not None else "",
-                     **run_metrics(data, run, reference)})
-    columns = [*CONDITION, "seed", "bridge_law", "run_id", "dry_run_id", *METRICS]
+                     **metrics, **run_sigmas(data, run, reference, metrics)})
+    columns = [*CONDITION, "seed", "bridge_law", "run_id", "dry_run_id", *METRICS, *(f"{m}_sigma" for m in METRICS)]
     return pd.DataFrame(rows, columns=columns).sort_values([*CONDITION, "bridge_law", "seed"], ignore_index=True)
 
 
+def _resolved(mean: float, low: float, high: float, n: int, sigma: float) -> tuple[str, str]:
+    """Whether a paired difference is resolved, and by what: its t interval (two pairs or more), else the
+    runs' sampling σ (one pair), else not at all ("n/a")."""
+    if n >= 2 and math.isfinite(low):
+        return ("yes" if low > 0 or high < 0 else "no"), "t interval"
+    if n == 1 and math.isfinite(mean) and math.isfinite(sigma) and sigma > 0:
+        return ("yes" if abs(mean) > dist.NOISE_SIGMAS * sigma else "no"), f"{dist.NOISE_SIGMAS:g} σ"
+    return "n/a", ""
+
+
 def comparison_table(per_seed: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
-    """Per condition and metric: each law's seed mean and t interval, the paired difference exact − toroidal
-    (seeds run with both laws) and its t interval, and whether it is resolved (interval excludes zero)."""
+    """Per condition and metric: each law's seed mean, t interval and sampling σ, the paired difference
+    exact − toroidal (seeds run with both laws) with its t interval and σ, and whether it is resolved
+    (``_resolved``: the interval excludes zero, or with one pair |difference| > NOISE_SIGMAS σ)."""
     rows = []
     for condition, group in per_seed.groupby(CONDITION, sort=True):
         by_law = {law: group[group["bridge_law"] == law].set_index("seed") for law in LAWS}
@@ -124,31 +185,40 @@ def comparison_table(per_seed: pd.DataFrame, confidence: float = 0.95) -> pd.Dat
         paired = sorted(set(by_law[LAWS[0]].index) & set(by_law[LAWS[1]].index))
         for metric in METRICS:
             row: dict[str, Any] = dict(zip(CONDITION, condition), metric=metric)
+            sigma = f"{metric}_sigma"
             for law, frame in by_law.items():
                 mean, low, high, n = t_interval(frame[metric].to_numpy(dtype=float), confidence)
-                row.update({f"{law}_mean": mean, f"{law}_ci_low": low, f"{law}_ci_high": high, f"{law}_n": n})
+                row.update({f"{law}_mean": mean, f"{law}_ci_low": low, f"{law}_ci_high": high, f"{law}_n": n,
+                            f"{law}_sigma": dist.mean_sigma(frame[sigma]) if sigma in frame else math.nan})
             diff = (by_law[LAWS[1]].loc[paired, metric] - by_law[LAWS[0]].loc[paired, metric]).to_numpy(float)
             mean, low, high, n = t_interval(diff, confidence)
-            row.update(difference_mean=mean, difference_ci_low=low, difference_ci_high=high, n_pairs=n,
-                       resolved=("yes" if low > 0 or high < 0 else "no") if n >= 2 and math.isfinite(low)
-                       else "n/a")
+            diff_sigma = (dist.mean_sigma([dist.combine_sigmas(by_law[LAWS[0]].loc[seed, sigma],
+                                                               by_law[LAWS[1]].loc[seed, sigma]) for seed in paired])
+                          if sigma in group and paired else math.nan)
+            resolved, basis = _resolved(mean, low, high, n, diff_sigma)
+            row.update(difference_mean=mean, difference_ci_low=low, difference_ci_high=high,
+                       difference_sigma=diff_sigma, n_pairs=n, resolved=resolved, resolved_by=basis)
             rows.append(row)
     return pd.DataFrame(rows)
 
 
-def _interval_text(mean: float, low: float, high: float, scale: float, digits: int) -> str:
+def _interval_text(mean: float, low: float, high: float, scale: float, digits: int, sigma: float = math.nan) -> str:
     if not math.isfinite(mean):
         return "–"
     text = f"{scale * mean:.{digits}f}"
     if math.isfinite(low) and math.isfinite(high):
         text += f" [{scale * low:.{digits}f}, {scale * high:.{digits}f}]"
+    elif math.isfinite(sigma):  # one seed: its sampling σ (one more digit: it is often below the last one)
+        text += f" ± {scale * sigma:.{digits + 1}f}"
     return text
 
 
 def cell(row: Mapping[str, Any], prefix: str) -> str:
-    """``mean [low, high]`` of one law (``prefix`` toroidal/exact) or of the difference, in the metric's unit."""
+    """``mean [low, high]`` (the t interval over seeds) of one law (``prefix`` toroidal/exact) or of the
+    difference, in the metric's unit; ``mean ± σ`` (sampling σ) where one seed leaves no interval."""
     _, unit, scale, digits = METRICS[row["metric"]]
-    text = _interval_text(row[f"{prefix}_mean"], row[f"{prefix}_ci_low"], row[f"{prefix}_ci_high"], scale, digits)
+    text = _interval_text(row[f"{prefix}_mean"], row[f"{prefix}_ci_low"], row[f"{prefix}_ci_high"], scale, digits,
+                          row.get(f"{prefix}_sigma", math.nan))
     return f"{text} {unit}" if unit != "–" and text != "–" else text
 
 
@@ -156,7 +226,9 @@ def to_markdown(table: pd.DataFrame, per_seed: pd.DataFrame, confidence: float =
     lines = ["# Bridge law: toroidal (the paper's) against the exact Young–Laplace meniscus", "",
              f"Seed means with {100 * confidence:g} % t intervals; the difference is exact − toroidal, paired "
              "by seed (both laws wet the same compressed state), with its t interval; *resolved* when that "
-             "interval excludes zero. Definitions: `ftmodes.report.bridge_law`.", ""]
+             "interval excludes zero. With one seed: value ± its sampling σ (critical-window AR(1) standard "
+             f"error; binomial for shares), resolved beyond {dist.NOISE_SIGMAS:g} σ. Definitions: "
+             "`ftmodes.report.bridge_law`.", ""]
     for condition, group in table.groupby(CONDITION, sort=True):
         psd, density, suction = condition
         seeds = per_seed[(per_seed["psd"] == psd) & (per_seed["density"] == density)
@@ -166,8 +238,9 @@ def to_markdown(table: pd.DataFrame, per_seed: pd.DataFrame, confidence: float =
                   "| quantity | toroidal | exact | exact − toroidal | pairs | resolved |",
                   "|---|---|---|---|---|---|"]
         for _, row in group.iterrows():
+            by = f" ({row['resolved_by']})" if row.get("resolved_by") else ""
             lines.append(f"| {METRICS[row['metric']][0]} | {cell(row, LAWS[0])} | {cell(row, LAWS[1])} | "
-                         f"{cell(row, 'difference')} | {int(row['n_pairs'])} | {row['resolved']} |")
+                         f"{cell(row, 'difference')} | {int(row['n_pairs'])} | {row['resolved']}{by} |")
         lines.append("")
     return "\n".join(lines)
 
@@ -235,8 +308,11 @@ def comparison_figure(curves: pd.DataFrame, per_seed: pd.DataFrame, table: pd.Da
                                 & (table["suction_kpa"] == suction_kpa)]
                     if not row.empty:
                         r = row.iloc[0]
-                        mean, low, high = (scale * r[f"{law}_{k}"] for k in ("mean", "ci_low", "ci_high"))
-                        err = [[mean - low], [high - mean]] if math.isfinite(low) else None
+                        mean, low, high, sigma = (scale * r.get(f"{law}_{k}", math.nan)
+                                                  for k in ("mean", "ci_low", "ci_high", "sigma"))
+                        # the t interval over seeds; with one seed, ± its sampling σ
+                        err = ([[mean - low], [high - mean]] if math.isfinite(low)
+                               else sigma if math.isfinite(sigma) else None)
                         ax.errorbar([x + 0.08], [mean], yerr=err, fmt="_", color=colours[j], capsize=3, ms=10)
                 row = table[(table["density"] == density) & (table["metric"] == metric)
                             & (table["suction_kpa"] == suction_kpa)]

@@ -125,6 +125,25 @@ def ks_noise_floor(n_a: float, n_b: float) -> float:
     return KS_C_ALPHA_05 * math.sqrt((n_a + n_b) / (n_a * n_b))
 
 
+#: a difference counts only beyond this many standard errors of sampling noise (where one can be estimated);
+#: closer than that it is not resolved (the replication table's "inconclusive"; its package docstring says why)
+NOISE_SIGMAS = 2.0
+
+
+def combine_sigmas(*sigmas: float) -> float:
+    """σ of a sum/difference of independent terms (NaN when any is unknown)."""
+    values = [float(v) for v in sigmas]
+    if not values or not all(math.isfinite(v) for v in values):
+        return math.nan
+    return math.sqrt(sum(v * v for v in values))
+
+
+def mean_sigma(sigmas) -> float:
+    """σ of the mean of independent estimates with these σ."""
+    sigmas = list(sigmas)
+    return combine_sigmas(*sigmas) / len(sigmas) if sigmas else math.nan
+
+
 def fraction_sigma(fraction: float, n: float) -> float:
     """Binomial standard error of a fraction estimated from n samples (NaN when n is unknown)."""
     if not (n > 0) or not math.isfinite(fraction):

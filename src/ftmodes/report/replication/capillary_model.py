@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from .. import bridge_law
+from .. import distributions as dist
 from ..data import ReportData
 from .verdicts import Row, fmt_percent
 
@@ -36,6 +37,11 @@ BRIDGE_LAW_ROWS = ("degree_of_saturation_wetted", "delta_q_p_wet_dry", "weak_nor
                    "tensile_particle_share")
 
 
+#: the tolerance column: what judged the paired difference (bridge_law._resolved)
+RESOLVED_BY = {"t interval": "95 % t interval of the paired difference",
+               f"{dist.NOISE_SIGMAS:g} σ": f"{dist.NOISE_SIGMAS:g} σ of the two runs' sampling noise (one seed pair)"}
+
+
 def bridge_law_rows(data: ReportData) -> list[Row]:
     """Not a paper claim: the paper's toroidal bridge against the exact meniscus on the same states, where
     the matrix runs both laws (information; ``ftmodes.report.bridge_law``)."""
@@ -51,8 +57,8 @@ def bridge_law_rows(data: ReportData) -> list[Row]:
                         f"({r['psd']}, {r['density']}, s = {r['suction_kpa']:g} kPa)", "toroidal (paper's model)",
                         f"toroidal {bridge_law.cell(r, 'toroidal')}; exact {bridge_law.cell(r, 'exact')}; "
                         f"exact − toroidal {bridge_law.cell(r, 'difference')} ({int(r['n_pairs'])} seed pairs)",
-                        "95 % t interval of the paired difference",
+                        RESOLVED_BY.get(r["resolved_by"], "–"),
                         f"info: difference {'resolved' if r['resolved'] == 'yes' else 'not resolved'}"
-                        if r["resolved"] != "n/a" else "info: fewer than 2 seed pairs",
+                        if r["resolved"] != "n/a" else "info: fewer than 2 seed pairs and no sampling σ",
                         "report/bridge_law/comparison.csv"))
     return rows

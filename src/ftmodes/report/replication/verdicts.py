@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable
 
-#: a claim holds only beyond this many standard errors of sampling noise (where one can be estimated);
-#: closer than that the row is "inconclusive" (see the package docstring)
-NOISE_SIGMAS = 2.0
+# a claim holds only beyond NOISE_SIGMAS standard errors of sampling noise (where one can be estimated);
+# closer than that the row is "inconclusive" (see the package docstring). The σ arithmetic lives with the
+# other noise estimates (ftmodes.report.distributions), which the bridge-law comparison uses as well.
+from ..distributions import NOISE_SIGMAS, combine_sigmas, mean_sigma  # noqa: F401 (the rows' names)
 
 NOT_IN_MATRIX = "n/a: not in this matrix"
 COLUMNS = ["section", "claim", "paper", "ours", "tolerance", "result", "basis"]
@@ -119,19 +120,6 @@ def check_greater(row: Row, a: float, b: float, names: tuple[str, str], fmt: Cal
         return mark_missing(row, "value")
     row.result = verdict_greater(delta, sigma)
     return row
-
-
-def combine_sigmas(*sigmas: float) -> float:
-    """σ of a sum/difference of independent terms (NaN when any is unknown)."""
-    values = [float(v) for v in sigmas]
-    if not values or not all(math.isfinite(v) for v in values):
-        return math.nan
-    return math.sqrt(sum(v * v for v in values))
-
-
-def mean_sigma(sigmas: Sequence[float]) -> float:
-    """σ of the mean of independent estimates with these σ."""
-    return combine_sigmas(*sigmas) / len(sigmas) if sigmas else math.nan
 
 
 def verdict_interval(low: float, high: float, tol: float) -> str:
