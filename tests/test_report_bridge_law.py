@@ -102,7 +102,8 @@ def _stationary(run, sd: float, seed: int, n: int = 2001) -> None:
     """The run's macro (in memory) replaced by a stationary critical state sampled n times over the same
     strain: each series' last value, q/p with white noise of standard deviation ``sd``."""
     strain = run.macro["axial_strain"].values
-    series = {name: np.full(n, run.macro[name].values[-1]) for name in ("stress_ratio", "void_ratio")}
+    series = {name: np.full(n, run.macro[name].values[-1]) for name in ("stress_ratio", "void_ratio", "n_bridges")
+              if name in run.macro}
     series["stress_ratio"] += np.random.default_rng(seed).normal(0.0, sd, n)
     series["axial_strain"] = np.linspace(strain[0], strain[-1], n)
     run.macro = xr.Dataset({name: ("step", values) for name, values in series.items()})
@@ -137,6 +138,12 @@ def test_one_seed_is_judged_by_the_runs_sampling_noise(tmp_path):
         assert row["difference_mean"] == pytest.approx(EXACT_EFFECT[1], abs=1e-3)
         assert (row["resolved"], row["resolved_by"]) == ("yes", "2 σ")
         assert "±" in bridge_law.cell(row, "difference")
+    # the fixture's 3000 bridges on its 1500 particles (wetted.json), steady: no noise
+    wet = per_seed[per_seed["bridge_law"].isin(bridge_law.LAWS)]
+    assert (wet["bridges_per_particle"] == 2.0).all() and (wet["bridges_per_particle_sigma"] == 0.0).all()
+    # its tensile particles' directions are mainly horizontal (paper 4.3): an axial/horizontal ratio below 1
+    assert ((wet["tensile_direction_ratio"] > 0) & (wet["tensile_direction_ratio"] < 1)).all()
+    assert (wet["tensile_direction_ratio_sigma"] > 0).all()
     # S_r after wetting is a state's value, not an estimate: no σ, no verdict
     wetted = table[table["metric"] == "degree_of_saturation_wetted"]
     assert set(wetted["resolved"]) == {"n/a"} and wetted["difference_sigma"].isna().all()

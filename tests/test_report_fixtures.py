@@ -260,7 +260,7 @@ def _make(tmp_path: Path, config: dict | None, modify, write_netcdf: bool) -> di
             wet_dir.mkdir(parents=True, exist_ok=True)
             (wet_dir / "wetted.json").write_text(json.dumps(
                 {"void_ratio": e_comp + values.get("wetting_de", 0.002),
-                 "degree_of_saturation": values["sr"]}))
+                 "degree_of_saturation": values["sr"], "n_particles": 1500}))
         rows.append({
             **{k: desc[k] for k in ("run_id", "contact_model", "psd", "density", "moisture", "suction_kpa",
                                     "seed")},

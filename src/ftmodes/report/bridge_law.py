@@ -12,6 +12,9 @@ beside the dry run sheared from the same state. Per run this module takes:
 - ``tensile_contact_share``: the share of negative normal forces at the critical state;
 - ``tensile_particle_share``: interior particles whose mean stress (eq 19) is tensile, at the last direction
   snapshot.
+- ``bridges_per_particle``: liquid bridges over the critical window (macro ``n_bridges``) per particle;
+- ``tensile_direction_ratio``: the axial-to-horizontal ratio of the tensile particles' major principal
+  directions (eq 20; below 1 mainly horizontal, paper 4.3) at the last direction snapshot.
 
 Per condition (PSD, density, suction) it gives each law's seed mean with its t interval, and the paired
 difference exact − toroidal with its t interval: the two runs of a seed start from the same compressed
@@ -53,6 +56,8 @@ METRICS: dict[str, tuple[str, str, float, int]] = {
     "weak_tangential_force_share": ("weak tangential forces (F/F̄ < 0.5), critical", "%", 100.0, 1),
     "tensile_contact_share": ("tensile normal forces, critical", "%", 100.0, 1),
     "tensile_particle_share": ("tensile particles (eq 19), last snapshot", "%", 100.0, 1),
+    "bridges_per_particle": ("bridges per particle, critical", "–", 1.0, 3),
+    "tensile_direction_ratio": ("tensile directions (eq 20), axial/horizontal P(θ), last snapshot", "–", 1.0, 2),
 }
 CONDITION = ["psd", "density", "suction_kpa"]
 #: the macro series whose critical-window mean a metric is (its σ: that mean's AR(1) standard error)
@@ -112,8 +117,7 @@ def run_sigmas(data: ReportData, run: RunData, dry: RunData | None, metrics: Map
     """Each metric's sampling σ within ``run`` (``metrics``: its run_metrics): the critical-window means'
     AR(1) standard errors, combined with the dry run's for Δ(q/p); the shares' binomial errors. S_r after
     wetting is a state's value, not an estimate: NaN."""
-    window = float(data.config.get("analysis", {}).get("critical_window_strain",
-                                                       schema_default("analysis.critical_window_strain")))
+    window = _critical_window(data)
     one = Condition(condition_key(run.desc), [run])
     sigmas = {name: _window_sigma(run, series, window) for name, series in WINDOW_SERIES.items()}
     sigmas["degree_of_saturation_wetted"] = math.nan
@@ -123,13 +127,46 @@ def run_sigmas(data: ReportData, run: RunData, dry: RunData | None, metrics: Map
         sigmas[name] = dist.fraction_sigma(metrics[name], one.n_samples("critical", quantity))
     sigmas["tensile_particle_share"] = dist.fraction_sigma(metrics["tensile_particle_share"],
                                                            _interior_particles_last(run))
+    wetted = data.stage_json("wetted", run.desc.get("state_id", "")) or {}
+    sigmas["bridges_per_particle"] = (_window_sigma(run, "n_bridges", window)
+                                      / float(wetted.get("n_particles", math.nan)))
+    sigmas["tensile_direction_ratio"] = _tensile_directions(run)[1]
     return {f"{name}_sigma": sigmas[name] for name in METRICS}
+
+
+def _critical_window(data: ReportData) -> float:
+    return float(data.config.get("analysis", {}).get("critical_window_strain",
+                                                     schema_default("analysis.critical_window_strain")))
+
+
+def _window_mean(run: RunData, series: str, window: float) -> float:
+    macro = run.macro
+    if macro is None or series not in macro or "axial_strain" not in macro:
+        return math.nan
+    strain = np.asarray(macro["axial_strain"].values, dtype=float)
+    return float(np.nanmean(np.asarray(macro[series].values, dtype=float)[strain >= np.nanmax(strain) - window]))
+
+
+def _tensile_directions(run: RunData) -> tuple[float, float]:
+    """The axial-to-horizontal ratio of the tensile particles' major principal directions (eq 20; < 1:
+    mainly horizontal, as the paper finds) at the last direction snapshot, and its Poisson σ."""
+    directions = Condition(condition_key(run.desc), [run]).directions()
+    if directions is None or "tensile" not in directions[4]:
+        return math.nan, math.nan
+    _, theta, p_theta, counts, signs = directions
+    j = signs.index("tensile")
+    count = float(counts[-1, j])
+    if not count > 0:
+        return math.nan, math.nan
+    return (dist.axial_to_horizontal_ratio(p_theta[-1, j], theta),
+            dist.axial_to_horizontal_ratio_sigma(p_theta[-1, j], theta, count))
 
 
 def run_metrics(data: ReportData, run: RunData, dry: RunData | None) -> dict[str, float]:
     one = Condition(condition_key(run.desc), [run])
     wetted = data.stage_json("wetted", run.desc.get("state_id", "")) or {}
     q_p = _scalar(run, "q_p_critical")
+    particles = float(wetted.get("n_particles", math.nan))
     return {
         "degree_of_saturation_wetted": float(wetted.get("degree_of_saturation", math.nan)),
         "degree_of_saturation": _scalar(run, "degree_of_saturation"),
@@ -140,6 +177,8 @@ def run_metrics(data: ReportData, run: RunData, dry: RunData | None) -> dict[str
         "weak_tangential_force_share": dist.weak_fraction(one, "critical", "tangential_force"),
         "tensile_contact_share": _state_scalar(run, "tensile_fraction", "critical"),
         "tensile_particle_share": tensile_particle_share(run),
+        "bridges_per_particle": _window_mean(run, "n_bridges", _critical_window(data)) / particles,
+        "tensile_direction_ratio": _tensile_directions(run)[0],
     }
 
 
