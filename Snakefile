@@ -37,5 +37,7 @@ rule all:
         layout.study_dataset(RESULTS),
         # the bridge-law comparison where capillary.model lists both laws
         [f"{RESULTS}/report/bridge_law/comparison.md"] if len(ftconfig.bridge_laws(config)) > 1 else [],
+        # the suction sweep where the wet runs have two suctions at least
+        [f"{RESULTS}/report/suction_sweep/sweep.md"] if len(SWEEP_SUCTIONS) > 1 else [],
         # the water-retention curve where studies.retention is enabled
         [f"{RESULTS}/report/retention/retention.csv"] if RETENTION_STATES else [],

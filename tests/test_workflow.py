@@ -180,6 +180,8 @@ def test_new_suction_reruns_only_the_new_wet_chains(touched_study, edit):
                 "study_dataset": 1, "all": 1}
     if "exact" in edit:  # both laws: their comparison table and figure too
         expected["bridge_law_comparison"] = 1
+    if "suctions_kpa" in edit:  # two suctions: the sweep's tables and figure too
+        expected["suction_sweep"] = 1
     if edit == WIDE_LOOSE_FRICTIONS:  # hertz-wide-loose-pf1.3-seed1, its σ* state and its dry run
         expected = {"prepare_sample": 1, "compress_sample": 1, "shear": 1, "convert_run": 1, "analyse_run": 1,
                     "aggregate": 1, "report": 1, "study_dataset": 1, "all": 1}

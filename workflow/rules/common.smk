@@ -24,6 +24,12 @@ LIGGGHTS_RECIPE = sorted(
 
 WET_STATES = {sid: s for sid, s in STATES.items() if s.suction_kpa is not None}
 RETENTION_STATES = {s.state_id: s for s in ftconfig.retention_states(config)}
+# the suction sweep (rule suction_sweep) where the wet runs have two suctions at least; the retention curve's
+# look at their wetted states (pendular validity) where it has them
+SWEEP_SUCTIONS = sorted({r.state.suction_kpa for r in RUNS.values() if r.state.suction_kpa is not None})
+SWEEP_RETENTION = sorted(
+    {r.state.state_id for r in RUNS.values() if r.state.suction_kpa is not None} & set(RETENTION_STATES)
+)
 
 
 wildcard_constraints:

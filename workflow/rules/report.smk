@@ -67,6 +67,39 @@ rule report:
         "../../scripts/report.py"
 
 
+# Where the wet runs have two suctions at least: the wet critical state against the suction
+# (ftmodes.report.suction_sweep), its tables and figure; each wetted state's pendular validity where the
+# retention curve looks at it.
+rule suction_sweep:
+    input:
+        summary=layout.results_file(RESULTS, "summary.csv"),
+        macros=expand(layout.run_file(RESULTS, "{run_id}", "macro.nc"), run_id=RUNS),
+        analyses=expand(layout.run_file(RESULTS, "{run_id}", "analysis.nc"), run_id=RUNS),
+        retention=[layout.retention_summary(RESULTS, state_id) for state_id in SWEEP_RETENTION],
+    output:
+        per_run=layout.results_file(RESULTS, "report/suction_sweep/per_run.csv"),
+        table=layout.results_file(RESULTS, "report/suction_sweep/sweep.csv"),
+        markdown=layout.results_file(RESULTS, "report/suction_sweep/sweep.md"),
+        figure=report(
+            layout.results_file(RESULTS, "report/suction_sweep/suction_sweep.png"),
+            caption="../report/suction_sweep.rst",
+            category="Capillary model",
+        ),
+    log:
+        layout.log_file(RESULTS, "suction_sweep"),
+    conda:
+        "../../envs/ftmodes.yaml"
+    threads: 1
+    resources:
+        **stage_resources("report"),
+    params:
+        runs=lambda w: [RUNS[r].describe() for r in RUNS],
+        config=report_config(),
+        overlap_share_limit=config["studies"]["retention"]["overlap_share_limit"],
+    script:
+        "../../scripts/suction_sweep.py"
+
+
 # Where capillary.model lists both laws: the exact meniscus against the paper's toroidal bridge on the same
 # compressed states (ftmodes.report.bridge_law), its table and figure.
 rule bridge_law_comparison:

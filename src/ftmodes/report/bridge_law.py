@@ -117,7 +117,7 @@ def run_sigmas(data: ReportData, run: RunData, dry: RunData | None, metrics: Map
     """Each metric's sampling σ within ``run`` (``metrics``: its run_metrics): the critical-window means'
     AR(1) standard errors, combined with the dry run's for Δ(q/p); the shares' binomial errors. S_r after
     wetting is a state's value, not an estimate: NaN."""
-    window = _critical_window(data)
+    window = critical_window(data)
     one = Condition(condition_key(run.desc), [run])
     sigmas = {name: _window_sigma(run, series, window) for name, series in WINDOW_SERIES.items()}
     sigmas["degree_of_saturation_wetted"] = math.nan
@@ -134,7 +134,8 @@ def run_sigmas(data: ReportData, run: RunData, dry: RunData | None, metrics: Map
     return {f"{name}_sigma": sigmas[name] for name in METRICS}
 
 
-def _critical_window(data: ReportData) -> float:
+def critical_window(data: ReportData) -> float:
+    """The critical window's width in axial strain (config ``analysis.critical_window_strain``)."""
     return float(data.config.get("analysis", {}).get("critical_window_strain",
                                                      schema_default("analysis.critical_window_strain")))
 
@@ -177,7 +178,7 @@ def run_metrics(data: ReportData, run: RunData, dry: RunData | None) -> dict[str
         "weak_tangential_force_share": dist.weak_fraction(one, "critical", "tangential_force"),
         "tensile_contact_share": _state_scalar(run, "tensile_fraction", "critical"),
         "tensile_particle_share": tensile_particle_share(run),
-        "bridges_per_particle": _window_mean(run, "n_bridges", _critical_window(data)) / particles,
+        "bridges_per_particle": _window_mean(run, "n_bridges", critical_window(data)) / particles,
         "tensile_direction_ratio": _tensile_directions(run)[0],
     }
 
