@@ -47,7 +47,8 @@ PAPER_SUCTION_KPA = 20.0
 
 def _snapshot_window(run: RunData, name: str, window: float) -> tuple[float, float]:
     """Mean of a per-snapshot variable over the snapshots of the critical window, and its standard error
-    (NaN with fewer than two snapshots there)."""
+    (NaN with fewer than two snapshots there: the full-size runs keep 0, 2, 5, 10, 20 and 30 %, so their
+    critical value is the 30 % snapshot's, without a σ)."""
     ds = run.analysis
     if ds is None or name not in ds or "snapshot_axial_strain" not in ds:
         return math.nan, math.nan
