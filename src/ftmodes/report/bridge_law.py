@@ -82,28 +82,8 @@ def _state_scalar(run: RunData, name: str, state: str) -> float:
     return float(ds[name].sel(state=state).values)
 
 
-def tensile_particle_share(run: RunData) -> float:
-    """Interior particles with a tensile mean stress over all interior particles, at the last snapshot."""
-    ds = run.analysis
-    if ds is None or "n_particles_sign" not in ds:
-        return math.nan
-    signs = ds["n_particles_sign"].isel(direction_strain=-1)
-    total = float(signs.sum().values)
-    if "n_particles_unloaded" in ds:
-        total += float(ds["n_particles_unloaded"].isel(direction_strain=-1).values)
-    return float(signs.sel(sign="tensile").values) / total if total > 0 else math.nan
-
-
-def _window_sigma(run: RunData | None, series: str, window: float) -> float:
-    macro = None if run is None else run.macro
-    if macro is None or series not in macro or "axial_strain" not in macro:
-        return math.nan
-    strain = np.asarray(macro["axial_strain"].values, dtype=float)
-    values = np.asarray(macro[series].values, dtype=float)
-    return dist.window_mean_sigma(values[strain >= np.nanmax(strain) - window])
-
-
 def _interior_particles_last(run: RunData) -> float:
+    """Interior particles at the last direction snapshot (signed and unloaded ones)."""
     ds = run.analysis
     if ds is None or "n_particles_sign" not in ds:
         return math.nan
@@ -111,6 +91,29 @@ def _interior_particles_last(run: RunData) -> float:
     if "n_particles_unloaded" in ds:
         total += float(ds["n_particles_unloaded"].isel(direction_strain=-1).values)
     return total
+
+
+def tensile_particle_share(run: RunData) -> float:
+    """Interior particles with a tensile mean stress over all interior particles, at the last snapshot."""
+    total = _interior_particles_last(run)
+    if not total > 0:
+        return math.nan
+    tensile = run.analysis["n_particles_sign"].isel(direction_strain=-1).sel(sign="tensile")
+    return float(tensile.values) / total
+
+
+def _critical_values(run: RunData | None, series: str, window: float) -> np.ndarray | None:
+    """The macro ``series`` of ``run`` over the last ``window`` of axial strain (None where it has none)."""
+    macro = None if run is None else run.macro
+    if macro is None or series not in macro or "axial_strain" not in macro:
+        return None
+    strain = np.asarray(macro["axial_strain"].values, dtype=float)
+    return np.asarray(macro[series].values, dtype=float)[strain >= np.nanmax(strain) - window]
+
+
+def _window_sigma(run: RunData | None, series: str, window: float) -> float:
+    values = _critical_values(run, series, window)
+    return math.nan if values is None else dist.window_mean_sigma(values)
 
 
 def run_sigmas(data: ReportData, run: RunData, dry: RunData | None, metrics: Mapping[str, float]) -> dict[str, float]:
@@ -141,11 +144,8 @@ def critical_window(data: ReportData) -> float:
 
 
 def _window_mean(run: RunData, series: str, window: float) -> float:
-    macro = run.macro
-    if macro is None or series not in macro or "axial_strain" not in macro:
-        return math.nan
-    strain = np.asarray(macro["axial_strain"].values, dtype=float)
-    return float(np.nanmean(np.asarray(macro[series].values, dtype=float)[strain >= np.nanmax(strain) - window]))
+    values = _critical_values(run, series, window)
+    return math.nan if values is None else float(np.nanmean(values))
 
 
 def _tensile_directions(run: RunData) -> tuple[float, float]:
