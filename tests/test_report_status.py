@@ -232,4 +232,30 @@ def test_work_left_counts_the_retention_states_once(tmp_path):
     assert set(retention["left"]) == {"wet"}  # every compression is a run's, counted there
     wet_hours = job_resources.expected_seconds("wet", ftconfig.wet_parameters(
         cfg, ftconfig.state_table(cfg)[sorted(expected)[0]])) / 3600
-    assert retention["core_h"].iloc[0] == pytest.approx(round(wet_hours, 1))
+    assert retention["core_h"].iloc[0] == pytest.approx(round(wet_hours, 2))
+
+
+def test_finished_wettings_set_the_cost_of_the_wettings_to_come(tmp_path):
+    """A wetting is never seen in progress: its CPU records (the wet run and the to_data pass) after it finished
+    are this machine's wet cost. Two wettings at 100 and 140 CPU s give the factor of their median over the
+    scheduler's estimate; every retention wetting still to do is projected at it; one without a record, and
+    the shear's own factor ("all"), are untouched by them."""
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml", "config/beyond.yaml"))
+    states = [s for s in ftconfig.retention_states(cfg)]
+    for state, cpu in zip(states[:3], (100.0, 140.0, None)):
+        work = tmp_path / "states" / state.state_id / "wet_work"
+        work.mkdir(parents=True)
+        (work.parent / "wetted.json").write_text("{}")
+        if cpu is not None:
+            (work / "compress_wet.log.cpu.json").write_text(json.dumps({"pid": 1, "wall_s": cpu, "cpu_s": cpu - 0.5}))
+            (work / "to_data.log.cpu.json").write_text(json.dumps({"pid": 2, "wall_s": 0.6, "cpu_s": 0.5}))
+    finished = status.finished_wettings(tmp_path, cfg)
+    assert list(finished["state"]) == [s.state_id for s in states[:2]]
+    estimate = job_resources.expected_seconds("wet", ftconfig.wet_parameters(cfg, states[0]))
+    assert list(finished["cpu_s"]) == [100.0, 140.0]
+    factors = status.study_factors(tmp_path, cfg, pd.DataFrame(), None)
+    assert factors == pytest.approx({"wet": 120.0 / estimate}, rel=1e-3)  # no shear measured: no "all"
+    left = status.work_left(tmp_path, cfg, pd.DataFrame(), None, factors).set_index("run")
+    todo = f"{states[3].state_id} (retention)"
+    assert left.loc[todo, "core_h"] == pytest.approx(round(120.0 / 3600, 2))
+    assert f"{states[2].state_id} (retention)" not in left.index  # wetted: nothing left, record or not

@@ -167,6 +167,37 @@ def machine_factors(*tables: pd.DataFrame) -> dict[str, float]:
     return factors
 
 
+def finished_wettings(results: Path, config: dict) -> pd.DataFrame:
+    """The wettings of ``config`` finished here whose work folder kept its LIGGGHTS runs' CPU records: per
+    state, their CPU seconds against the scheduler's estimate. A wetting lasts minutes and is never seen in
+    progress, so these are the only measure of this machine's wet cost (the scheduler's wet estimate is a
+    time limit with the exact table's build in it, ~5x a wetting's CPU here)."""
+    rows = []
+    for state_id, state in ftconfig.state_table(config).items():
+        summary = Path(layout.wetted_summary(results, state_id))
+        if state.suction_kpa is None or not summary.is_file():
+            continue
+        records = sorted((summary.parent / "wet_work").glob("*.log.cpu.json"))
+        cpu = [solver.read_cpu_seconds(Path(str(r).removesuffix(".cpu.json"))) for r in records]
+        if not records or any(c is None for c in cpu):
+            continue
+        estimate = job_resources.expected_seconds("wet", ftconfig.wet_parameters(config, state))
+        rows.append({"state": state_id, "stage": "wet", "cpu_s": round(sum(cpu), 1),
+                     "estimate_s": round(estimate, 1), "cost_source": "measured (cpu record)",
+                     "cost_vs_estimate": _cost_ratio(sum(cpu), estimate)})
+    return pd.DataFrame(rows)
+
+
+def study_factors(results: Path, config: dict, progress: pd.DataFrame,
+                  preparing: pd.DataFrame | None) -> dict[str, float]:
+    """:func:`machine_factors` of the stages in progress, with the wet stage's from the finished wettings
+    (:func:`finished_wettings`; not in ``"all"``: a wetting is no guide to a shear's cost)."""
+    factors = machine_factors(progress, preparing)
+    wet = machine_factors(finished_wettings(results, config))
+    factors.update({stage: value for stage, value in wet.items() if stage != "all"})
+    return factors
+
+
 def _cost_ratio(cost_s: float, estimate_s: float) -> float:
     """Measured / estimated cost per step from the unrounded costs (4 decimals); NaN without an estimate."""
     return round(cost_s / estimate_s, 4) if estimate_s > 0 else float("nan")
@@ -328,7 +359,7 @@ def work_left(results: Path, config: dict, progress: pd.DataFrame,
         else:
             stages.append("shear")
             hours += scaled("shear", ftconfig.shear_parameters(config, run))
-        rows.append({"run": run_id, "left": ", ".join(stages), "core_h": round(hours, 1)})
+        rows.append({"run": run_id, "left": ", ".join(stages), "core_h": round(hours, 2)})
     # the retention curve's wetted states that no run shears (studies.retention): their compression (if
     # not counted above) and their wetting
     for state in ftconfig.retention_states(config):
@@ -344,7 +375,7 @@ def work_left(results: Path, config: dict, progress: pd.DataFrame,
             hours += scaled(stage, params)
         if stages:
             rows.append({"run": f"{state.state_id} (retention)", "left": ", ".join(stages),
-                         "core_h": round(hours, 1)})
+                         "core_h": round(hours, 2)})
     return pd.DataFrame(rows)
 
 
@@ -367,7 +398,7 @@ def main(argv: list[str] | None = None) -> int:
         return watch.watch(args.results, config, interval_s=args.watch or None, iterations=args.count)
     progress = shears_in_progress(args.results, config)
     preparing = preparations_in_progress(args.results, config)
-    factors = machine_factors(progress, preparing)
+    factors = study_factors(args.results, config, progress, preparing)
     left = work_left(args.results, config, progress, preparing, factors)
     for title, table in (("Prepared samples", samples(args.results)), ("Preparations in progress", preparing),
                          ("Compressed and wetted states", states(args.results)),
@@ -385,7 +416,7 @@ def main(argv: list[str] | None = None) -> int:
               f"({left['core_h'].sum() / 2:.1f} h on two cores)")
         if factors:
             print("stages without a measured cost: the scheduler's estimates x this machine's measured / "
-                  "estimated cost per step of the stages in progress (" + ", ".join(f"{k} {v:.2f}" for k, v in factors.items()) + ")")
+                  "estimated cost per step of the stages in progress or, for the wettings, of those finished (" + ", ".join(f"{k} {v:.2f}" for k, v in factors.items()) + ")")
     return 0
 
 

@@ -69,7 +69,7 @@ class Watcher:
         shearing = status.shears_in_progress(self.results, self.config)
         preparing = status.preparations_in_progress(self.results, self.config)
         left = status.work_left(self.results, self.config, shearing, preparing,
-                                status.machine_factors(shearing, preparing))
+                                status.study_factors(self.results, self.config, shearing, preparing))
         now = self.clock()
         found = []
         targets = {rid: float(ftconfig.shear_parameters(self.config, run)["shear"]["target_axial_strain"])
