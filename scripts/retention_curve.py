@@ -8,4 +8,5 @@ retention_curve(
     paper_suction_kpa=snakemake.params.paper_suction_kpa,  # noqa: F821
     out_table=snakemake.output.table,  # noqa: F821
     out_figure=snakemake.output.figure,  # noqa: F821
+    out_markdown=snakemake.output.markdown,  # noqa: F821
 )

@@ -29,6 +29,7 @@ rule retention_curve:
         states=expand(layout.retention_summary(RESULTS, "{wet_state_id}"), wet_state_id=RETENTION_STATES),
     output:
         table=layout.results_file(RESULTS, "report/retention/retention.csv"),
+        markdown=layout.results_file(RESULTS, "report/retention/retention.md"),
         figure=report(
             layout.results_file(RESULTS, "report/retention/retention.png"),
             caption="../report/retention.rst",

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.lines import Line2D
 
-from .style import DENSITY_LINESTYLES, OKABE_ITO, atomic_output, plt, report_style, save_figure
+from .style import DENSITY_LINESTYLES, OKABE_ITO, atomic_output, plt, report_style, save_figure, write_text_atomic
 
 #: the paper's S_r statements (section 4.1: "about 10 %" at 20 kPa; Fig 13's wet specimen: 1.7 %)
 PAPER_SATURATIONS = {"section 4.1 at 20 kPa": 0.10, "Fig 13 wet specimen": 0.017}
@@ -62,6 +62,100 @@ def suction_at_saturation(table: pd.DataFrame, saturation: float) -> pd.DataFram
         rows.append(dict(zip(["psd", "density", "bridge_law", "seed"], key), saturation=saturation,
                          suction_kpa=found))
     return pd.DataFrame(rows)
+
+
+def paper_readings(table: pd.DataFrame, paper_suction_kpa: float) -> pd.DataFrame:
+    """Per curve (psd, density, law, seed) and per statement of PAPER_SATURATIONS: the suction at which the
+    curve has the statement's S_r (:func:`suction_at_saturation`), its distance from the paper's suction
+    (``log_distance``: |ln(s / paper s)|, NaN where the curve does not reach it) and whether that statement is
+    the one nearest the paper's suction on this curve (``nearest``): the reading of the paper the curve
+    supports, since both statements are made of the paper's one suction."""
+    found = pd.concat([suction_at_saturation(table, saturation).assign(statement=name)
+                       for name, saturation in PAPER_SATURATIONS.items()], ignore_index=True)
+    found["log_distance"] = np.abs(np.log(found["suction_kpa"] / paper_suction_kpa))
+    keys = ["psd", "density", "bridge_law", "seed"]
+    nearest = found.groupby(keys)["log_distance"].transform(lambda d: d.min() if d.notna().any() else math.nan)
+    found["nearest"] = found["log_distance"] == nearest
+    return found
+
+
+def pendular_limits(table: pd.DataFrame) -> pd.DataFrame:
+    """Per curve: the largest suction beyond the pendular limit (``funicular_below_kpa``, NaN if none) and the
+    smallest pendular one above it (``pendular_from_kpa``): the curve is physics from there on."""
+    rows = []
+    for key, sub in table.groupby(["psd", "density", "bridge_law", "seed"]):
+        beyond = sub.loc[~sub["pendular"], "suction_kpa"]
+        last = beyond.max() if len(beyond) else math.nan
+        valid = sub.loc[sub["pendular"] & ~(sub["suction_kpa"] <= last), "suction_kpa"]
+        rows.append(dict(zip(["psd", "density", "bridge_law", "seed"], key), funicular_below_kpa=last,
+                         pendular_from_kpa=valid.min() if len(valid) else math.nan))
+    return pd.DataFrame(rows)
+
+
+def _percent(value: float, digits: int = 2) -> str:
+    return f"{100 * value:.{digits}f} %" if math.isfinite(value) else "–"
+
+
+def to_markdown(table: pd.DataFrame, overlap_share_limit: float, paper_suction_kpa: float) -> str:
+    """The curve's numbers per density and law, where the pendular laws hold, and the suctions at the paper's
+    two S_r statements with the reading of the paper each curve supports."""
+    lines = ["# The water-retention curve of the pendular regime", "",
+             "Each compressed state wetted at each suction, the wetting stage alone (`studies.retention`). "
+             "*Meeting menisci*: particles on which the wetted caps of two of its bridges intersect; above "
+             f"{100 * overlap_share_limit:g} % the isolated-bridge laws are an extrapolation into the funicular "
+             "regime. Definitions: `ftmodes.report.retention`, `ftmodes.capillary.pendular`.", ""]
+    for (psd, density, law, seed), sub in table.groupby(["psd", "density", "bridge_law", "seed"]):
+        lines += [f"## {sub['contact_model'].iloc[0]}, {psd}, {density}, {LAW_NAMES.get(law, law)} (seed {seed})", "",
+                  "| s (kPa) | S_r | bridges per particle | mean bridge water (µm³) | meeting menisci | pendular |",
+                  "|---|---|---|---|---|---|"]
+        for row in sub.sort_values("suction_kpa").to_dict("records"):
+            mark = " (paper)" if row["suction_kpa"] == paper_suction_kpa else ""
+            lines.append(f"| {row['suction_kpa']:g}{mark} | {_percent(row['degree_of_saturation'])} | "
+                         f"{row['bridges_per_particle']:.2f} | {1e18 * row['mean_bridge_volume_m3']:.4g} | "
+                         f"{_percent(row['overlap_share'], 1)} | {'yes' if row['pendular'] else 'no'} |")
+        lines.append("")
+    limits = pendular_limits(table)
+    lines += ["## Where the pendular laws hold", ""]
+    for row in limits.to_dict("records"):
+        curve = f"{row['psd']} {row['density']}, {row['bridge_law']}"
+        if not math.isfinite(row["funicular_below_kpa"]):
+            lines.append(f"- {curve}: pendular at every suction of the curve.")
+        else:
+            tail = (f"; pendular from {row['pendular_from_kpa']:g} kPa" if math.isfinite(row["pendular_from_kpa"])
+                    else "; at no larger suction of the curve either")
+            lines.append(f"- {curve}: meeting menisci on more than {100 * overlap_share_limit:g} % of the "
+                         f"particles up to {row['funicular_below_kpa']:g} kPa{tail}.")
+    at_paper = table[table["suction_kpa"] == paper_suction_kpa]
+    if not at_paper.empty:
+        shares = ", ".join(f"{r['density']} {r['bridge_law']} {_percent(r['overlap_share'], 1)}"
+                           for r in at_paper.to_dict("records"))
+        lines.append(f"- At the paper's s = {paper_suction_kpa:g} kPa: {shares} of the particles.")
+    readings = paper_readings(table, paper_suction_kpa)
+    lines += ["", "## The paper's degree of saturation", "",
+              f"The paper states two values of S_r, both of its one suction ({paper_suction_kpa:g} kPa). The suction "
+              "at which each curve has each value (log-log between the points around it); the value nearest "
+              f"{paper_suction_kpa:g} kPa is the reading of the paper the curve supports.", "",
+              "| curve | " + " | ".join(f"{name} (S_r {100 * v:g} %)" for name, v in PAPER_SATURATIONS.items())
+              + f" | S_r at {paper_suction_kpa:g} kPa |",
+              "|---|" + "---|" * (len(PAPER_SATURATIONS) + 1)]
+    for key, sub in readings.groupby(["psd", "density", "bridge_law", "seed"]):
+        psd, density, law, seed = key
+        cells = []
+        for name in PAPER_SATURATIONS:
+            row = sub[sub["statement"] == name].iloc[0]
+            cells.append("not reached" if not math.isfinite(row["suction_kpa"]) else
+                         f"{row['suction_kpa']:.3g} kPa (×{row['suction_kpa'] / paper_suction_kpa:.2f})"
+                         + (" **nearest**" if row["nearest"] else ""))
+        own = table[(table["psd"] == psd) & (table["density"] == density) & (table["bridge_law"] == law)
+                    & (table["seed"] == seed) & (table["suction_kpa"] == paper_suction_kpa)]
+        cells.append(_percent(own["degree_of_saturation"].iloc[0]) if len(own) else "–")
+        lines.append(f"| {psd} {density}, {law} | " + " | ".join(cells) + " |")
+    supported = readings[readings["nearest"]].groupby("statement").size()
+    curves = readings.groupby(["psd", "density", "bridge_law", "seed"]).ngroups
+    lines.append("")
+    for name in PAPER_SATURATIONS:
+        lines.append(f"- *{name}*: nearest the paper's suction on {int(supported.get(name, 0))} of {curves} curves.")
+    return "\n".join(lines) + "\n"
 
 
 def plot_retention(table: pd.DataFrame, out_figure: str | Path, overlap_share_limit: float,
@@ -114,10 +208,11 @@ def plot_retention(table: pd.DataFrame, out_figure: str | Path, overlap_share_li
 
 def retention_curve(state_summaries: Iterable[str | Path], states: Mapping[str, Mapping[str, Any]],
                     overlap_share_limit: float, paper_suction_kpa: float, out_table: str | Path,
-                    out_figure: str | Path) -> pd.DataFrame:
-    """The retention table (CSV) and its figure."""
+                    out_figure: str | Path, out_markdown: str | Path) -> pd.DataFrame:
+    """The retention table (CSV), its Markdown summary (:func:`to_markdown`) and its figure."""
     table = retention_table(state_summaries, states, overlap_share_limit)
     with atomic_output(out_table) as temporary:
         table.to_csv(temporary, index=False)
+    write_text_atomic(out_markdown, to_markdown(table, overlap_share_limit, paper_suction_kpa))
     plot_retention(table, out_figure, overlap_share_limit, paper_suction_kpa)
     return table
