@@ -9,4 +9,6 @@ build_study(
     out=snakemake.output.study,  # noqa: F821
     shear_indexes=list(snakemake.input.shears),  # noqa: F821
     config=snakemake.params.config,  # noqa: F821
+    retention_summaries=list(snakemake.input.retention),  # noqa: F821
+    retention_states=snakemake.params.retention_states,  # noqa: F821
 )

@@ -52,7 +52,8 @@ def results(tmp_path_factory) -> Path:
         "results_dir": str(results), "suctions_kpa": [20],
         "shear": {"target_axial_strain": 0.1, "snapshot_strains": [0.0, 0.02, 0.05, 0.1]},
         "studies": {"dry": {"psds": ["narrow"], "densities": ["dense"], "contact_models": ["hertz"]},
-                    "wet": {"densities": ["dense"]}},
+                    "wet": {"densities": ["dense"]},
+                    "retention": {"enabled": True, "suctions_kpa": [20, 50, 100], "models": ["toroidal", "exact"]}},
         # the synthetic cubes are 5 d̄ wide: a 1 d̄ wall band leaves an interior
         "analysis": {"interior_margin_diameters": 1.0, "bootstrap_replicates": 20}})
     runs = ftconfig.expand_runs(cfg)
@@ -72,8 +73,35 @@ def results(tmp_path_factory) -> Path:
     aggregate.aggregate(inputs["analyses"], inputs["macros"], [r.describe() for r in runs], cfg["analysis"],
                         inputs["summary_csv"], results / "summary_by_condition.csv", inputs["pdfs"],
                         inputs["shear_indexes"])
-    study.build_study(**inputs, out=layout.study_dataset(results), config=ftconfig.workflow_params(cfg))
+    study.build_study(**inputs, out=layout.study_dataset(results), config=ftconfig.workflow_params(cfg),
+                      **_retention_inputs(results, cfg))
     return results
+
+
+def _retention_summary(suction_kpa: float, law: str) -> dict:
+    """A retention summary (ftmodes.protocol.retention's keys) on S_r = 0.1 (s / 20 kPa)^-1.3, the exact law's
+    water 10 % above the toroidal's, menisci meeting at 20 kPa only."""
+    saturation = 0.1 * (suction_kpa / 20.0) ** -1.3 * (1.1 if law == "exact" else 1.0)
+    return {"bridge_law": law, "suction_kpa": suction_kpa, "n_particles": 1000, "n_bridges": 3000,
+            "n_bridges_dumped": 3000, "n_touching": 2500, "bridges_per_particle": 6.0,
+            "degree_of_saturation": saturation, "water_volume_m3": saturation * 1e-12,
+            "water_volume_table_m3": saturation * 1e-12, "mean_bridge_volume_m3": saturation * 1e-12 / 3000,
+            "filling_angle_mean_rad": 0.5 * (suction_kpa / 20.0) ** -0.5, "overlap_particles": 990 if suction_kpa == 20 else 0,
+            "overlap_share": 0.99 if suction_kpa == 20 else 0.0, "overlap_pairs": 4000 if suction_kpa == 20 else 0,
+            "void_ratio": 0.8, "void_ratio_change": -1e-4, "coordination_number": 4.5}
+
+
+def _retention_inputs(results: Path, cfg: dict) -> dict:
+    """The study_dataset rule's retention inputs: a summary per retention state, written as rule
+    retention_state does, and the states' descriptions (workflow/rules/common.smk retention_descriptions)."""
+    summaries, states = [], {}
+    for state in ftconfig.retention_states(cfg):
+        path = Path(layout.retention_summary(results, state.state_id))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(_retention_summary(state.suction_kpa, state.bridge_law)))
+        summaries.append(path)
+        states[state.state_id] = {**ftconfig.describe_state(state), "prep_friction": state.sample.prep_friction}
+    return {"retention_summaries": summaries, "retention_states": states}
 
 
 def _same(a, b) -> bool:
@@ -128,7 +156,7 @@ def test_one_run_matches_its_own_files(results):
             if "run" not in group.dims:
                 continue
             for name in analysis.data_vars:
-                if name not in group.data_vars or node.name in ("summary", "macro"):
+                if name not in group.data_vars or node.name in ("summary", "macro", study.RETENTION_GROUP):
                     continue
                 found.add(name)
                 mine = group[name]
@@ -263,3 +291,43 @@ def test_runs_that_do_not_fit_together_are_named(results, tmp_path):
 def test_open_study_without_the_dataset_says_how_to_build_it(tmp_path):
     with pytest.raises(FileNotFoundError, match="make report"):
         ftmodes.open_study(tmp_path)
+
+
+def test_the_retention_curve_is_a_group_of_its_states(results):
+    """Each retention state's summary on dimension state, its conditions as coordinates from its description,
+    with units and the pendular limit; the runs' groups do not see it."""
+    cfg = ftconfig.load_config("config/config.yaml")
+    retention = ftmodes.open_study(results)[study.RETENTION_GROUP].to_dataset()
+    states = {p.stem: json.loads(p.read_text()) for p in sorted((results / "retention").glob("*.json"))}
+    assert set(retention.state.values) == set(states) and len(states) == 6
+    for state_id, summary in states.items():
+        one = retention.sel(state=state_id)
+        assert one.suction_kpa.item() == summary["suction_kpa"] and one.capillary_model.item() == summary["bridge_law"]
+        assert one.degree_of_saturation.item() == summary["degree_of_saturation"]
+        assert one.n_bridges.item() == summary["n_bridges"] and one.n_bridges.dtype == np.int64
+        assert one.overlap_share.item() == summary["overlap_share"]
+        assert (one.contact_model.item(), one.psd.item(), one.density.item(), one.seed.item()) == (
+            "hertz", "narrow", "dense", 1)
+        assert one.sigma3_kpa.item() == 10.0
+        assert one.prep_friction.item() == cfg["preparation"]["friction"]["dense"]["hertz"]
+    assert retention.overlap_share.attrs["overlap_share_limit"] == 0.05
+    assert retention.suction_kpa.attrs["units"] == "kPa" and retention.water_volume_m3.attrs["units"] == "m3"
+    # the root's run index reaches every group; none of the retention group's own variables is on it
+    own = ftmodes.open_study(results)[study.RETENTION_GROUP].to_dataset(inherit=False)
+    assert all(variable.dims == ("state",) for variable in own.variables.values())
+
+
+def test_a_retention_summary_of_another_suction_or_state_is_named(results, tmp_path):
+    summary = pd.read_csv(results / "summary.csv")
+    cfg = {"studies": {"retention": {"overlap_share_limit": 0.05}}}
+    paths = sorted((results / "retention").glob("*.json"))
+    states = {p.stem: {"suction_kpa": float(json.loads(p.read_text())["suction_kpa"])} for p in paths}
+    wrong = dict(states)
+    wrong[paths[0].stem] = {"suction_kpa": 999.0}
+    with pytest.raises(study.StudyDatasetError, match=f"{paths[0].name}: suction .* not the 999.0 kPa"):
+        study.build_study(**_inputs(results, list(summary.run_id)), out=tmp_path / "a.nc", config=cfg,
+                          retention_summaries=paths, retention_states=wrong)
+    with pytest.raises(study.StudyDatasetError, match=f"not the config's: {paths[0].stem}"):
+        study.build_study(**_inputs(results, list(summary.run_id)), out=tmp_path / "b.nc", config=cfg,
+                          retention_summaries=paths, retention_states={k: v for k, v in states.items() if k != paths[0].stem})
+    assert not (tmp_path / "a.nc").exists() and not (tmp_path / "b.nc").exists()

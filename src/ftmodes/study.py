@@ -20,6 +20,9 @@ works in each group on its own (``xarray.open_dataset(path, group="summary")`` t
 - ``critical_samples``: the analysis.nc variables on a dimension without coordinates (a per-run sample of its
   own length: the normalised critical-state samples ``critical_samples_*``), contiguous ragged as ``macro``:
   ``<dimension>_count(run)``.
+- ``retention`` (with ``studies.retention``): the water-retention curve, one wetted state per ``state`` (not
+  runs: the wetting stage alone) with its conditions as coordinates: S_r, bridges, water and the pendular
+  validity share of each state's retention summary.
 
 A variable added to analysis.nc or a column added to summary.csv reaches the dataset without a change here:
 analysis variables go to the group of their dimensions, summary columns take the units and description of
@@ -68,6 +71,33 @@ GROUP_OF_DIMENSION = (
     ("distributions", ("quantity", "bin", "state")),
 )
 SCALAR_GROUP, OTHER_GROUP, RAGGED_GROUP = "scalars", "analysis", "critical_samples"
+#: the water-retention curve's group (studies.retention): one wetted state per ``state``, not runs
+RETENTION_GROUP = "retention"
+#: its coordinates on ``state``, from the state's description: (units, description)
+RETENTION_CONDITIONS = {
+    **{key: CONDITIONS[key] for key in ("contact_model", "psd", "density", "prep_friction", "seed")},
+    "sigma3_kpa": ("kPa", "confining stress sigma3 of the compressed state that was wetted"),
+    "suction_kpa": ("kPa", "matric suction of the wetting"),
+    "capillary_model": ("", "capillary bridge law of the wetting: toroidal (the paper's) or exact"),
+}
+#: its variables, from each state's retention summary (ftmodes.protocol.retention): (units, description)
+RETENTION_VARIABLES = {
+    "degree_of_saturation": ("1", "degree of saturation S_r after wetting: water volume / void volume"),
+    "water_volume_m3": ("m3", "water held by all bridges after wetting (the wetting's own sum)"),
+    "n_bridges": ("1", "capillary bridges after wetting"),
+    "bridges_per_particle": ("1", "bridge ends per particle: 2 n_bridges / n_particles"),
+    "mean_bridge_volume_m3": ("m3", "mean water volume of a bridge (the bridge law's volume at its gap)"),
+    "filling_angle_mean_rad": ("rad", "mean filling angle of the bridges' menisci on their two spheres"),
+    "n_touching": ("1", "bridges between touching particles (gap <= 0)"),
+    "overlap_particles": ("1", "particles on which the wetted caps of two of its bridges intersect"),
+    "overlap_share": ("1", "overlap_particles / n_particles: above the pendular limit (attribute "
+                           "overlap_share_limit) the isolated-bridge laws are an extrapolation"),
+    "overlap_pairs": ("1", "pairs of intersecting wetted caps"),
+    "n_particles": ("1", "particles of the state"),
+    "void_ratio": ("1", "void ratio after wetting"),
+    "void_ratio_change": ("1", "void ratio change on wetting (at constant sigma3)"),
+    "coordination_number": ("1", "contacts per particle after wetting"),
+}
 SAMPLE_DIMENSION = "row"
 ROW_SIZE = "row_size"
 
@@ -278,12 +308,15 @@ def _open_all(paths: Iterable[str | Path], what: str) -> dict[str, xr.Dataset]:
 
 def build_study(summary_csv: str | Path, macros: Iterable[str | Path], analyses: Iterable[str | Path],
                 pdfs: str | Path | None, out: str | Path, shear_indexes: Iterable[str | Path] = (),
-                config: Mapping[str, Any] | None = None) -> xr.DataTree:
+                config: Mapping[str, Any] | None = None, retention_summaries: Sequence[str | Path] = (),
+                retention_states: Mapping[str, Mapping[str, Any]] | None = None) -> xr.DataTree:
     """Write the study dataset (see the module docstring) to ``out`` and return it.
 
     ``summary_csv`` sets the runs and their order; each needs its macro.nc and analysis.nc. ``pdfs``
     (aggregate/pdfs.nc) gives the KS distances; ``shear_indexes`` (the shears' snapshots.json) the σ3 each
-    shear held; ``config`` is recorded as JSON in the root's attributes.
+    shear held; ``config`` is recorded as JSON in the root's attributes. ``retention_summaries`` (the
+    retention curve's ``<state id>.json``; none without studies.retention) with ``retention_states`` (their
+    descriptions by state id) add group ``retention``.
     """
     summary = _read_summary(summary_csv)
     run_ids = list(summary.index)
@@ -312,8 +345,11 @@ def build_study(summary_csv: str | Path, macros: Iterable[str | Path], analyses:
                 raise StudyDatasetError(f"{pdfs}: its runs are not those of summary.csv")
             ks = ks.sel(run_a=run_ids, run_b=run_ids)
             groups["distributions"]["ks_distance"] = ks.reset_coords(drop=True)
+    if retention_summaries:
+        limit = (config or {}).get("studies", {}).get("retention", {}).get("overlap_share_limit")
+        groups[RETENTION_GROUP] = _retention_group(list(retention_summaries), retention_states or {}, limit)
     # the condition coordinates on every group with runs (a DataTree passes only indexes on to its children)
-    nodes = {"/": xr.Dataset(coords=run_coords, attrs=_root_attrs(config, macro_by_run, run_ids))}
+    nodes = {"/": xr.Dataset(coords=run_coords, attrs=_root_attrs(config, macro_by_run, run_ids, groups))}
     for name, group in groups.items():
         group = group.assign_coords(run=("run", run_ids)).assign_coords(conditions) if "run" in group.dims else group
         for variable in group.variables.values():
@@ -335,13 +371,56 @@ _GROUP_TEXT = {
     "scalars": "analysis.nc: one value per run",
     "critical_samples": "analysis.nc: the normalised critical-state samples, CF contiguous ragged arrays",
     "analysis": "analysis.nc: variables on dimensions the other groups do not name",
+    RETENTION_GROUP: "the water-retention curve (studies.retention): each wetted state's S_r, bridges and "
+                     "pendular validity, on dimension state",
 }
 
 
-def _root_attrs(config: Mapping[str, Any] | None, macros: Mapping[str, xr.Dataset], run_ids) -> dict[str, Any]:
+def _retention_group(summaries: Sequence[str | Path], states: Mapping[str, Mapping[str, Any]],
+                     overlap_share_limit: float | None) -> xr.Dataset:
+    """The retention curve's states side by side, in the order of ``summaries`` (``<state id>.json``, rule
+    retention_state); ``states``: each state's description (ftmodes.config.describe_state, with the sample's
+    ``prep_friction``)."""
+    ids = [Path(path).stem for path in summaries]
+    unknown = [state_id for state_id in ids if state_id not in states]
+    if unknown:
+        raise StudyDatasetError(f"retention summaries of states that are not the config's: {', '.join(unknown)}")
+    rows, conditions = [], {key: [] for key in RETENTION_CONDITIONS}
+    for path, state_id in zip(summaries, ids):
+        desc = states[state_id]
+        summary = json.loads(Path(path).read_text())
+        if float(summary.get("suction_kpa", math.nan)) != float(desc["suction_kpa"]):
+            raise StudyDatasetError(f"{path}: suction {summary.get('suction_kpa')} kPa, not the {desc['suction_kpa']} "
+                                    f"kPa of state {state_id}")
+        missing = [name for name in RETENTION_VARIABLES if name not in summary]
+        if missing:
+            raise StudyDatasetError(f"{path}: no {', '.join(missing)} (a retention summary of an older version: "
+                                    f"remove it and rerun rule retention_state)")
+        rows.append(summary)
+        for key in RETENTION_CONDITIONS:
+            value = {"sigma3_kpa": desc.get("stress_value"), "capillary_model": desc.get("bridge_law")}.get(key, desc.get(key))
+            conditions[key].append(value)
+    coords = {"state": ("state", ids, {"description": "wetted state id (ftmodes.layout.wet_state_id)"})}
+    for key, (units, text) in RETENTION_CONDITIONS.items():
+        values = np.asarray(conditions[key], dtype=np.int64 if key == "seed" else
+                            float if units in ("1", "kPa") else str)
+        coords[key] = ("state", values, {"units": units, "description": text})
+    data = {}
+    for name, (units, text) in RETENTION_VARIABLES.items():
+        attrs = {"units": units, "description": text}
+        if name == "overlap_share" and overlap_share_limit is not None:
+            attrs["overlap_share_limit"] = float(overlap_share_limit)
+        values = np.asarray([row[name] for row in rows], dtype=float)
+        data[name] = ("state", values.astype(np.int64) if name.startswith(("n_", "overlap_p")) else values, attrs)
+    return xr.Dataset(data, coords=coords)
+
+
+def _root_attrs(config: Mapping[str, Any] | None, macros: Mapping[str, xr.Dataset], run_ids,
+                groups: Iterable[str]) -> dict[str, Any]:
     attrs = {"title": "ftmodes study dataset: every run of the configuration side by side",
              "description": __doc__.split("\n\n")[1].replace("\n", " "),
-             "groups": "; ".join(f"{k}: {v}" for k, v in _GROUP_TEXT.items()),
+             "groups": "; ".join(f"{k}: {v}" for k, v in _GROUP_TEXT.items()
+                                 if k in groups or k != RETENTION_GROUP),
              "run_configs": json.dumps({r: json.loads(str(macros[r].attrs.get("config", "{}")) or "{}")
                                         for r in run_ids}, sort_keys=True)}
     if config is not None:

@@ -56,6 +56,8 @@ rule study_dataset:
         analyses=expand(layout.run_file(RESULTS, "{run_id}", "analysis.nc"), run_id=RUNS),
         # the σ3 each shear held
         shears=expand(layout.shear_snapshots(RESULTS, "{run_id}"), run_id=RUNS),
+        # the retention curve's states (studies.retention; none without it)
+        retention=[layout.retention_summary(RESULTS, state_id) for state_id in RETENTION_STATES],
     output:
         study=layout.study_dataset(RESULTS),
     log:
@@ -67,5 +69,6 @@ rule study_dataset:
         **stage_resources("aggregate"),
     params:
         config=report_config(),
+        retention_states=lambda w: retention_descriptions(),
     script:
         "../../scripts/study_dataset.py"

@@ -54,6 +54,15 @@ def wet_params(wildcards):
     return ftconfig.workflow_params(ftconfig.wet_parameters(config, WET_STATES[wildcards.wet_state_id]))
 
 
+def retention_descriptions():
+    """The retention curve's states as the study dataset names them: each description with its sample's
+    preparation friction (the paper's too)."""
+    return {
+        sid: {**ftconfig.describe_state(s), "prep_friction": s.sample.prep_friction}
+        for sid, s in RETENTION_STATES.items()
+    }
+
+
 def report_config():
     """The config the report rules read, its limits held as the stages' are: a raised limit re-runs no report."""
     return ftconfig.workflow_params(config)
