@@ -243,6 +243,14 @@ def test_the_documented_examples_run_as_written(results, monkeypatch):
             critical = int(np.flatnonzero(analysis.direction_role.values == "critical")[0])
             assert _same(p_theta.sel(run=run_id).values, analysis.p_theta.isel(direction_strain=critical)
                          .sel(sign="compressive").values), run_id
+    # the retention curve: the dense toroidal states' S_r by suction, and where each law is pendular
+    states = [json.loads(p.read_text()) for p in sorted((results / "retention").glob("*.json"))]
+    toroidal = sorted((r["suction_kpa"], r["degree_of_saturation"]) for r in states if r["bridge_law"] == "toroidal")
+    s_r = namespace["s_r"]
+    assert list(s_r["suction_kpa"].values) == [s for s, _ in toroidal]
+    assert np.allclose(s_r.values, [v for _, v in toroidal], rtol=1e-12)
+    pendular_from = namespace["pendular_from"]
+    assert dict(zip(pendular_from["capillary_model"].values, pendular_from.values)) == {"exact": 50.0, "toroidal": 50.0}
     # q/p against axial strain: one line per run of the wet study, each its macro.nc
     lines = namespace["ax"].get_lines()
     assert len(lines) == len(wet_study)

@@ -186,9 +186,11 @@ def plot_retention(table: pd.DataFrame, out_figure: str | Path, overlap_share_li
             ax.set_title(f"({title})")
         for name, value in PAPER_SATURATIONS.items():
             axes[0, 0].axhline(100 * value, color="0.35", lw=0.7, ls="-.")
-            axes[0, 0].annotate(f"paper, {name}: {100 * value:g} %", (xlim[0], 100 * value),
-                                xytext=(3, 2), textcoords="offset points", fontsize=6.5, color="0.3")
+            # at the right, where the curves have fallen below both statements
+            axes[0, 0].annotate(f"paper, {name}: {100 * value:g} %", (xlim[1], 100 * value), xytext=(-3, 2),
+                                textcoords="offset points", ha="right", fontsize=6.5, color="0.3")
         axes[0, 0].set_yscale("log")
+        axes[1, 0].set_yscale("log")  # the water per bridge spans three decades
         axes[1, 1].axhline(100 * overlap_share_limit, color="0.35", lw=0.7, ls="-.")
         axes[1, 1].set_ylim(0, 102)
         for ax in axes[1]:
