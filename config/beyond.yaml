@@ -19,7 +19,9 @@ studies:
 preparation:
   friction:
     loose:
-      # the wide loose Hertz sample at the paper's density: friction 0.3 gives interior e 0.636 at full size
-      # (config/friction-scan.yaml; the paper's 0.9 gives 0.680 against 0.63 ± 0.03). The paper's 0.9 stays for
-      # the narrow sample and beside it for the wide one, so the paper's run keeps its id and results.
+      # the wide loose samples at the paper's density (config/friction-scan.yaml, full size, e 0.63 ± 0.03):
+      # Hertz friction 0.3 gives interior e 0.636 (the paper's 0.9: 0.680), Hooke 0.1 gives 0.613 (the
+      # paper's 0.3: 0.674). The paper's frictions stay for the narrow samples and beside them for the wide
+      # ones, so the paper's runs keep their ids and results.
+      hooke: {narrow: 0.3, wide: [0.3, 0.1]}
       hertz: {narrow: 0.9, wide: [0.9, 0.3]}

@@ -172,9 +172,12 @@ def test_beyond_overlay_adds_runs_and_keeps_the_papers_parameters():
     new_runs = {i: r for i, r in all_runs.items() if i not in paper_runs}
     wet_new = {(r.state.suction_kpa, r.state.bridge_law) for r in new_runs.values() if r.state.suction_kpa is not None}
     assert wet_new == {(20.0, "exact"), (50.0, "toroidal"), (100.0, "toroidal"), (200.0, "toroidal")}
-    # the wide loose Hertz sample at the paper's density (preparation friction 0.3), beside the paper's
+    # the wide loose Hertz and Hooke samples at the paper's density (preparation frictions 0.3, 0.1), beside the paper's
     dry_new = {i for i, r in new_runs.items() if r.state.suction_kpa is None}
-    assert dry_new == {"hertz-wide-loose-pf0.3-dry-sstar0.001-seed1"}
+    assert dry_new == {
+        "hertz-wide-loose-pf0.3-dry-sstar0.001-seed1",
+        "hooke-wide-loose-pf0.1-dry-sstar0.001-seed1",
+    }
     assert len(all_runs) == len(paper_runs) + 2 * len(wet_new) + len(dry_new)
 
 
