@@ -376,6 +376,10 @@ _GROUP_TEXT = {
 }
 
 
+#: the retention conditions named otherwise in a state's description (ftmodes.config.describe_state)
+_RETENTION_DESCRIPTION_KEYS = {"sigma3_kpa": "stress_value", "capillary_model": "bridge_law"}
+
+
 def _retention_group(summaries: Sequence[str | Path], states: Mapping[str, Mapping[str, Any]],
                      overlap_share_limit: float | None) -> xr.Dataset:
     """The retention curve's states side by side, in the order of ``summaries`` (``<state id>.json``, rule
@@ -398,8 +402,7 @@ def _retention_group(summaries: Sequence[str | Path], states: Mapping[str, Mappi
                                     f"remove it and rerun rule retention_state)")
         rows.append(summary)
         for key in RETENTION_CONDITIONS:
-            value = {"sigma3_kpa": desc.get("stress_value"), "capillary_model": desc.get("bridge_law")}.get(key, desc.get(key))
-            conditions[key].append(value)
+            conditions[key].append(desc.get(_RETENTION_DESCRIPTION_KEYS.get(key, key)))
     coords = {"state": ("state", ids, {"description": "wetted state id (ftmodes.layout.wet_state_id)"})}
     for key, (units, text) in RETENTION_CONDITIONS.items():
         values = np.asarray(conditions[key], dtype=np.int64 if key == "seed" else
@@ -410,8 +413,10 @@ def _retention_group(summaries: Sequence[str | Path], states: Mapping[str, Mappi
         attrs = {"units": units, "description": text}
         if name == "overlap_share" and overlap_share_limit is not None:
             attrs["overlap_share_limit"] = float(overlap_share_limit)
-        values = np.asarray([row[name] for row in rows], dtype=float)
-        data[name] = ("state", values.astype(np.int64) if name.startswith(("n_", "overlap_p")) else values, attrs)
+        values = [row[name] for row in rows]
+        # counts stay integers: the summary's JSON says which variables are counts
+        counts = all(isinstance(value, int) and not isinstance(value, bool) for value in values)
+        data[name] = ("state", np.asarray(values, dtype=np.int64 if counts else float), attrs)
     return xr.Dataset(data, coords=coords)
 
 

@@ -55,8 +55,8 @@ def wet_params(wildcards):
 
 
 def retention_descriptions():
-    """The retention curve's states as the study dataset names them: each description with its sample's
-    preparation friction (the paper's too)."""
+    """The retention curve's states as its table and the study dataset name them: each description with its
+    sample's preparation friction (the paper's too)."""
     return {
         sid: {**ftconfig.describe_state(s), "prep_friction": s.sample.prep_friction}
         for sid, s in RETENTION_STATES.items()

@@ -40,7 +40,7 @@ rule retention_curve:
     conda:
         "../../envs/ftmodes.yaml"
     params:
-        states=lambda w: {sid: ftconfig.describe_state(s) for sid, s in RETENTION_STATES.items()},
+        states=lambda w: retention_descriptions(),
         overlap_share_limit=config["studies"]["retention"]["overlap_share_limit"],
         paper_suction_kpa=20.0,
     script:

@@ -20,6 +20,8 @@ from .style import DENSITY_LINESTYLES, OKABE_ITO, atomic_output, plt, report_sty
 PAPER_SATURATIONS = {"section 4.1 at 20 kPa": 0.10, "Fig 13 wet specimen": 0.017}
 LAW_COLOURS = {"toroidal": OKABE_ITO["vermilion"], "exact": OKABE_ITO["blue"]}
 LAW_NAMES = {"toroidal": "toroidal (eqs 12–13)", "exact": "exact Young–Laplace"}
+#: the columns that tell one retention curve from another (its points differ in suction alone)
+CURVE_KEYS = ["psd", "density", "bridge_law", "seed"]
 
 
 def retention_table(state_summaries: Iterable[str | Path], states: Mapping[str, Mapping[str, Any]],
@@ -40,14 +42,14 @@ def retention_table(state_summaries: Iterable[str | Path], states: Mapping[str, 
     if table.empty:
         return table
     table["pendular"] = table["overlap_share"] <= overlap_share_limit
-    return table.sort_values(["psd", "density", "bridge_law", "seed", "suction_kpa"]).reset_index(drop=True)
+    return table.sort_values([*CURVE_KEYS, "suction_kpa"]).reset_index(drop=True)
 
 
 def suction_at_saturation(table: pd.DataFrame, saturation: float) -> pd.DataFrame:
     """Per (psd, density, law, seed), the suction (kPa) at which S_r equals ``saturation``: linear in
     (ln s, ln S_r) between the two retention points around it (NaN where the curve does not reach it)."""
     rows = []
-    for key, sub in table.groupby(["psd", "density", "bridge_law", "seed"]):
+    for key, sub in table.groupby(CURVE_KEYS):
         s = sub["suction_kpa"].to_numpy(float)
         sr = sub["degree_of_saturation"].to_numpy(float)
         order = np.argsort(s)
@@ -59,7 +61,7 @@ def suction_at_saturation(table: pd.DataFrame, saturation: float) -> pd.DataFram
                 t = (math.log(saturation) - lsr[k]) / (lsr[k + 1] - lsr[k])
                 found = math.exp(ls[k] + t * (ls[k + 1] - ls[k]))
                 break
-        rows.append(dict(zip(["psd", "density", "bridge_law", "seed"], key), saturation=saturation,
+        rows.append(dict(zip(CURVE_KEYS, key), saturation=saturation,
                          suction_kpa=found))
     return pd.DataFrame(rows)
 
@@ -73,8 +75,7 @@ def paper_readings(table: pd.DataFrame, paper_suction_kpa: float) -> pd.DataFram
     found = pd.concat([suction_at_saturation(table, saturation).assign(statement=name)
                        for name, saturation in PAPER_SATURATIONS.items()], ignore_index=True)
     found["log_distance"] = np.abs(np.log(found["suction_kpa"] / paper_suction_kpa))
-    keys = ["psd", "density", "bridge_law", "seed"]
-    nearest = found.groupby(keys)["log_distance"].transform(lambda d: d.min() if d.notna().any() else math.nan)
+    nearest = found.groupby(CURVE_KEYS)["log_distance"].transform(lambda d: d.min() if d.notna().any() else math.nan)
     found["nearest"] = found["log_distance"] == nearest
     return found
 
@@ -83,11 +84,11 @@ def pendular_limits(table: pd.DataFrame) -> pd.DataFrame:
     """Per curve: the largest suction beyond the pendular limit (``funicular_below_kpa``, NaN if none) and the
     smallest pendular one above it (``pendular_from_kpa``): the curve is physics from there on."""
     rows = []
-    for key, sub in table.groupby(["psd", "density", "bridge_law", "seed"]):
+    for key, sub in table.groupby(CURVE_KEYS):
         beyond = sub.loc[~sub["pendular"], "suction_kpa"]
         last = beyond.max() if len(beyond) else math.nan
         valid = sub.loc[sub["pendular"] & ~(sub["suction_kpa"] <= last), "suction_kpa"]
-        rows.append(dict(zip(["psd", "density", "bridge_law", "seed"], key), funicular_below_kpa=last,
+        rows.append(dict(zip(CURVE_KEYS, key), funicular_below_kpa=last,
                          pendular_from_kpa=valid.min() if len(valid) else math.nan))
     return pd.DataFrame(rows)
 
@@ -104,7 +105,7 @@ def to_markdown(table: pd.DataFrame, overlap_share_limit: float, paper_suction_k
              "*Meeting menisci*: particles on which the wetted caps of two of its bridges intersect; above "
              f"{100 * overlap_share_limit:g} % the isolated-bridge laws are an extrapolation into the funicular "
              "regime. Definitions: `ftmodes.report.retention`, `ftmodes.capillary.pendular`.", ""]
-    for (psd, density, law, seed), sub in table.groupby(["psd", "density", "bridge_law", "seed"]):
+    for (psd, density, law, seed), sub in table.groupby(CURVE_KEYS):
         lines += [f"## {sub['contact_model'].iloc[0]}, {psd}, {density}, {LAW_NAMES.get(law, law)} (seed {seed})", "",
                   "| s (kPa) | S_r | bridges per particle | mean bridge water (µm³) | meeting menisci | pendular |",
                   "|---|---|---|---|---|---|"]
@@ -138,20 +139,19 @@ def to_markdown(table: pd.DataFrame, overlap_share_limit: float, paper_suction_k
               "| curve | " + " | ".join(f"{name} (S_r {100 * v:g} %)" for name, v in PAPER_SATURATIONS.items())
               + f" | S_r at {paper_suction_kpa:g} kPa |",
               "|---|" + "---|" * (len(PAPER_SATURATIONS) + 1)]
-    for key, sub in readings.groupby(["psd", "density", "bridge_law", "seed"]):
-        psd, density, law, seed = key
+    at_paper = table[table["suction_kpa"] == paper_suction_kpa].set_index(CURVE_KEYS)["degree_of_saturation"]
+    for key, sub in readings.groupby(CURVE_KEYS):
+        psd, density, law, _seed = key
         cells = []
         for name in PAPER_SATURATIONS:
             row = sub[sub["statement"] == name].iloc[0]
             cells.append("not reached" if not math.isfinite(row["suction_kpa"]) else
                          f"{row['suction_kpa']:.3g} kPa (×{row['suction_kpa'] / paper_suction_kpa:.2f})"
                          + (" **nearest**" if row["nearest"] else ""))
-        own = table[(table["psd"] == psd) & (table["density"] == density) & (table["bridge_law"] == law)
-                    & (table["seed"] == seed) & (table["suction_kpa"] == paper_suction_kpa)]
-        cells.append(_percent(own["degree_of_saturation"].iloc[0]) if len(own) else "–")
+        cells.append(_percent(at_paper[key]) if key in at_paper.index else "–")
         lines.append(f"| {psd} {density}, {law} | " + " | ".join(cells) + " |")
     supported = readings[readings["nearest"]].groupby("statement").size()
-    curves = readings.groupby(["psd", "density", "bridge_law", "seed"]).ngroups
+    curves = readings.groupby(CURVE_KEYS).ngroups
     lines.append("")
     for name in PAPER_SATURATIONS:
         lines.append(f"- *{name}*: nearest the paper's suction on {int(supported.get(name, 0))} of {curves} curves.")
