@@ -3,14 +3,16 @@ the estimates a scheduler gets must bound what the study's runs took, without be
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
 
 from ftmodes import config as ftconfig
-from ftmodes.job_resources import expected_seconds, job_resources, particle_count, stage_steps
+from ftmodes.job_resources import expected_seconds, job_priorities, job_resources, particle_count, stage_steps
 
 CONFIG = ftconfig.load_config(Path(__file__).resolve().parents[1] / "config" / "config.yaml")
+BEYOND = Path(__file__).resolve().parents[1] / "config" / "beyond.yaml"
 RUNS = ftconfig.run_table(CONFIG)
 
 
@@ -94,3 +96,42 @@ def test_ranks_attempts_and_wet_shear():
         "hertz-narrow-dense-dry-p10kPa-seed1", "shear") | {"rve_edge_diameters": 6})["mem_mb"]
     with pytest.raises(ValueError, match="no resource estimate"):
         job_resources("nonsense", shear)
+
+
+def test_priorities_are_the_longest_chain_of_expected_seconds_after_each_job():
+    # a second route to the critical path: each run's own chain (prepare, compress, wet, shear) summed from
+    # the stage estimates, the job's priority the longest chain through it from the job on
+    config = ftconfig.validate_config(ftconfig.load_config(
+        Path(__file__).resolve().parents[1] / "config" / "config.yaml", BEYOND))
+    priorities = job_priorities(config)
+
+    def cost(stage, params):
+        return math.ceil(expected_seconds(stage, params))
+
+    through = {stage: {} for stage in ("prepare", "compress", "wet", "shear")}
+    for run_id, run in ftconfig.run_table(config).items():
+        s = run.state
+        shear = cost("shear", ftconfig.shear_parameters(config, run))
+        wet = cost("wet", ftconfig.wet_parameters(config, s)) if s.suction_kpa is not None else 0
+        dry = ftconfig.compressed_table(config)[s.compressed_id]
+        compress = cost("compress", ftconfig.compress_parameters(config, dry))
+        prepare = cost("prepare", ftconfig.prepare_parameters(config, s.sample))
+        chain = {"shear": (run_id, shear), "wet": (s.state_id, wet + shear) if wet else None,
+                 "compress": (s.compressed_id, compress + wet + shear),
+                 "prepare": (s.sample.sample_id, prepare + compress + wet + shear)}
+        for stage, entry in chain.items():
+            if entry is not None:
+                through[stage][entry[0]] = max(through[stage].get(entry[0], 0), entry[1])
+    for stage, expected in through.items():
+        for item, seconds in expected.items():
+            assert priorities[stage][item] == seconds, (stage, item)
+    # the retention curve's wettings end a chain of their own (no shear after them)
+    for state in ftconfig.retention_states(config):
+        if state.state_id not in through["wet"]:
+            assert priorities["wet"][state.state_id] == cost("wet", ftconfig.wet_parameters(config, state))
+    # the longest chain of the paper's matrix is a Hooke wide one (its step is the smallest sphere's)
+    assert max(priorities["prepare"], key=priorities["prepare"].get).startswith("hooke-wide")
+    # a finished job's Python stages come before every LIGGGHTS job
+    liggghts = max(v for stage in ("prepare", "compress", "wet", "shear") for v in priorities[stage].values())
+    for stage in ("convert", "analyse", "retention"):
+        assert priorities[stage] and min(priorities[stage].values()) > liggghts

@@ -141,3 +141,47 @@ def job_resources(stage: str, params: dict | None = None, ranks: int = 1, attemp
         raise ValueError(f"no resource estimate for stage '{stage}'")
     return {"runtime": int(math.ceil(max(MIN_RUNTIME_MIN, minutes) * attempt)),
             "mem_mb": int(math.ceil(mem)), "tasks": ranks, "cpus_per_task": 1}
+
+
+def job_priorities(config: dict) -> dict[str, dict[str, int]]:
+    """Each job's scheduling priority (Snakemake's ``priority``, higher first), by stage and then by the rule's
+    wildcard (sample, compressed state, wetted state, run id).
+
+    A LIGGGHTS job's priority is its expected seconds plus those of the longest chain of LIGGGHTS jobs that
+    waits on it (prepare, compress, wet, shear): on fewer cores than ready jobs the longest chains start first
+    (list scheduling by critical path), so that the last hours of a study are not one long chain on one core
+    while the others idle (a Hooke wide preparation left to the end adds its whole chain to the study's
+    wall time). On a cluster with a core per job it changes nothing. The Python stages of a finished job
+    (convert, analyse, the retention look: ``retention``, by wetted state) come before every LIGGGHTS job:
+    they take seconds to minutes and make what a running study shows, run by run. The other rules (the
+    solver build, the aggregate and the report, which wait on every run) keep Snakemake's 0.
+    """
+    from ftmodes import config as ftconfig  # the config imports nothing of this module; only this needs it
+
+    runs = ftconfig.run_table(config)
+    wet_states = {sid: s for sid, s in ftconfig.state_table(config).items() if s.suction_kpa is not None}
+    compressed = ftconfig.compressed_table(config)
+    samples = ftconfig.sample_table(config)
+
+    def seconds(stage: str, params: dict) -> int:
+        return int(math.ceil(expected_seconds(stage, params)))
+
+    shear = {rid: seconds("shear", ftconfig.shear_parameters(config, run)) for rid, run in runs.items()}
+    wet = {}
+    for sid, state in wet_states.items():
+        after = [shear[rid] for rid, run in runs.items() if run.state.state_id == sid]
+        wet[sid] = seconds("wet", ftconfig.wet_parameters(config, state)) + max(after, default=0)
+    compress = {}
+    for cid, state in compressed.items():
+        after = [shear[rid] for rid, run in runs.items() if run.state.state_id == cid]
+        after += [wet[sid] for sid, s in wet_states.items() if s.compressed_id == cid]
+        compress[cid] = seconds("compress", ftconfig.compress_parameters(config, state)) + max(after, default=0)
+    prepare = {}
+    for sample_id, sample in samples.items():
+        after = [compress[cid] for cid, s in compressed.items() if s.sample.sample_id == sample_id]
+        prepare[sample_id] = seconds("prepare", ftconfig.prepare_parameters(config, sample)) + max(after, default=0)
+    first = 1 + max([*prepare.values(), *compress.values(), 0])
+    retention = {s.state_id for s in ftconfig.retention_states(config)}
+    return {"prepare": prepare, "compress": compress, "wet": wet, "shear": shear,
+            "convert": dict.fromkeys(runs, first), "analyse": dict.fromkeys(runs, first),
+            "retention": dict.fromkeys(retention, first)}

@@ -10,6 +10,7 @@ rule analyse_run:
         layout.run_file(RESULTS, "{run_id}", "analysis.nc"),
     log:
         layout.log_file(RESULTS, "analyse_run", "{run_id}"),
+    priority: priority_of("analyse", "run_id")
     conda:
         "../../envs/ftmodes.yaml"
     threads: 1

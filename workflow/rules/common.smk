@@ -2,7 +2,7 @@
 
 from ftmodes import config as ftconfig
 from ftmodes import layout
-from ftmodes.job_resources import LIGGGHTS_STAGES, job_resources
+from ftmodes.job_resources import LIGGGHTS_STAGES, job_priorities, job_resources
 
 try:
     # Validate (defaults filled in) before any job is planned; the message names the offending key.
@@ -84,6 +84,15 @@ def shear_params(wildcards):
 
 def run_description(wildcards):
     return ftconfig.run_description(config, RUNS[wildcards.run_id])
+
+
+# the longest chains of LIGGGHTS jobs first, and a finished job's Python stages before them (job_priorities)
+PRIORITIES = job_priorities(config)
+
+
+def priority_of(stage, wildcard):
+    """A rule's priority: its job's entry in PRIORITIES, by the rule's wildcard."""
+    return lambda wildcards: PRIORITIES[stage][wildcards[wildcard]]
 
 
 def stage_resources(stage, params_of=None):

@@ -11,6 +11,7 @@ rule convert_run:
         particles=layout.run_file(RESULTS, "{run_id}", "particles.nc"),
     log:
         layout.log_file(RESULTS, "convert_run", "{run_id}"),
+    priority: priority_of("convert", "run_id")
     conda:
         "../../envs/ftmodes.yaml"
     threads: 1

@@ -13,6 +13,7 @@ rule retention_state:
         summary=layout.retention_summary(RESULTS, "{wet_state_id}"),
     log:
         layout.log_file(RESULTS, "retention_state", "{wet_state_id}"),
+    priority: priority_of("retention", "wet_state_id")
     conda:
         "../../envs/ftmodes.yaml"
     threads: 1

@@ -10,6 +10,7 @@ rule prepare_sample:
         summary=layout.prepared_summary(RESULTS, "{sample_id}"),
     log:
         layout.log_file(RESULTS, "prepare_sample", "{sample_id}"),
+    priority: priority_of("prepare", "sample_id")
     conda:
         "../../envs/ftmodes.yaml"
     threads: 1
@@ -32,6 +33,7 @@ rule compress_sample:
         summary=layout.compressed_summary(RESULTS, "{compressed_id}"),
     log:
         layout.log_file(RESULTS, "compress_sample", "{compressed_id}"),
+    priority: priority_of("compress", "compressed_id")
     conda:
         "../../envs/ftmodes.yaml"
     threads: 1
@@ -54,6 +56,7 @@ rule wet_sample:
         summary=layout.wetted_summary(RESULTS, "{wet_state_id}"),
     log:
         layout.log_file(RESULTS, "wet_sample", "{wet_state_id}"),
+    priority: priority_of("wet", "wet_state_id")
     conda:
         "../../envs/ftmodes.yaml"
     threads: 1

@@ -12,6 +12,7 @@ rule shear:
         snapshots=layout.shear_snapshots(RESULTS, "{run_id}"),
     log:
         layout.log_file(RESULTS, "shear", "{run_id}"),
+    priority: priority_of("shear", "run_id")
     conda:
         "../../envs/ftmodes.yaml"
     threads: 1
