@@ -12,10 +12,11 @@ import pandas as pd
 import pytest
 
 from ftmodes import config as ftconfig
-from ftmodes import job_resources
+from ftmodes import job_resources, layout
 from ftmodes.protocol import checkpoint
 from ftmodes.report import status
 
+REPO = Path(__file__).resolve().parents[1]
 RUN = "hertz-narrow-dense-dry-p10kPa-seed1"
 HEADER = "# step time axial_strain volumetric_strain sigma1 sigma2 sigma3 p q stress_ratio void_ratio ufr"
 
@@ -259,3 +260,30 @@ def test_finished_wettings_set_the_cost_of_the_wettings_to_come(tmp_path):
     todo = f"{states[3].state_id} (retention)"
     assert left.loc[todo, "core_h"] == pytest.approx(round(120.0 / 3600, 2))
     assert f"{states[2].state_id} (retention)" not in left.index  # wetted: nothing left, record or not
+
+
+def test_a_compression_and_a_wetting_under_way_are_shown_from_their_progress_files(tmp_path):
+    config = ftconfig.validate_config(ftconfig.load_config(REPO / "config" / "config.yaml"))
+    compressed = "hertz-narrow-dense-seed1-p10kPa"
+    wetted = next(sid for sid, s in ftconfig.state_table(config).items() if s.suction_kpa is not None)
+    work = Path(layout.compressed_summary(tmp_path, compressed)).parent / "compress_work"
+    work.mkdir(parents=True)
+    # two passes; the newest line counts (mean wall stress (1 + 2 + 3) / 3 MPa)
+    (work / "progress.txt").write_text("step=500 sxx=1 syy=1 szz=1 ufr=0.5 coord=1 voidratio=0.9\n"
+                                       "step=1000 sxx=1e6 syy=2e6 szz=3e6 ufr=0.002 coord=4.25 voidratio=0.68\n")
+    for tag, cpu_s in ((0, 60.0), (1, 30.0)):
+        (work / f"compress_{tag}.log").write_text("")
+        (work / f"compress_{tag}.log.cpu.json").write_text(json.dumps({"pid": 1, "wall_s": 99, "cpu_s": cpu_s}))
+    wet_work = Path(layout.wetted_summary(tmp_path, wetted)).parent / "wet_work"
+    wet_work.mkdir(parents=True)
+    (wet_work / "progress.txt").write_text("step=20 sxx=1e4 syy=1e4 szz=1e4 ufr=0.1 coord=4 voidratio=0.7\n")
+    table = status.servo_stages_in_progress(tmp_path, config).set_index("state")
+    row = table.loc[compressed]
+    assert (row["stage"], row["passes"], row["step"]) == ("compress", 2, 1000)
+    assert row["stress_pa"] == pytest.approx(2e6) and row["e"] == 0.68 and row["Z"] == 4.25
+    assert row["cpu_min"] == pytest.approx(1.5)
+    assert table.loc[wetted, "stage"] == "wet" and table.loc[wetted, "step"] == 20
+    assert table.loc[wetted, "cpu_min"] is None or math.isnan(table.loc[wetted, "cpu_min"])
+    # a finished one is not under way
+    Path(layout.compressed_summary(tmp_path, compressed)).write_text("{}")
+    assert compressed not in set(status.servo_stages_in_progress(tmp_path, config)["state"])

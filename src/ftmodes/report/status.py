@@ -7,7 +7,9 @@ with their rate and what is left, finished shears.
 For a study that runs in chunks (Snakemake resumes), this prints the numbers already computed: void ratios
 after preparation (paper: narrow dense 0.63, loose 0.73; wide 0.54 / 0.63), compression and wetting states,
 and per finished shear the strain reached, q/p at peak and at the end, the final void ratio and the lateral
-stress deviation from σ3 (raw maximum, 95th percentile and after a 20-check moving average).
+stress deviation from σ3 (raw maximum, 95th percentile and after a 20-check moving average). For each
+compression or wetting under way: its servo's newest step, mean wall stress, UFR, void ratio and
+coordination, and its CPU so far (these stages are not checkpointed: a stopped one starts again).
 
 For each shear in progress: the strain of its newest row and checkpoint, the recent rate (shear steps per
 percent of axial strain over the last ``RECENT_STRAIN``, at its current step), the cost of a step measured
@@ -37,6 +39,7 @@ from ftmodes import job_resources, layout, paper, solver
 from ftmodes.config import schema_default
 from ftmodes.io.dumps import DumpFormatError, read_macro
 from ftmodes.protocol.checkpoint import latest_checkpoint
+from ftmodes.protocol.runner import parse_keyvalues
 from ftmodes.protocol.shear import step_history
 
 # the strain over which the recent rate of a shear in progress is measured
@@ -78,6 +81,35 @@ def states(results: Path) -> pd.DataFrame:
                          # steps of the undamped hold (None: made before it existed, or no damping)
                          "undamped_steps": s.get("undamped_steps"),
                          "steps": s["steps"], "wall_min": round(s["wall_time_s"] / 60, 1)})
+    return pd.DataFrame(rows)
+
+
+def servo_stages_in_progress(results: Path, config: dict) -> pd.DataFrame:
+    """The compressions and wettings of ``config`` under way: where the servo stands from the newest line of
+    its work folder's progress file (LIGGGHTS prints it every check), and the CPU its LIGGGHTS runs have had.
+    Neither is checkpointed, so a stopped one starts again; this says how far it got. A compression to
+    sigma* runs once per iteration on the measured overlap (``passes``)."""
+    rows = []
+    stages = [("compress", state_id, layout.compressed_summary(results, state_id))
+              for state_id in ftconfig.compressed_table(config)]
+    stages += [("wet", state_id, layout.wetted_summary(results, state_id))
+               for state_id, state in ftconfig.state_table(config).items() if state.suction_kpa is not None]
+    for stage, state_id, summary in stages:
+        work = Path(summary).parent / f"{stage}_work"
+        progress = work / "progress.txt"
+        if Path(summary).is_file() or not progress.is_file():
+            continue
+        lines = [line for line in progress.read_text().splitlines() if line.startswith("step=")]
+        if not lines:
+            continue
+        last = parse_keyvalues(lines[-1])
+        logs = sorted(work.glob(f"{stage}_*.log"))
+        cpu = [solver.read_cpu_seconds(log) for log in logs]
+        rows.append({"state": state_id, "stage": stage, "passes": len(logs), "step": int(last["step"]),
+                     "stress_pa": float(np.mean([last["sxx"], last["syy"], last["szz"]])),
+                     "ufr": last.get("ufr"), "e": round(float(last["voidratio"]), 4),
+                     "Z": round(float(last["coord"]), 2),
+                     "cpu_min": round(sum(c for c in cpu if c) / 60, 1) if any(cpu) else None})
     return pd.DataFrame(rows)
 
 
@@ -402,6 +434,7 @@ def main(argv: list[str] | None = None) -> int:
     left = work_left(args.results, config, progress, preparing, factors)
     for title, table in (("Prepared samples", samples(args.results)), ("Preparations in progress", preparing),
                          ("Compressed and wetted states", states(args.results)),
+                         ("Compressions and wettings in progress", servo_stages_in_progress(args.results, config)),
                          ("Shears in progress", progress), ("Finished shears", shears(args.results)),
                          ("Work left (core-hours on one core)", left)):
         print(f"\n### {title}\n" if args.markdown else f"== {title}")
