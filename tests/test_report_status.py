@@ -287,3 +287,17 @@ def test_a_compression_and_a_wetting_under_way_are_shown_from_their_progress_fil
     # a finished one is not under way
     Path(layout.compressed_summary(tmp_path, compressed)).write_text("{}")
     assert compressed not in set(status.servo_stages_in_progress(tmp_path, config)["state"])
+
+
+def test_brief_prints_only_what_runs_and_what_is_left(tmp_path, capsys):
+    _shear_in_progress(tmp_path, step_change=False)
+    assert status.main([str(tmp_path), "--config", str(REPO / "config" / "config.yaml")]) == 0
+    full = capsys.readouterr().out
+    assert status.main([str(tmp_path), "--brief", "--config", str(REPO / "config" / "config.yaml")]) == 0
+    brief = capsys.readouterr().out
+    for title in ("Prepared samples", "Compressed and wetted states", "Finished shears"):
+        assert f"== {title}" in full and title not in brief
+    for title in ("Preparations in progress", "Compressions and wettings in progress", "Shears in progress",
+                  "Work left"):
+        assert f"== {title}" in brief
+    assert RUN in brief and "total left:" in brief

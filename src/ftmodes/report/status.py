@@ -1,7 +1,7 @@
 """What a results folder holds so far: prepared samples, compressed/wetted states, shears in progress
 with their rate and what is left, finished shears.
 
-    python -m ftmodes.report.status results [--markdown] [--config config/config.yaml]
+    python -m ftmodes.report.status results [--markdown] [--brief] [--config config/config.yaml]
     python -m ftmodes.report.status results --watch [SECONDS]   # follow the running stages (ftmodes.report.watch)
 
 For a study that runs in chunks (Snakemake resumes), this prints the numbers already computed: void ratios
@@ -422,6 +422,9 @@ def main(argv: list[str] | None = None) -> int:
                              "redrawn in place on a terminal (every 10 s), else a line per stage every 5 min "
                              "(SECONDS: another interval); ftmodes.report.watch")
     parser.add_argument("--count", type=int, default=None, help="with --watch: stop after this many refreshes")
+    parser.add_argument("--brief", action="store_true",
+                        help="only what runs and what is left: the stages under way and the work left (not the "
+                             "samples, states and shears already made)")
     args = parser.parse_args(argv)
     config = ftconfig.validate_config(ftconfig.load_config(*args.config))
     if args.watch is not None:
@@ -432,11 +435,17 @@ def main(argv: list[str] | None = None) -> int:
     preparing = preparations_in_progress(args.results, config)
     factors = study_factors(args.results, config, progress, preparing)
     left = work_left(args.results, config, progress, preparing, factors)
-    for title, table in (("Prepared samples", samples(args.results)), ("Preparations in progress", preparing),
-                         ("Compressed and wetted states", states(args.results)),
-                         ("Compressions and wettings in progress", servo_stages_in_progress(args.results, config)),
-                         ("Shears in progress", progress), ("Finished shears", shears(args.results)),
-                         ("Work left (core-hours on one core)", left)):
+    made = {"Prepared samples": samples, "Compressed and wetted states": states, "Finished shears": shears}
+    sections = [("Prepared samples", None), ("Preparations in progress", preparing),
+                ("Compressed and wetted states", None),
+                ("Compressions and wettings in progress", servo_stages_in_progress(args.results, config)),
+                ("Shears in progress", progress), ("Finished shears", None),
+                ("Work left (core-hours on one core)", left)]
+    for title, table in sections:
+        if title in made:
+            if args.brief:
+                continue
+            table = made[title](args.results)
         print(f"\n### {title}\n" if args.markdown else f"== {title}")
         if table.empty:
             print("(none yet)")
