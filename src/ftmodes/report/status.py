@@ -435,17 +435,19 @@ def main(argv: list[str] | None = None) -> int:
     preparing = preparations_in_progress(args.results, config)
     factors = study_factors(args.results, config, progress, preparing)
     left = work_left(args.results, config, progress, preparing, factors)
-    made = {"Prepared samples": samples, "Compressed and wetted states": states, "Finished shears": shears}
-    sections = [("Prepared samples", None), ("Preparations in progress", preparing),
-                ("Compressed and wetted states", None),
-                ("Compressions and wettings in progress", servo_stages_in_progress(args.results, config)),
-                ("Shears in progress", progress), ("Finished shears", None),
-                ("Work left (core-hours on one core)", left)]
-    for title, table in sections:
-        if title in made:
-            if args.brief:
-                continue
-            table = made[title](args.results)
+    # (title, its table, one of the things already made: left out by --brief, so not even computed there)
+    sections = [("Prepared samples", lambda: samples(args.results), True),
+                ("Preparations in progress", lambda: preparing, False),
+                ("Compressed and wetted states", lambda: states(args.results), True),
+                ("Compressions and wettings in progress", lambda: servo_stages_in_progress(args.results, config),
+                 False),
+                ("Shears in progress", lambda: progress, False),
+                ("Finished shears", lambda: shears(args.results), True),
+                ("Work left (core-hours on one core)", lambda: left, False)]
+    for title, table_of, already_made in sections:
+        if already_made and args.brief:
+            continue
+        table = table_of()
         print(f"\n### {title}\n" if args.markdown else f"== {title}")
         if table.empty:
             print("(none yet)")
