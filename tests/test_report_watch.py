@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from ftmodes import config as ftconfig
+from ftmodes import job_resources, layout
 from ftmodes.report import watch
 
 from test_report_status import HEADER, RUN, _shear_in_progress
@@ -112,3 +113,38 @@ def test_terminal_mode_redraws_a_table_in_place(shearing):
     header = screen.splitlines()[2]
     assert header.split() == ["stage", "id", "progress", "rate", "ETA", "core_h_left", "updated"]
     assert RUN in screen and "core-hours left in 12 runs" in screen
+
+
+def test_a_compression_under_way_is_watched_against_its_estimated_steps(tmp_path):
+    cfg = ftconfig.load_config(REPO / "config" / "config.yaml")
+    state_id = "hertz-narrow-dense-seed1-p10kPa"
+    state = ftconfig.compressed_table(cfg)[state_id]
+    estimate = job_resources.stage_steps("compress", ftconfig.compress_parameters(cfg, state))
+    work = Path(layout.compressed_summary(tmp_path, state_id)).parent / "compress_work"
+    work.mkdir(parents=True)
+    progress = work / "progress.txt"
+    progress.write_text("step=20000 sxx=9e3 syy=1e4 szz=1.1e4 ufr=0.02 coord=4.1 voidratio=0.70\n")
+    start = time.time()
+    clock = [start]
+    watcher = watch.Watcher(tmp_path, cfg, clock=lambda: clock[0])
+    row = watch.rows(watcher)[0].set_index("id").loc[state_id]
+    assert row["stage"] == "compress"
+    assert row["progress"] == f"step 20,000 of ≈{estimate:,.0f}, p 10 kPa, e 0.7000, Z 4.10"
+    # the part of the scheduler's estimate still ahead, on one core, until it has moved under watch
+    full_h = job_resources.expected_seconds("compress", ftconfig.compress_parameters(cfg, state)) / 3600.0
+    assert row["core_h_left"] == pytest.approx(round(full_h * (1 - 20000 / estimate), 2))
+    assert row["rate"] == "–" and row["ETA"] == f"{watch._hours(full_h * (1 - 20000 / estimate))} (cpu)"
+    # 10 000 steps in 30 min: 20 000 steps/h, and the estimate's rest at that rate
+    with open(progress, "a") as handle:
+        handle.write("step=30000 sxx=1e4 syy=1e4 szz=1e4 ufr=0.01 coord=4.2 voidratio=0.69\n")
+    clock[0] = start + 1800.0
+    row = watch.rows(watcher)[0].set_index("id").loc[state_id]
+    assert row["rate"] == "20,000 steps/h"
+    assert row["ETA"] == f"{watch._hours((estimate - 30000) / 20000)} (observed)"
+    # past the estimate it is still shown, moving, but with no ETA: a servo stage ends when its stress holds
+    with open(progress, "a") as handle:
+        handle.write(f"step={int(estimate) + 5000} sxx=1e4 syy=1e4 szz=1e4 ufr=0.01 coord=4.2 voidratio=0.69\n")
+    clock[0] = start + 3600.0
+    row = watch.rows(watcher)[0].set_index("id").loc[state_id]
+    assert row["ETA"] == "– (past its estimated steps)" and row["core_h_left"] == 0.0
+    assert row["rate"].endswith("steps/h") and row["rate"] != "–"

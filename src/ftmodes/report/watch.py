@@ -4,12 +4,13 @@ while `make reproduce` runs beside it.
     python -m ftmodes.report.status results --watch            # a live table on a terminal
     python -m ftmodes.report.status results --watch >> watch.log   # a line per stage every few minutes
 
-Progress is a shear's axial strain against its target and a radius-expansion preparation's solid fraction
-against the guess it grows towards (:mod:`ftmodes.report.status`). The rate and ETA are observed: the
-progress a stage made over the last ``RATE_WINDOW_S`` of watching, per hour of wall time. Until a stage has
-moved under watch, the ETA is its projected core-hours (measured cost per step, or the scheduler's estimate)
-on one core, marked ``cpu``. Compression and wetting jobs have no progress record of their own: they count
-in the core-hours left.
+Progress is a shear's axial strain against its target, a radius-expansion preparation's solid fraction
+against the guess it grows towards (:mod:`ftmodes.report.status`), and a compression's or wetting's time
+step against the scheduler's estimate of its steps (:func:`ftmodes.job_resources.stage_steps`; a servo
+stage ends when its walls hold their stress, not at a step count, so that ETA is an estimate, and a stage
+past it gets none). The rate and ETA are observed: the progress a stage made over the last
+``RATE_WINDOW_S`` of watching, per hour of wall time. Until a stage has moved under watch, the ETA is its
+projected core-hours (measured cost per step, or the scheduler's estimate) on one core, marked ``cpu``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from typing import Callable, TextIO
 import pandas as pd
 
 from ftmodes import config as ftconfig
-from ftmodes import layout
+from ftmodes import job_resources, layout
 from ftmodes.report import status
 
 #: how often the table is redrawn on a terminal and a line block is written to a log (seconds)
@@ -39,6 +40,8 @@ RATE_WINDOW_S = 1800.0
 STALLED_S = 600.0
 CLEAR = "\x1b[H\x1b[2J"  # cursor home, clear the screen: the table is redrawn in place
 FINISHED = "every run of the config is finished"
+#: the stages whose goal is the scheduler's estimate of their steps (they end when the servo holds its stress)
+SERVO_STAGES = ("compress", "wet")
 
 
 @dataclass
@@ -85,7 +88,33 @@ class Watcher:
                                f"φ {row['solid_fraction']:.4f} of {row['solid_fraction_guess']:.4f} (pass {row['pass']})",
                                row["solid_fraction"], row["solid_fraction_guess"],
                                row["core_h_left"], _age(*sorted(work.glob("pass*/progress.txt")), now=now)))
+        found += self._servo_stages(now)
         return found, left
+
+    def _servo_stages(self, now: float) -> list[Stage]:
+        """The compressions and wettings under way (:func:`status.servo_stages_in_progress`): their step
+        against the scheduler's estimate of the stage's steps, and that estimate's core-hours still ahead."""
+        servo = status.servo_stages_in_progress(self.results, self.config)
+        if servo.empty:
+            return []
+        params = {("compress", sid): ftconfig.compress_parameters(self.config, state)
+                  for sid, state in ftconfig.compressed_table(self.config).items()}
+        params.update({("wet", sid): ftconfig.wet_parameters(self.config, state)
+                       for sid, state in ftconfig.state_table(self.config).items() if state.suction_kpa is not None})
+        found = []
+        for row in servo.to_dict("records"):
+            stage_params = params[(row["stage"], row["state"])]
+            estimate = job_resources.stage_steps(row["stage"], stage_params)
+            ahead = max(0.0, 1.0 - row["step"] / estimate)
+            passes = f", pass {row['passes']}" if row["stage"] == "compress" and row["passes"] > 1 else ""
+            progress = (f"step {row['step']:,} of ≈{estimate:,.0f}, p {row['stress_pa'] / 1e3:.3g} kPa, "
+                        f"e {row['e']:.4f}, Z {row['Z']:.2f}{passes}")
+            work = Path(layout.stage_summary(self.results, "compressed" if row["stage"] == "compress" else "wetted",
+                                             row["state"])).parent / f"{row['stage']}_work"
+            found.append(Stage(row["stage"], row["state"], progress, float(row["step"]), estimate,
+                               ahead * job_resources.expected_seconds(row["stage"], stage_params) / 3600.0,
+                               _age(work / "progress.txt", now=now)))
+        return found
 
     def observe(self, stage: Stage) -> tuple[float, float, str]:
         """(progress per hour, ETA in hours, basis) of ``stage``, recording this observation: the rate over
@@ -102,6 +131,8 @@ class Watcher:
             return 0.0, float("inf"), f"no progress in {_hours((now - unchanged) / 3600.0)}"
         if stage.done > done_then and now > since:
             rate = (stage.done - done_then) / ((now - since) / 3600.0)
+            if stage.kind in SERVO_STAGES and stage.done >= stage.goal:
+                return rate, float("inf"), "past its estimated steps"
             return rate, max(0.0, stage.goal - stage.done) / rate, "observed"
         return float("nan"), stage.core_h_left, "cpu"
 
@@ -124,6 +155,8 @@ def _hours(value: float) -> str:
 def _rate(stage: Stage, rate: float) -> str:
     if not math.isfinite(rate):
         return "–"
+    if stage.kind in SERVO_STAGES:
+        return f"{rate:,.0f} steps/h"
     return f"{100 * rate:.3f} %/h" if stage.kind == "shear" else f"φ +{rate:.4f}/h"
 
 
