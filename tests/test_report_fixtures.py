@@ -194,7 +194,7 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
     micro.update(q_p_sff=contact_q_p - 0.03 * rise, stress_contact_q_p=contact_q_p, stress_p=p_contact + p_cap,
                  stress_q=contact_q_p * p_contact, stress_weak_p=0.25 * (p_contact + p_cap),
                  stress_weak_q=0.06 * contact_q_p * p_contact,
-                 stress_capillary_q_p=np.full(n_snap, 0.08 if wet else np.nan),
+                 stress_capillary_p=p_cap, stress_capillary_q_p=np.full(n_snap, 0.08 if wet else np.nan),
                  chi_bishop=(-p_cap / suction_pa if wet else np.full(n_snap, np.nan)),
                  strong_contact_fraction=np.full(n_snap, 0.4), sliding_fraction=np.full(n_snap, 0.12),
                  sliding_share_weak=np.full(n_snap, 0.95), n_contacts=np.full(n_snap, 2e4),

@@ -46,6 +46,8 @@ def test_the_sweep_reads_each_suctions_critical_state(tmp_path):
             assert _row(table, density, suction, "degree_of_saturation")["mean"] == pytest.approx(s_r, rel=1e-9)
             # p^cap = −S_r s in the fixture's snapshots: Bishop's χ = −p^cap / s is S_r
             assert _row(table, density, suction, "chi_bishop")["mean"] == pytest.approx(s_r, rel=1e-9)
+            assert _row(table, density, suction, "stress_capillary_p")["mean"] == pytest.approx(
+                -s_r * suction * 1e3, rel=1e-9)
             assert _row(table, density, suction, "q_p_critical")["n_seeds"] == 1
 
 

@@ -4,7 +4,8 @@ Per wet run (either bridge law) the metrics of the bridge-law comparison (``brid
 each run's sampling σ, ``bridge_law.run_sigmas``: S_r, Δ(q/p)_cs against the dry run of the same seed, e_cs,
 bridges per particle, the weak-force and tensile shares, the tensile particles' principal directions) and
 the capillary stress decomposition (``ftmodes.analysis.micromechanics``) over the critical window's
-snapshots: Bishop's χ = −p^cap/s and the q/p of the capillary and of the contact stress. Where the
+snapshots: the capillary stress's mean p^cap, Bishop's χ = −p^cap/s and the q/p of the capillary and of the
+contact stress. Where the
 water-retention curve has looked at a run's wetted state (``results/retention/<state>.json``), its
 pendular-validity share (particles on which two menisci meet) comes with it: beyond a few percent the
 isolated-bridge law is an extrapolation there.
@@ -32,6 +33,9 @@ from .style import bridge_law_of, report_style, save_figure, suction_of, write_t
 
 #: the capillary stress decomposition's per-snapshot variables (analysis.nc) -> (label, unit, scale, digits)
 STRESS_METRICS: dict[str, tuple[str, str, float, int]] = {
+    # p^cap itself beside χ: a pendular bridge pulls ≈ 2πRγ cos θ at contact whatever the suction, so the
+    # capillary stress follows the bridges more than s (χ alone, divided by s, hides that)
+    "stress_capillary_p": ("mean capillary stress p^cap, critical (negative: tension)", "kPa", 1e-3, 2),
     "chi_bishop": ("Bishop's χ = −p^cap/s, critical", "–", 1.0, 3),
     "stress_capillary_q_p": ("q/p of the capillary stress, critical", "–", 1.0, 3),
     "stress_contact_q_p": ("q/p of the contact stress σ − σ^cap, critical", "–", 1.0, 3),
