@@ -1,5 +1,6 @@
-"""ftmodes.job_resources against the measured full-size runs (docs/results/2026-12-16-hertz-dry/status.md):
-the estimates a scheduler gets must bound what the study's runs took, without being far off."""
+"""ftmodes.job_resources against the measured full-size runs (docs/results/2026-12-25-wide-loose/summary.csv,
+the samples' prepared.json): the estimates a scheduler gets must bound what the study's runs took, without
+being far off."""
 
 from __future__ import annotations
 
@@ -13,67 +14,66 @@ from ftmodes.job_resources import expected_seconds, job_priorities, job_resource
 
 CONFIG = ftconfig.load_config(Path(__file__).resolve().parents[1] / "config" / "config.yaml")
 BEYOND = Path(__file__).resolve().parents[1] / "config" / "beyond.yaml"
-RUNS = ftconfig.run_table(CONFIG)
-
-
-# the Hooke run was measured at the shear step of the other stages (before numerics.shear.hooke_dt_factor 2)
-MEASURED_HOOKE_DT_FACTOR = 1.0
+RUNS = ftconfig.run_table(ftconfig.load_config(Path(__file__).resolve().parents[1] / "config" / "config.yaml",
+                                               BEYOND))
 
 
 def params_of(run_id: str, stage: str) -> dict:
     run = RUNS[run_id]
     s = run.state
+    config = ftconfig.load_config(Path(__file__).resolve().parents[1] / "config" / "config.yaml", BEYOND)
     if stage == "shear":
-        params = ftconfig.shear_parameters(CONFIG, run)
-        if s.sample.contact_model == "hooke":
-            shear = {**params["numerics"]["shear"], "hooke_dt_factor": MEASURED_HOOKE_DT_FACTOR}
-            params = {**params, "numerics": {**params["numerics"], "shear": shear}}
-        return params
-    params = {**ftconfig.sample_parameters(CONFIG, s.sample), "run": run.describe(), "stress_kind": s.stress_kind,
+        return ftconfig.shear_parameters(config, run)
+    params = {**ftconfig.sample_parameters(config, s.sample), "run": run.describe(), "stress_kind": s.stress_kind,
               "stress_value": s.stress_value}
     return ftconfig.for_stage(params, stage)
 
 
-# measured: (particles, preparation steps, shear steps, shear minutes)
+# measured under today's protocol: (particles, preparation steps, shear steps, shear CPU minutes where the
+# run's CPU was recorded: core_hours_basis "record"; the others ran partly before CPU records, or shared
+# their cores, and their wall time is not a CPU cost)
 MEASURED = {
-    "hertz-narrow-dense-dry-sstar0.001-seed1": (9431, 265100, 194808, 23.7),
-    "hertz-narrow-loose-dry-sstar0.001-seed1": (8959, 124500, 158677, 23.9),
-    "hertz-wide-dense-dry-sstar0.001-seed1": (17139, 352000, 1439053, 131.5),
-    "hertz-wide-loose-dry-sstar0.001-seed1": (16356, 165200, 453972, 64.2),
-    "hooke-narrow-dense-dry-sstar0.001-seed1": (9431, 1265000, 3.0e6, None),
+    "hertz-narrow-dense-dry-sstar0.001-seed1": (9431, 265100, 175922, None),
+    "hertz-narrow-loose-dry-sstar0.001-seed1": (8959, 121400, 157865, None),
+    "hertz-wide-dense-dry-sstar0.001-seed1": (17139, 343100, 280780, None),
+    "hertz-wide-loose-dry-sstar0.001-seed1": (16356, 172700, 251855, None),
+    "hertz-wide-loose-pf0.3-dry-sstar0.001-seed1": (16356, 196900, 269317, 28.9),
+    "hooke-narrow-dense-dry-sstar0.001-seed1": (9431, 1265000, 220922, None),
+    "hooke-narrow-loose-dry-sstar0.001-seed1": (8959, 800700, 243448, 13.9),
+    "hooke-wide-dense-dry-sstar0.001-seed1": (17139, 2665900, 523938, None),
+    "hooke-wide-loose-pf0.1-dry-sstar0.001-seed1": (16356, 2453400, 508971, 45.6),
+    "hertz-narrow-dense-dry-p10kPa-seed1": (9431, 265100, 7907581, None),
     "hertz-narrow-loose-wet-s20kPa-p10kPa-seed1": (8959, 121400, 3631480, None),
+    "hertz-narrow-dense-wet-s50kPa-p10kPa-seed1": (9431, 265100, 3209996, 232.7),
 }
 
 
 @pytest.mark.parametrize("run_id", sorted(MEASURED))
 def test_estimates_bound_the_measured_runs(run_id):
-    particles, prep_steps, shear_steps, shear_min = MEASURED[run_id]
+    particles, prep_steps, shear_steps, shear_cpu_min = MEASURED[run_id]
     shear = params_of(run_id, "shear")
     n = particle_count(shear)
     assert particles <= n <= 1.15 * particles
     assert prep_steps <= 1.1 * stage_steps("prepare", params_of(run_id, "prepare"))
-    assert shear_steps <= 1.01 * stage_steps("shear", shear)
-    if shear_min is not None:  # the time limit covers the measured wall time (a busy 2-core VM)
-        assert shear_min <= job_resources("shear", shear)["runtime"]
+    # the steps within the estimate, and not far below it (the fractions are the lowest measured)
+    assert shear_steps <= 1.01 * stage_steps("shear", shear) <= 2.5 * shear_steps
+    if shear_cpu_min is not None:  # the time limit holds the measured CPU twice over at least
+        assert 2 * shear_cpu_min <= job_resources("shear", shear)["runtime"]
 
 
 def test_fitted_preparation_and_shear_steps_are_close():
     # In-sample: these runs are the points the constants of ftmodes.job_resources were fitted to (the
-    # preparation's two, rounded up; the shear fractions' lowest measured runs), so these checks only hold
-    # the constants and formulas to the measurements they came from (a changed constant, dt or cap fails),
-    # they do not test the model. The out-of-sample check is the Hertz wide dense preparation below, and the
-    # bounds of test_estimates_bound_the_measured_runs on the runs not fitted.
+    # preparation's two, rounded up; the shear fractions' lowest measured runs, rounded down), so these checks
+    # only hold the constants and formulas to the measurements they came from (a changed constant, dt or cap
+    # fails), they do not test the model. The out-of-sample check is the Hertz wide dense preparation below, and
+    # the bounds of test_estimates_bound_the_measured_runs on the runs not fitted.
     assert stage_steps("prepare", params_of("hertz-narrow-dense-dry-sstar0.001-seed1", "prepare")) == pytest.approx(265100, rel=0.1)
     assert stage_steps("prepare", params_of("hooke-narrow-dense-dry-sstar0.001-seed1", "prepare")) == pytest.approx(1265000, rel=0.1)
-    assert stage_steps("shear", params_of("hertz-wide-dense-dry-sstar0.001-seed1", "shear")) == pytest.approx(1439053, rel=0.02)
-    assert stage_steps("shear", params_of("hooke-narrow-dense-dry-sstar0.001-seed1", "shear")) == pytest.approx(3.0e6, rel=0.02)
+    assert stage_steps("shear", params_of("hertz-narrow-dense-dry-sstar0.001-seed1", "shear")) == pytest.approx(175922, rel=0.05)
+    assert stage_steps("shear", params_of("hooke-narrow-loose-dry-sstar0.001-seed1", "shear")) == pytest.approx(243448, rel=0.06)
     # Out of sample: the preparation fit's prediction for a run not in it (394 000 against the measured
-    # 352 000: the rounding up of the fit is the 12 %)
-    assert stage_steps("prepare", params_of("hertz-wide-dense-dry-sstar0.001-seed1", "prepare")) == pytest.approx(352000, rel=0.15)
-    # the Hooke shear step is the factor x the other stages' step: the same strain in 1/factor the steps
-    default = ftconfig.shear_parameters(CONFIG, RUNS["hooke-narrow-dense-dry-sstar0.001-seed1"])
-    factor = default["numerics"]["shear"]["hooke_dt_factor"]
-    assert stage_steps("shear", default) == pytest.approx(3.0e6 / factor, rel=0.02)
+    # 343 100: the rounding up of the fit is the 15 %)
+    assert stage_steps("prepare", params_of("hertz-wide-dense-dry-sstar0.001-seed1", "prepare")) == pytest.approx(343100, rel=0.16)
     # docs/protocol.md, "The 10 kPa chain": about 8.8e6 steps within the UFR bound (in-sample too: the
     # absolute-stress fraction 0.185 was set from it)
     assert stage_steps("shear", params_of("hertz-narrow-dense-dry-p10kPa-seed1", "shear")) == pytest.approx(8.8e6, rel=0.05)
@@ -129,8 +129,16 @@ def test_priorities_are_the_longest_chain_of_expected_seconds_after_each_job():
     for state in ftconfig.retention_states(config):
         if state.state_id not in through["wet"]:
             assert priorities["wet"][state.state_id] == cost("wet", ftconfig.wet_parameters(config, state))
-    # the longest chain of the paper's matrix is a Hooke wide one (its step is the smallest sphere's)
-    assert max(priorities["prepare"], key=priorities["prepare"].get).startswith("hooke-wide")
+    # the longest chain of the study is a 10 kPa one: its dry shear's 7.9-8.1e6 steps under the UFR bound at
+    # 3.0-3.7 ms are ≈ 7 core-hours alone, a Hooke wide chain's 2.3-2.7e6 preparation steps and 0.5-0.8
+    # core-hours of shear ≈ 4; in the quick profile, whose 10 kPa shears are short, a Hooke wide one (its
+    # step is the smallest sphere's)
+    assert max(priorities["prepare"], key=priorities["prepare"].get) in {"hertz-narrow-dense-seed1",
+                                                                         "hertz-narrow-loose-seed1"}
+    quick = job_priorities(ftconfig.validate_config(ftconfig.load_config(
+        Path(__file__).resolve().parents[1] / "config" / "config.yaml",
+        Path(__file__).resolve().parents[1] / "config" / "quick.yaml")))
+    assert max(quick["prepare"], key=quick["prepare"].get).startswith("hooke-wide")
     # a finished job's Python stages come before every LIGGGHTS job
     liggghts = max(v for stage in ("prepare", "compress", "wet", "shear") for v in priorities[stage].values())
     for stage in ("convert", "analyse", "retention"):

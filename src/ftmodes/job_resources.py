@@ -22,10 +22,11 @@ SOLID_FRACTION_MAX = 0.65
 
 # Seconds per particle and time step on one core, per stage: the largest measured full-size cost of
 # each stage (docs/results/2026-12-16-hertz-dry/status.md: prepare 2.2-2.9e-7, compress 2.6-3.0e-7, wet
-# 1.8-2.3e-6 including the table build and the to_data pass). The shear's 3.2e-7 is the Hertz wide dense
-# shear (1 439 053 steps, 131.5 min, 17 139 particles); the narrow shears cost 7.7e-7-1.0e-6 on a VM
-# whose two cores also ran other studies, which the margin covers.
-COST_S_PER_PARTICLE_STEP = {"prepare": 2.9e-7, "compress": 3.0e-7, "wet": 2.3e-6, "shear": 3.2e-7}
+# 1.8-2.3e-6 including the table build and the to_data pass). The shear's 4.0e-7 is the largest CPU record
+# of the full-size dry shears (3.3-3.9e-7: Hooke wide loose pf0.1, Hooke narrow loose, Hertz wide loose
+# pf0.3; docs/results/2026-12-25-wide-loose/summary.csv, core_hours_basis "record"), rounded up; the 10 kPa
+# steps of 3.0-3.7 ms at 9431 particles are 3.2-3.9e-7.
+COST_S_PER_PARTICLE_STEP = {"prepare": 2.9e-7, "compress": 3.0e-7, "wet": 2.3e-6, "shear": 4.0e-7}
 # a wet step costs 1.25-1.36 dry ones (bench/bench_capillary.py, envs/liggghts/README.md)
 WET_STEP_FACTOR = 1.36
 
@@ -36,11 +37,14 @@ PREPARE_STEPS_FIXED = 1.5e5
 PREPARE_TIME_S = 2.5e-4
 # Compression steps: the most measured (Hertz narrow loose at 10 kPa, 180 500).
 COMPRESS_STEPS = 2.0e5
-# Shear: the adaptive rate averages this fraction of the inertial-number cap (lowest measured per stress
-# kind: Hertz wide dense at sigma* 0.001 with eq 15's first-guess stress, 0.115; Hooke narrow dense,
-# 3.0e6 steps, 0.145; the 10 kPa runs, about a fifth of the cap, docs/protocol.md "The 10 kPa chain").
-# Hooke narrow loose (2026-12-17, 2x step): 250 189 steps to 30 %, 0.87 of the cap; the lowest is kept.
-SHEAR_CAP_FRACTION = {("dimensionless", "hertz"): 0.115, ("dimensionless", "hooke"): 0.145,
+# Shear: the adaptive rate averages this fraction of the inertial-number cap; the lowest measured per stress
+# kind under today's protocol (the twelve runs and the wide loose re-runs, docs/results/2026-12-25-wide-loose/),
+# rounded down: Hertz sigma* 0.522-0.656 (Hertz narrow dense the lowest, 175 922 steps to 30 %), Hooke sigma*
+# 0.892-1.03 at its own shear step (Hooke narrow loose, 243 448 steps); the 10 kPa runs, about a fifth of the
+# cap (0.201-0.206: 7.9-8.1e6 steps, docs/protocol.md "The 10 kPa chain"). The earlier sigma* fractions (0.115,
+# Hertz wide dense with eq 15's first-guess stress; 0.145, Hooke narrow dense at the other stages' step) gave
+# 4.5-7.1x the steps today's runs take.
+SHEAR_CAP_FRACTION = {("dimensionless", "hertz"): 0.50, ("dimensionless", "hooke"): 0.85,
                       ("absolute", "hertz"): 0.185, ("absolute", "hooke"): 0.185}
 # A wet shear runs nearer the cap: the two full-size wet 10 kPa shears at s = 20 kPa took 3 669 359 and
 # 3 631 480 steps to 30 % (2026-12-22), 0.444 and 0.449 of the cap, where their dry twins took 7.9-8.1e6;
