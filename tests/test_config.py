@@ -71,6 +71,26 @@ def test_seeds_give_replicates(raw_config):
     assert len(ftconfig.expand_runs(ftconfig.validate_config(raw_config))) == 24
 
 
+def test_model_seeds_replicate_one_models_dry_runs_alone(raw_config):
+    before = ftconfig.validate_config(copy.deepcopy(raw_config))
+    raw_config["studies"]["dry"]["model_seeds"] = {"hertz": [1, 2]}
+    after = ftconfig.validate_config(raw_config)
+    old, new = ftconfig.run_table(before), ftconfig.run_table(after)
+    assert set(new) - set(old) == {f"hertz-{psd}-{density}-dry-sstar0.001-seed2"
+                                   for psd in ("narrow", "wide") for density in ("dense", "loose")}
+    # the runs there were keep their order and their parameters
+    assert [r for r in new if r in old] == list(old)
+    for run_id, run in old.items():
+        assert json.dumps(ftconfig.shear_parameters(after, new[run_id]), sort_keys=True, default=str) == \
+            json.dumps(ftconfig.shear_parameters(before, run), sort_keys=True, default=str)  # (NaN suction: as text)
+    # a model's own seeds replace the top-level ones for it: Hooke at seed 2 alone
+    raw_config["seeds"] = [1, 2]
+    raw_config["studies"]["dry"]["model_seeds"] = {"hooke": [2]}
+    runs = ftconfig.run_table(ftconfig.validate_config(raw_config))
+    assert {r.state.sample.seed for r in runs.values() if r.state.sample.contact_model == "hooke"} == {2}
+    assert {r.state.sample.seed for r in runs.values() if r.state.sample.contact_model == "hertz"} == {1, 2}
+
+
 @pytest.mark.parametrize("edit, key", [
     (lambda c: c["studies"]["dry"].__setitem__("contact_models", ["hooke", "jkr"]), "studies.dry.contact_models[1]"),
     (lambda c: c.__setitem__("suctions_kpa", [-5]), "suctions_kpa[0]"),
@@ -86,6 +106,10 @@ def test_seeds_give_replicates(raw_config):
     (lambda c: c.__setitem__("suction_kpa", [20]), "suction_kpa"),
     (lambda c: c["studies"]["dry"].__setitem__("psds", ["medium"]), "studies.dry.psds[0]"),
     (lambda c: c["shear"].__setitem__("snapshot_strains", [0.0, 0.4]), "shear.snapshot_strains[1]"),
+    (lambda c: c["studies"]["dry"].__setitem__("model_seeds", {"hertz": [0]}), "studies.dry.model_seeds.hertz[0]"),
+    (lambda c: c["studies"]["dry"].__setitem__("model_seeds", {"hertz": [2, 2]}), "studies.dry.model_seeds.hertz"),
+    (lambda c: c["studies"]["dry"].update(contact_models=["hertz"], model_seeds={"hooke": [2]}),
+     "studies.dry.model_seeds.hooke"),
 ])
 def test_bad_input_names_the_key(raw_config, edit, key):
     edit(raw_config)

@@ -197,6 +197,11 @@ def _check_semantics(config: dict[str, Any]) -> None:
             if not any(math.isclose(float(suction), float(s)) for s in config["suctions_kpa"]):
                 raise ConfigError(f"config key 'capillary.model_suctions_kpa.{law}[{index}]': {suction} kPa is not "
                                   f"one of suctions_kpa ({', '.join(str(s) for s in config['suctions_kpa'])})")
+    models = config["studies"]["dry"]["contact_models"]
+    for model in config["studies"]["dry"].get("model_seeds", {}):
+        if model not in models:
+            raise ConfigError(f"config key 'studies.dry.model_seeds.{model}': '{model}' is not in "
+                              f"studies.dry.contact_models ({', '.join(models)})")
     _check_prep_frictions(config)
     target = config["shear"]["target_axial_strain"]
     for index, strain in enumerate(config["shear"]["snapshot_strains"]):
@@ -387,13 +392,24 @@ def _samples(config: dict[str, Any], contact_model: str, psd: str, density: str,
             for friction in prep_frictions(config, contact_model, psd, density)]
 
 
+def dry_seeds(config: dict[str, Any], contact_model: str) -> list[int]:
+    """The seeds of one contact model's dry runs: studies.dry.model_seeds where it names the model, else seeds."""
+    return list(config["studies"]["dry"].get("model_seeds", {}).get(contact_model, config["seeds"]))
+
+
 def expand_runs(config: dict[str, Any]) -> list[Run]:
     """Every triaxial run the configuration asks for, in a stable order."""
     runs: list[Run] = []
     dry = config["studies"]["dry"]
     if dry["enabled"]:
-        for seed in config["seeds"]:
+        # the top-level seeds first, then those only a model's own seeds add: without studies.dry.model_seeds
+        # the order (and so every run's place) is that of before the key
+        seeds = list(dict.fromkeys([*config["seeds"], *(seed for model in dry["contact_models"]
+                                                         for seed in dry_seeds(config, model))]))
+        for seed in seeds:
             for model in dry["contact_models"]:
+                if seed not in dry_seeds(config, model):
+                    continue
                 for psd in dry["psds"]:
                     for density in dry["densities"]:
                         for sample in _samples(config, model, psd, density, seed):

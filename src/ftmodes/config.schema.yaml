@@ -182,6 +182,17 @@ properties:
             uniqueItems: true
             items: {enum: [dense, loose]}
             default: [dense, loose]
+          model_seeds:
+            description: >
+              The seeds of one contact model's dry runs, in place of the top-level seeds: {hertz: [1, 2]} adds a
+              second seed of the Hertz runs alone (replicates where a claim needs the seed-to-seed scatter, at a
+              fraction of the cost of a second seed of everything). Each model named must be in
+              contact_models. Left out: every model at the top-level seeds. It enters no stage's parameters.
+            type: object
+            additionalProperties: false
+            properties:
+              hooke: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 1}}
+              hertz: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 1}}
       wet:
         description: Wet study at an absolute confining stress (paper 4.1).
         type: object
