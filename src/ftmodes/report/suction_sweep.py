@@ -44,7 +44,11 @@ METRICS: dict[str, tuple[str, str, float, int]] = {**bridge_law.METRICS, **STRES
 CONDITION = ["psd", "density", "bridge_law", "suction_kpa"]
 #: the figure's panels, in order
 FIGURE_METRICS = ("delta_q_p_wet_dry", "e_critical", "degree_of_saturation", "bridges_per_particle",
-                  "weak_normal_force_share", "tensile_direction_ratio", "chi_bishop", "stress_contact_q_p")
+                  "weak_normal_force_share", "tensile_direction_ratio", "stress_capillary_p", "chi_bishop",
+                  "stress_contact_q_p")
+#: panels whose axis includes zero: their size against nothing is the point (p^cap barely moves with s, where
+#: an autoscaled axis would magnify a 0.4 % change to the panel's height)
+ZERO_BASED_METRICS = ("degree_of_saturation", "stress_capillary_p", "chi_bishop")
 #: the paper's suction, marked in the figure
 PAPER_SUCTION_KPA = 20.0
 
@@ -161,7 +165,9 @@ def sweep_figure(table: pd.DataFrame, path: str | Path, overlap_limit: float) ->
 
     path = Path(path)
     with report_style():
-        fig, axes = plt.subplots(2, 4, figsize=(14.0, 6.4), squeeze=False)
+        columns = 3
+        fig, axes = plt.subplots(math.ceil(len(FIGURE_METRICS) / columns), columns, figsize=(10.5, 9.0),
+                                 squeeze=False)
         colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
         groups = list(table.groupby(["psd", "density"], sort=True))
         for ax, metric in zip(axes.flat, FIGURE_METRICS):
@@ -189,6 +195,11 @@ def sweep_figure(table: pd.DataFrame, path: str | Path, overlap_limit: float) ->
             ax.set_xlabel("suction s (kPa)")
             ax.set_title(label, fontsize=8)
             ax.set_ylabel(unit if unit != "–" else "")
+            if metric in ZERO_BASED_METRICS:
+                low, high = ax.get_ylim()
+                low, high = min(low, 0.0), max(high, 0.0)
+                pad = 0.06 * (high - low)  # off the data's side, flush on zero's
+                ax.set_ylim(low - (pad if low < 0 else 0.0), high + (pad if high > 0 else 0.0))
             if metric == "delta_q_p_wet_dry":
                 ax.axhline(0.5, color="0.6", lw=0.8, ls="--")  # the paper's +0.5 at 20 kPa
         axes.flat[0].legend(fontsize=6)
