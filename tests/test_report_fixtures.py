@@ -63,6 +63,8 @@ def synthetic_values(desc: dict) -> dict[str, Any]:
         "anisotropy_final": 0.4,
         "tensile": wet,
         "stationary": True,
+        # the critical window's relative drifts (inside the stationarity tolerances 5 % and 1 %)
+        "q_p_drift": 0.004, "e_drift": -0.002,
     }
 
 
@@ -164,6 +166,7 @@ def _analysis(desc, values, cfg) -> xr.Dataset:
             "q_p_peak": ((), values["q_p_peak"]), "q_p_critical": ((), values["q_p_critical"]),
             "coordination_number": ((), 4.5), "degree_of_saturation": ((), values["sr"]),
             "critical_stationary": ((), int(values["stationary"])),
+            "q_p_relative_drift": ((), values["q_p_drift"]), "e_relative_drift": ((), values["e_drift"]),
             # a looser first layer at the walls, bulk beyond (shape only; values invented)
             "solid_fraction_wall_profile": (("state", "wall_distance"), np.tile(
                 0.6 - 0.3 * np.exp(-(np.arange(12) + 0.5) * 0.25 / 0.3), (2, 1))),

@@ -51,6 +51,21 @@ def test_the_sweep_reads_each_suctions_critical_state(tmp_path):
             assert _row(table, density, suction, "q_p_critical")["n_seeds"] == 1
 
 
+def test_a_void_ratio_still_drifting_over_the_critical_window_is_flagged(tmp_path):
+    def modify(desc, values):
+        if desc["moisture"] == "wet" and desc["suction_kpa"] == 50 and desc["density"] == "dense":
+            values["e_drift"] = 0.0131  # a wet sample still dilating at the end (beyond the 1 % tolerance)
+
+    table = sweep.sweep_table(sweep.per_run_table(_data(tmp_path, modify=modify)))
+    assert _row(table, "dense", 50, "e_relative_drift")["mean"] == pytest.approx(0.0131)
+    text = sweep.to_markdown(table, overlap_limit=0.05)
+    dense = text[text.index("## narrow, dense"):text.index("## narrow, loose")]
+    assert ("| drift of e over the critical window | -0.20 % | +1.31 % (beyond ±1 %: not stationary) | -0.20 % |"
+            in dense), dense
+    assert "| drift of q/p over the critical window | +0.4 % | +0.4 % | +0.4 % |" in dense
+    assert "not stationary" not in text[text.index("## narrow, loose"):]
+
+
 def test_the_seeds_spread_is_the_sigma_where_it_exceeds_the_runs_noise(tmp_path):
     offsets = {1: -0.03, 2: 0.0, 3: 0.03}
 

@@ -5,7 +5,8 @@ each run's sampling σ, ``bridge_law.run_sigmas``: S_r, Δ(q/p)_cs against the d
 bridges per particle, the weak-force and tensile shares, the tensile particles' principal directions) and
 the capillary stress decomposition (``ftmodes.analysis.micromechanics``) over the critical window's
 snapshots: the capillary stress's mean p^cap, Bishop's χ = −p^cap/s and the q/p of the capillary and of the
-contact stress. Where the
+contact stress; and the critical window's drift of q/p and e, flagged where it exceeds the stationarity
+tolerance of ``ftmodes.analysis.critical`` (a wet sample may still dilate at 30 %). Where the
 water-retention curve has looked at a run's wetted state (``results/retention/<state>.json``), its
 pendular-validity share (particles on which two menisci meet) comes with it: beyond a few percent the
 isolated-bridge law is an extrapolation there.
@@ -25,6 +26,7 @@ import numpy as np
 import pandas as pd
 
 from ftmodes import layout
+from ftmodes.analysis.critical import STATIONARITY_TOLERANCES
 
 from . import bridge_law
 from . import distributions as dist
@@ -40,7 +42,15 @@ STRESS_METRICS: dict[str, tuple[str, str, float, int]] = {
     "stress_capillary_q_p": ("q/p of the capillary stress, critical", "–", 1.0, 3),
     "stress_contact_q_p": ("q/p of the contact stress σ − σ^cap, critical", "–", 1.0, 3),
 }
-METRICS: dict[str, tuple[str, str, float, int]] = {**bridge_law.METRICS, **STRESS_METRICS}
+#: the critical window's relative drift of q/p and e (analysis.nc, ftmodes.analysis.critical): beyond the
+#: stationarity tolerance the run had not reached its critical state there (a wet sample still dilating)
+DRIFT_METRICS: dict[str, tuple[str, str, float, int]] = {
+    "q_p_relative_drift": ("drift of q/p over the critical window", "%", 100.0, 1),
+    "e_relative_drift": ("drift of e over the critical window", "%", 100.0, 2),
+}
+DRIFT_TOLERANCES = {"q_p_relative_drift": STATIONARITY_TOLERANCES["stress_ratio"],
+                    "e_relative_drift": STATIONARITY_TOLERANCES["void_ratio"]}
+METRICS: dict[str, tuple[str, str, float, int]] = {**bridge_law.METRICS, **STRESS_METRICS, **DRIFT_METRICS}
 CONDITION = ["psd", "density", "bridge_law", "suction_kpa"]
 #: the figure's panels, in order
 FIGURE_METRICS = ("delta_q_p_wet_dry", "e_critical", "degree_of_saturation", "bridges_per_particle",
@@ -96,6 +106,9 @@ def per_run_table(data: ReportData) -> pd.DataFrame:
                "overlap_share": overlap_share(data, run)}
         for name in STRESS_METRICS:
             row[name], row[f"{name}_sigma"] = _snapshot_window(run, name, window)
+        for name in DRIFT_METRICS:
+            row[name] = float(run.analysis[name].values) if name in run.analysis else math.nan
+            row[f"{name}_sigma"] = math.nan
         rows.append(row)
     columns = [*CONDITION, "seed", "run_id", *METRICS, *(f"{m}_sigma" for m in METRICS), "overlap_share"]
     return pd.DataFrame(rows, columns=columns).sort_values([*CONDITION, "seed"], ignore_index=True)
@@ -124,6 +137,11 @@ def _value_text(metric: str, row: Mapping[str, Any]) -> str:
     _, unit, scale, digits = METRICS[metric]
     if not math.isfinite(row["mean"]):
         return "–"
+    if metric in DRIFT_TOLERANCES:
+        tolerance = DRIFT_TOLERANCES[metric]
+        text = f"{scale * row['mean']:+.{digits}f} {unit}"
+        return text + (f" (beyond ±{scale * tolerance:g} {unit}: not stationary)" if abs(row["mean"]) > tolerance
+                       else "")
     text = f"{scale * row['mean']:.{digits}f}"
     if math.isfinite(row["sigma"]):
         text += f" ± {scale * row['sigma']:.{digits + 1}f}"
