@@ -721,3 +721,42 @@ def test_a_damaged_codec_archive_whose_digest_was_rewritten_is_named(tmp_path):
     with pytest.raises(study_state.StudyStateError, match="damaged snapshot archive") as info:
         study_state.restore(state_dir, tmp_path / "fresh")
     assert str(archive) in str(info.value)
+
+
+@pytest.mark.timeout(600)
+def test_the_retention_curves_looks_travel_so_a_fresh_clone_runs_no_liggghts_for_them(tmp_path):
+    source, state_dir, fresh = tmp_path / "results", tmp_path / "study-state", tmp_path / "fresh"
+    cfg = ftconfig.validate_config(ftconfig.load_config("config/config.yaml", "config/beyond.yaml"))
+    t0 = 1.7e9
+    states = ftconfig.retention_states(cfg)
+    for state in states:  # each wetted state, then its look (rule retention_state) made from it
+        for suffix in ("restart", "json"):
+            _write(source / "states" / state.compressed_id / f"compressed.{suffix}", "c", t0)
+            _write(source / "states" / state.state_id / f"wetted.{suffix}", state.state_id, t0 + 10)
+        _write(source / "retention" / f"{state.state_id}.json", json.dumps({"overlap_share": 0.0}), t0 + 20)
+    saved = study_state.save(source, state_dir)
+    looks = [line for line in saved if line.startswith("saved     retention/")]
+    assert len(looks) == len(states) == 36, saved
+    manifest = json.loads((state_dir / "MANIFEST.json").read_text())
+    entry = manifest["items"][f"retention/{states[0].state_id}.tar.xz"]
+    assert (entry["kind"], entry["status"], entry["files"]) == (
+        "retention", "looked", [f"retention/{states[0].state_id}.json"])
+    # the wetted states' archives hold their own files only (a look does not rewrite them)
+    assert manifest["items"][f"states/{states[0].state_id}.tar.xz"]["files"] == [
+        f"states/{states[0].state_id}/wetted.restart", f"states/{states[0].state_id}/wetted.json"]
+    assert all(line.startswith("unchanged") for line in study_state.save(source, state_dir))
+
+    study_state.restore(state_dir, fresh)
+    look = fresh / "retention" / f"{states[0].state_id}.json"
+    assert look.read_bytes() == (source / "retention" / look.name).read_bytes()
+    assert look.stat().st_mtime > (fresh / "states" / states[0].state_id / "wetted.restart").stat().st_mtime
+    solver_path = fresh / "solver" / "liggghts.path"
+    solver_path.parent.mkdir(parents=True)
+    solver_path.write_text("/usr/bin/liggghts\n")
+    curve = str(fresh / "report" / "retention" / "retention.csv")
+    counts = job_counts((lambda o: o.stdout + o.stderr)(
+        plan("--configfile", "config/config.yaml", "config/beyond.yaml", "--config", "--", curve,
+             results_dir=str(fresh))))
+    # every look restored and newer than its state: none runs again (without them: 36, ≈ 19 min of LIGGGHTS)
+    assert counts.get("retention_state", 0) == 0 and counts["retention_curve"] == 1, counts
+    assert counts.get("wet_sample", 0) == 0 and counts.get("compress_sample", 0) == 0, counts

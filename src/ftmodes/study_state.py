@@ -7,10 +7,12 @@ there. Snakemake then plans only the unfinished work: the archives keep every fi
 an output stays newer than its inputs (and than the clone's scripts: see ``restore``), and files a finished run no longer needs (raw dumps, the shear's
 LIGGGHTS output) are simply absent, which Snakemake accepts for an up-to-date downstream file.
 
-One archive per item (``samples/<sample_id>``, ``states/<state_id>``, ``runs/<run_id>``) in
-``study-state/``, with ``MANIFEST.json`` listing each archive's content, size and digest:
+One archive per item (``samples/<sample_id>``, ``states/<state_id>``, ``runs/<run_id>``,
+``retention/<state_id>``) in ``study-state/``, with ``MANIFEST.json`` listing each archive's content, size and
+digest:
 
 - a prepared sample, a compressed or wetted state: its restart file and JSON summary;
+- a look of the retention curve at a wetted state: its summary (``results/retention/<state_id>.json``);
 - an unfinished shear: the newest good checkpoint (restart + loop state + its digest, if it has one: a
   checkpoint whose restart is short or damaged is never saved, ftmodes.protocol.checkpoint), the key that ties it to its
   parameters, the step it was started with, the partial macro series and snapshot log and the inputs of
@@ -91,9 +93,10 @@ class StudyStateError(RuntimeError):
 class Item:
     """One unit of the study's state: what it is, where it lives in results/ and which files it keeps."""
 
-    kind: str  # "sample", "state", "run", "snapshot"
-    item_id: str  # sample, state or run id; for a snapshot "<run_id>/<step>"
-    status: str  # "prepared", "prepare-partial", "compressed", "wetted", "shear-partial", "finished", "written"
+    kind: str  # "sample", "state", "run", "snapshot", "retention"
+    item_id: str  # sample, state or run id; for a snapshot "<run_id>/<step>"; for a retention look its state id
+    status: str  # "prepared", "prepare-partial", "compressed", "wetted", "shear-partial", "finished", "written",
+    # "looked"
     files: tuple[str, ...]  # paths relative to the results dir
     detail: dict
 
@@ -102,6 +105,8 @@ class Item:
         if self.kind == "snapshot":  # beside its run: written once, never changes while the run goes on
             run_id, step = self.item_id.split("/")
             return f"runs/{run_id}.snapshots/{step}{SNAPSHOT_SUFFIX}"
+        if self.kind == "retention":  # as in results/: retention/<state_id>
+            return f"retention/{self.item_id}{ARCHIVE_SUFFIX}"
         return f"{self.kind}s/{self.item_id}{ARCHIVE_SUFFIX}"
 
     @property
@@ -232,6 +237,14 @@ def _state_items(results: Path) -> list[Item]:
     return items
 
 
+def _retention_items(results: Path) -> list[Item]:
+    """The retention curve's looks at its wetted states (rule retention_state: LIGGGHTS reads each state's
+    bridges without a step): their summaries, a few hundred bytes each, so that a fresh clone's report runs no
+    LIGGGHTS for them. An archive of its own per look: the wetted state's archive (2.5-3 MB) stays as it was."""
+    return [Item("retention", path.stem, "looked", (_rel(results, path),), {})
+            for path in sorted((results / "retention").glob("*.json")) if path.is_file()]
+
+
 FINISHED_RUN_FILES = ("macro.nc", "analysis.nc", "shear/macro.txt", "shear/snapshots.json")
 # what the DAG re-makes of a finished run from its snapshots and shear outputs without DEM (convert_run,
 # analyse_run). Where the state holds the run's snapshots, a restore leaves analysis.nc out, so that a fresh
@@ -314,12 +327,12 @@ def _last_strain(macro_partial: Path, up_to_step: int) -> float | None:
 
 
 def collect(results: str | Path) -> list[Item]:
-    """Every item of ``results`` worth keeping, in a stable order (samples, states, runs)."""
+    """Every item of ``results`` worth keeping, in a stable order (samples, states, runs, retention looks)."""
     results = Path(results)
     items = _sample_items(results) + _state_items(results)
     for run_dir in sorted(p for p in (results / "runs").glob("*") if p.is_dir()):
         items += _run_items(results, run_dir)
-    return items
+    return items + _retention_items(results)
 
 
 def _read_item(results: Path, files: tuple[str, ...]) -> dict[str, tuple[bytes, os.stat_result]]:
@@ -504,7 +517,7 @@ def _commit(state_dir: Path, manifest: dict, moves: list[tuple[str, str]], remov
 # what every entry of the manifest holds, and of which type (a hand-edited manifest is refused naming the entry)
 ENTRY_FIELDS = {"kind": str, "id": str, "status": str, "files": list, "archive_bytes": int, "archive_sha256": str,
                 "newest_mtime": (int, float)}
-ENTRY_KINDS = ("sample", "state", "run", "snapshot")
+ENTRY_KINDS = ("sample", "state", "run", "snapshot", "retention")
 
 
 def _manifest_problem(manifest) -> str | None:
@@ -953,7 +966,8 @@ def _stored_bytes(state_dir: Path, name: str, entry: dict) -> int:
 
 
 def _stage_of(entry: dict) -> str:
-    return {"sample": "samples", "state": "states", "run": "runs", "snapshot": "snapshots"}[entry["kind"]]
+    return {"sample": "samples", "state": "states", "run": "runs", "snapshot": "snapshots",
+            "retention": "retention"}[entry["kind"]]
 
 
 def size_table(state_dir: str | Path, config: dict | None = None) -> dict:
