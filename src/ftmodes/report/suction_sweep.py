@@ -107,7 +107,7 @@ def per_run_table(data: ReportData) -> pd.DataFrame:
         for name in STRESS_METRICS:
             row[name], row[f"{name}_sigma"] = _snapshot_window(run, name, window)
         for name in DRIFT_METRICS:
-            row[name] = float(run.analysis[name].values) if name in run.analysis else math.nan
+            row[name] = bridge_law._scalar(run, name)  # the run's analysis.nc scalar, NaN where it has none
             row[f"{name}_sigma"] = math.nan
         rows.append(row)
     columns = [*CONDITION, "seed", "run_id", *METRICS, *(f"{m}_sigma" for m in METRICS), "overlap_share"]

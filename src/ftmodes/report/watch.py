@@ -97,13 +97,13 @@ class Watcher:
         servo = status.servo_stages_in_progress(self.results, self.config)
         if servo.empty:
             return []
-        params = {("compress", sid): ftconfig.compress_parameters(self.config, state)
-                  for sid, state in ftconfig.compressed_table(self.config).items()}
-        params.update({("wet", sid): ftconfig.wet_parameters(self.config, state)
-                       for sid, state in ftconfig.state_table(self.config).items() if state.suction_kpa is not None})
+        # the parameters of the stages under way only (this runs at every refresh)
+        tables = {"compress": (ftconfig.compressed_table(self.config), ftconfig.compress_parameters),
+                  "wet": (ftconfig.state_table(self.config), ftconfig.wet_parameters)}
         found = []
         for row in servo.to_dict("records"):
-            stage_params = params[(row["stage"], row["state"])]
+            states, parameters = tables[row["stage"]]
+            stage_params = parameters(self.config, states[row["state"]])
             estimate = job_resources.stage_steps(row["stage"], stage_params)
             ahead = max(0.0, 1.0 - row["step"] / estimate)
             passes = f", pass {row['passes']}" if row["stage"] == "compress" and row["passes"] > 1 else ""
