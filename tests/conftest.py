@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import resource
 import shutil
 import signal
 import subprocess
@@ -215,11 +216,57 @@ def kill_after_checkpoints(proc, ckdir: Path, count: int, what: str, timeout_s: 
 NO_SMALL_FILESYSTEM = "cannot mount a small tmpfs for the disk-full test"
 
 
+#: how many tests the CPU-time table at the end of a run names (beside --durations' wall times)
+CPU_TABLE_ROWS = 25
+_CPU_MARK = pytest.StashKey[float]()
+
+
+def _cpu_seconds() -> float:
+    """User + system CPU of this process and of its children that have been waited for (a snakemake's
+    LIGGGHTS and Python jobs count once the snakemake is reaped; a daemon left running does not)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_protocol(item, nextitem):
+    item.stash[_CPU_MARK] = _cpu_seconds()
+    yield
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    # the CPU of each phase (a module fixture's setup counts in the first test that needs it, as in
+    # --durations), carried on the report so that pytest-xdist brings it to the controller
+    outcome = yield
+    now = _cpu_seconds()
+    outcome.get_result().user_properties.append(("cpu_s", now - item.stash.get(_CPU_MARK, now)))
+    item.stash[_CPU_MARK] = now
+
+
+def _cpu_table(terminalreporter) -> None:
+    """The tests that cost the most CPU, and the run's total: on a 2-core machine the suite's wall time is
+    bounded below by its CPU over 2, which --durations (wall, with the workers sharing the cores) hides."""
+    per_test: dict[str, float] = {}
+    for reports in terminalreporter.stats.values():
+        for report in reports:
+            for name, value in getattr(report, "user_properties", None) or []:
+                if name == "cpu_s":
+                    per_test[report.nodeid] = per_test.get(report.nodeid, 0.0) + float(value)
+    if not per_test:
+        return
+    terminalreporter.section(f"largest {CPU_TABLE_ROWS} CPU times (user + system, with subprocesses)")
+    for nodeid, seconds in sorted(per_test.items(), key=lambda item: -item[1])[:CPU_TABLE_ROWS]:
+        terminalreporter.line(f"{seconds:8.2f}s  {nodeid}")
+    terminalreporter.line(f"total CPU {sum(per_test.values()):.0f} s over {len(per_test)} tests")
+
+
 def pytest_terminal_summary(terminalreporter):
-    """Name, loudly, the disk-full tests that did not run (no mount rights: an unprivileged CI). Their
-    second way, ENOSPC injected at the write, runs everywhere only for the study-state save
-    (tests/test_study_state_faults.py); the conversion's and the shear's need the real full disk (the
-    netCDF library and LIGGGHTS write below Python)."""
+    """The CPU-time table; then name, loudly, the disk-full tests that did not run (no mount rights: an
+    unprivileged CI). Their second way, ENOSPC injected at the write, runs everywhere only for the
+    study-state save (tests/test_study_state_faults.py); the conversion's and the shear's need the real
+    full disk (the netCDF library and LIGGGHTS write below Python)."""
+    _cpu_table(terminalreporter)
     skipped = [r for r in terminalreporter.stats.get("skipped", []) if NO_SMALL_FILESYSTEM in str(r.longrepr)]
     if skipped:
         terminalreporter.section("DISK-FULL TESTS NOT RUN", sep="!", red=True, bold=True)
