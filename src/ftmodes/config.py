@@ -74,13 +74,24 @@ def _message(error: jsonschema.ValidationError) -> str:
     return error.message
 
 
-def load_schema() -> dict:
-    return yaml.safe_load(SCHEMA_PATH.read_text())
+#: libyaml's safe loader where PyYAML has it (its wheels do): the same documents as the pure-Python one in a
+#: ninth of the time; the schema is read at every Snakefile parse, config validation and status call
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _load_yaml(text: str) -> Any:
+    return yaml.load(text, Loader=_YAML_LOADER)
 
 
 @functools.lru_cache(maxsize=1)
 def _schema_for_defaults() -> dict:
-    return load_schema()
+    """The schema as read once per process (read-only: callers that may change it take load_schema's copy)."""
+    return _load_yaml(SCHEMA_PATH.read_text())
+
+
+def load_schema() -> dict:
+    """The config schema, a copy of its one reading (validation fills defaults into what it is given)."""
+    return copy.deepcopy(_schema_for_defaults())
 
 
 def schema_default(key_path: str) -> Any:
@@ -118,7 +129,7 @@ def _coerce_numbers(instance: Any, schema: dict) -> Any:
     kinds = set(kind) if isinstance(kind, list) else {kind}
     if isinstance(instance, str) and kinds & {"number", "integer"}:
         try:
-            value = yaml.safe_load(instance)
+            value = _load_yaml(instance)
         except yaml.YAMLError:
             return instance
         if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -262,7 +273,7 @@ def load_config(*paths: str | Path) -> dict[str, Any]:
     raw: dict[str, Any] = {}
     for path in map(Path, paths):
         try:
-            layer = yaml.safe_load(path.read_text())
+            layer = _load_yaml(path.read_text())
         except FileNotFoundError as err:
             raise ConfigError(f"config file {path} not found") from err
         except yaml.YAMLError as err:

@@ -11,7 +11,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 # the material's elastic constants have their home below the protocol and the analysis
 from ftmodes.materials import effective_youngs_modulus, shear_modulus  # noqa: F401 (numerics' public names)
@@ -277,6 +276,8 @@ def hertz_tangent_stiffness(youngs_pa: float, poisson: float, r_eff: np.ndarray,
 
 def state_contacts(positions: np.ndarray, radii: np.ndarray, box: dict) -> dict[str, np.ndarray]:
     """Particle pairs and particle–wall contacts of a packing (flat walls at the box faces), with overlaps."""
+    from scipy.spatial import cKDTree  # here, not at the top: every Snakefile parse imports this module
+
     tree = cKDTree(positions)
     pairs = tree.query_pairs(2.0 * float(radii.max()), output_type="ndarray")
     dist = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=1)
