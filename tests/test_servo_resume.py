@@ -108,3 +108,40 @@ def test_a_build_without_the_patch_is_recognised(tmp_path):
     assert solver.supports_servo_resume(tmp_path / "missing")
     assert json.dumps(shear.servo_velocity_expressions(IDS)) == json.dumps(
         {"xlo": "f_w3xlo[13]", "xhi": "f_w3xhi[13]", "ylo": "f_w3ylo[14]", "yhi": "f_w3yhi[14]"})
+
+
+def test_a_checkpoint_dropped_while_it_is_read_is_passed_over_silently(tmp_path, monkeypatch, caplog):
+    """The status tool reads a running stage's checkpoints while the stage drops its older ones (seal's
+    rotation): one that goes between the listing and the reading is as if never listed, not an error and
+    not a damaged checkpoint named in the log (the quick profile's watch log, 2026-12-25, showed a
+    FileNotFoundError there)."""
+    walls = {"xlo": -1.0e-4, "xhi": 1.0e-4, "ylo": -1.0e-4, "yhi": 1.0e-4}
+    for sstep in (20000, 40000, 60000):
+        _state(tmp_path, sstep, walls)
+    damage, read = checkpoint.restart_damage, runner.read_keyvalues
+
+    def dropped_first(restart):  # the newest restart goes as its digest is being checked
+        if "60000" in str(restart):
+            for name in (restart, restart.with_suffix(".state"), checkpoint.digest_path(restart)):
+                name.unlink()
+            raise FileNotFoundError(2, "No such file or directory", str(restart))
+        return damage(restart)
+
+    monkeypatch.setattr(checkpoint, "restart_damage", dropped_first)
+    with caplog.at_level(logging.WARNING):
+        assert checkpoint.latest_checkpoint(tmp_path)["sstep"] == 40000
+    assert caplog.records == []
+
+    def state_dropped(path):  # a state file that goes between the glob and its reading
+        if "40000" in str(path):
+            path.unlink()
+        return read(path)
+
+    monkeypatch.setattr(runner, "read_keyvalues", state_dropped)
+    assert [ck["sstep"] for ck in checkpoint.complete_checkpoints(tmp_path)] == [20000]
+    # a restart that is there but damaged is still named and passed over
+    monkeypatch.setattr(checkpoint, "restart_damage", damage)
+    (tmp_path / "ckpt.20000.restart").write_text("cut")
+    with caplog.at_level(logging.WARNING):
+        assert checkpoint.latest_checkpoint(tmp_path) is None
+    assert any("passed over" in r.getMessage() for r in caplog.records)

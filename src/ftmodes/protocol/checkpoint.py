@@ -154,7 +154,10 @@ def complete_checkpoints(ckdir: Path, last_key: str = "yhi") -> list[dict]:
         restart = state_path.with_suffix(".restart")
         if not restart.is_file():
             continue
-        state = runner.read_keyvalues(state_path)
+        try:
+            state = runner.read_keyvalues(state_path)
+        except FileNotFoundError:  # dropped by its stage's rotation since the listing (a reader beside it)
+            continue
         if last_key not in state:  # truncated state file
             continue
         found.append({**state, "restart": restart})
@@ -169,7 +172,14 @@ def latest_checkpoint(ckdir: Path, last_key: str = "yhi", logger: logging.Logger
     which reaches stderr) as passed over."""
     logger = logger or logging.getLogger(__name__)
     for ck in complete_checkpoints(ckdir, last_key):
-        damage = restart_damage(ck["restart"])
+        try:
+            damage = restart_damage(ck["restart"])
+        except FileNotFoundError as err:
+            damage = f"{ck['restart']}: removed while it was read ({err})"
+        if damage is not None and not ck["restart"].is_file():
+            # listed, then dropped by the running stage's rotation of older checkpoints (the status tool reads
+            # beside it): as if it had not been listed, like a restart already gone at the listing
+            continue
         if damage is None:
             reason = usable(ck) if usable is not None else None
             if reason is None:
