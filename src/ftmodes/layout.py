@@ -144,6 +144,13 @@ def stage_summary(results, kind: str, identifier: str) -> str:
     return _join(results, folder, identifier, f"{kind}.json")
 
 
+def work_dir(output: str | Path, stage: str) -> str:
+    """A stage's work folder (LIGGGHTS' inputs, logs, checkpoints and progress file while it runs):
+    ``<stage>_work`` beside the stage's output ``output`` (its restart or summary). The stages make it; the
+    status tool, its watch mode and the study-state save read it."""
+    return str(Path(output).parent / f"{stage}_work")
+
+
 def run_dir(results, run: str) -> str:
     return _join(results, "runs", run)
 

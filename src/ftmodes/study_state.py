@@ -60,7 +60,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ftmodes.io.dumps import DumpFormatError, read_macro
-from ftmodes import snakemake_lock
+from ftmodes import layout, snakemake_lock
 from ftmodes import cost_record
 from ftmodes.protocol import runner
 from ftmodes.protocol.checkpoint import digest_path
@@ -210,15 +210,15 @@ def _prepare_progress(pass_dirs: list[Path]) -> tuple[list[Path], tuple[int, int
     return [p for p in keep if p.is_file()], progress
 
 
-def _pass_dirs(sample_dir: Path) -> list[Path]:
+def _pass_dirs(results: Path, sample_id: str) -> list[Path]:
     from ftmodes.protocol.prepare import pass_dirs
 
-    return pass_dirs(sample_dir / "prepare_work")
+    return pass_dirs(Path(layout.work_dir(layout.prepared_summary(results, sample_id), "prepare")))
 
 
 def _partial_preparation(results: Path, sample_dir: Path) -> list[Item]:
     """A preparation in progress: its finished passes and the running pass's newest checkpoint."""
-    keep, progress = _prepare_progress(_pass_dirs(sample_dir))
+    keep, progress = _prepare_progress(_pass_dirs(results, sample_dir.name))
     if progress is None:
         return []
     return [Item("sample", sample_dir.name, "prepare-partial", tuple(_rel(results, p) for p in keep),
@@ -763,7 +763,7 @@ def _already_there(results: Path, entry: dict, interrupted: bool = False, reanal
         sample_dir = results / "samples" / entry["id"]
         if (sample_dir / "prepared.restart").is_file():
             return True
-        progress = _prepare_progress(_pass_dirs(sample_dir))[1]
+        progress = _prepare_progress(_pass_dirs(results, entry["id"]))[1]
         return progress is not None and progress >= (entry["prepare_pass"], entry["prepare_step"])
     if entry["kind"] != "run":
         return all((results / f).is_file() for f in entry["files"])
@@ -935,7 +935,7 @@ def restore(state_dir: str | Path = DEFAULT_DIR, results: str | Path = "results"
                 for stale in (results / "runs" / entry["id"] / "checkpoints").glob("ckpt.*"):
                     stale.unlink()
             if entry["status"] == "prepare-partial":  # the same for a preparation's passes
-                for pass_folder in _pass_dirs(results / "samples" / entry["id"]):
+                for pass_folder in _pass_dirs(results, entry["id"]):
                     for stale in (pass_folder / "checkpoints").glob("ckpt.*"):
                         stale.unlink()
             left_out = {f for f in entry["files"] if reanalysed and Path(f).name == REANALYSED_RUN_FILE}

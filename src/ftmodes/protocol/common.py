@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ftmodes import layout
 from ftmodes.protocol import capillary_inputs, geometry, numerics
 
 
@@ -26,8 +27,8 @@ def stage_logger(log: str | Path | None) -> logging.Logger:
 
 
 def work_folder(output_path: str | Path, name: str) -> Path:
-    """The stage's work folder ``<name>_work`` next to its outputs."""
-    work = Path(output_path).parent / f"{name}_work"
+    """The stage's work folder ``<name>_work`` next to its outputs (layout.work_dir), made."""
+    work = Path(layout.work_dir(output_path, name))
     work.mkdir(parents=True, exist_ok=True)
     return work
 

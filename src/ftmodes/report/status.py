@@ -95,7 +95,7 @@ def servo_stages_in_progress(results: Path, config: dict) -> pd.DataFrame:
     stages += [("wet", state_id, layout.wetted_summary(results, state_id))
                for state_id, state in ftconfig.state_table(config).items() if state.suction_kpa is not None]
     for stage, state_id, summary in stages:
-        work = Path(summary).parent / f"{stage}_work"
+        work = Path(layout.work_dir(summary, stage))
         progress = work / "progress.txt"
         if Path(summary).is_file() or not progress.is_file():
             continue
@@ -209,7 +209,7 @@ def finished_wettings(results: Path, config: dict) -> pd.DataFrame:
         summary = Path(layout.wetted_summary(results, state_id))
         if state.suction_kpa is None or not summary.is_file():
             continue
-        records = sorted((summary.parent / "wet_work").glob("*.log.cpu.json"))
+        records = sorted(Path(layout.work_dir(summary, "wet")).glob("*.log.cpu.json"))
         cpu = [solver.read_cpu_seconds(Path(str(r).removesuffix(".cpu.json"))) for r in records]
         if not records or any(c is None for c in cpu):
             continue
@@ -297,7 +297,7 @@ def preparation_progress(results: Path, sample_id: str, params: dict) -> dict | 
     checkpoint (or every pass finished: the settle is all that is left)."""
     from ftmodes.protocol import prepare
 
-    passes = prepare.pass_dirs(Path(layout.sample_dir(results, sample_id)) / "prepare_work")
+    passes = prepare.pass_dirs(Path(layout.work_dir(layout.prepared_summary(results, sample_id), "prepare")))
     running = next(((i, p) for i, p in enumerate(passes, 1) if not (p / "pass.json").is_file()), None)
     ck = prepare.latest_pass_checkpoint(running[1]) if running else None
     if ck is None:

@@ -83,7 +83,7 @@ class Watcher:
             found.append(Stage("shear", row["run"], f"ε_a {100 * row['strain']:.2f} % of {100 * target:.0f} %",
                                row["strain"], target, row["core_h_to_target"], _age(partial, now=now)))
         for row in preparing.to_dict("records") if not preparing.empty else []:
-            work = Path(layout.sample_dir(self.results, row["sample"])) / "prepare_work"
+            work = Path(layout.work_dir(layout.prepared_summary(self.results, row["sample"]), "prepare"))
             found.append(Stage("prepare", row["sample"],
                                f"φ {row['solid_fraction']:.4f} of {row['solid_fraction_guess']:.4f} (pass {row['pass']})",
                                row["solid_fraction"], row["solid_fraction_guess"],
@@ -109,8 +109,8 @@ class Watcher:
             passes = f", pass {row['passes']}" if row["stage"] == "compress" and row["passes"] > 1 else ""
             progress = (f"step {row['step']:,} of ≈{estimate:,.0f}, p {row['stress_pa'] / 1e3:.3g} kPa, "
                         f"e {row['e']:.4f}, Z {row['Z']:.2f}{passes}")
-            work = Path(layout.stage_summary(self.results, "compressed" if row["stage"] == "compress" else "wetted",
-                                             row["state"])).parent / f"{row['stage']}_work"
+            kind = "compressed" if row["stage"] == "compress" else "wetted"
+            work = Path(layout.work_dir(layout.stage_summary(self.results, kind, row["state"]), row["stage"]))
             found.append(Stage(row["stage"], row["state"], progress, float(row["step"]), estimate,
                                ahead * job_resources.expected_seconds(row["stage"], stage_params) / 3600.0,
                                _age(work / "progress.txt", now=now)))
